@@ -167,7 +167,7 @@ def ms(x):
 
 
 def report(n_s, priority):
-    from coursekeeper.helm.loop import set_priority
+    from coursekeeper.helm.realtime import set_priority
 
     got = set_priority(priority)  # the feeder too
     e_rtt, e_n = run_echo(n_s, priority)
@@ -212,7 +212,7 @@ def main():
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.echo:
-        from coursekeeper.helm.loop import set_priority
+        from coursekeeper.helm.realtime import set_priority
         set_priority(a.priority)
         echo_server(a.echo, a.seconds)
         return

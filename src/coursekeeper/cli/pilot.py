@@ -206,7 +206,7 @@ def _replay(args) -> int:
 
 
 def run(args) -> int:
-    from ..helm.loop import RealTimeLoop, set_priority
+    from ..helm.realtime import RealTimeLoop, set_priority
     from ..helm.record import Recorder
     from ..helm.transports import open_transport
 
