@@ -1,38 +1,56 @@
 """Simulation engine: the block diagram ``ship -> sensors -> autopilot -> steering gear -> ship``.
 
-* The plant (ship + steering gear) is integrated with fixed-step RK4 at ``Scenario.dt``.
+* The plant (:class:`Plant`: ship + steering gear) is integrated with fixed-step RK4
+  (:func:`~coursekeeper.integrate.rk4_step`) at ``Scenario.dt``.
 * The autopilot runs at its own sample period ``autopilot.dt`` (a whole multiple of the
-  plant step) with zero-order hold of the rudder order; sensors are sampled at their own
-  periods (whole multiples of the autopilot period) and held in between.
+  plant step) with zero-order hold of the rudder order; sensors
+  (:class:`~coursekeeper.sensors.Readout`) are sampled at their own periods (whole multiples
+  of the autopilot period) and held in between.
 * A set-course schedule changes the set course at given times.
+* The log keeps every ``log_every``-th plant step, or hands it block by block to the
+  streaming metrics (``metrics_only``): a run of any length then needs no log at all.
 * **Batch mode** (:func:`simulate_batch`): the *same loop* runs on numpy arrays over runs
   (seeds and/or parameter arrays), so that a batch member is bit-for-bit the single run with
   its seed.  Long batches are processed in chunks of runs to bound memory.
 
-The engine never reads a clock and never prints.
+The engine never reads a clock and never prints; long runs report their progress through a
+callback.
 """
 from __future__ import annotations
 
-import itertools
+from array import array
 from dataclasses import asdict, dataclass
+from typing import Any, Callable, Iterable
 
 import numpy as np
 
 from . import __version__
 from .autopilots.base import Autopilot, Measurement
 from .errors import ConfigError
+from .guidance import SCHEDULE_EPS, index_at
+from .integrate import rk4_step
+from .metrics import accumulator_for, rho_of, rho_source
 from .models.base import CALM, Env, ShipModel
 from .ops import ARRAY, SCALAR
 from .results import SimResult
-from .rng import NormalBlocks, normals
-from .sensors import Sensor
+from .rng import NormalBlocks
+from .sensors import Readout, Sensor
 from .steering import SteeringGear
-from .units import DEG, wrap_2pi
+from .units import DEG
 
 #: Logged plant signals and their SI units (internals of the autopilot are added as ``ap.*``)
 PLANT_SIGNALS = (("psi", "rad"), ("psi_set", "rad"), ("r", "rad/s"), ("delta", "rad"),
                  ("delta_c", "rad"), ("u", "m/s"), ("x", "m"), ("y", "m"), ("psi_m", "rad"),
                  ("r_m", "rad/s"))
+
+#: The one memory rule of a run: its log (8 bytes per logged value, every signal, every run
+#: of a batch result) may take at most this many bytes; :func:`simulate` and
+#: :func:`simulate_batch` refuse a larger one before running (:func:`check_log_size`).
+#: Metrics-only runs keep no log and have no such limit.
+MAX_LOG_BYTES = 2.0e9
+
+#: plant steps between two calls of a run's ``progress`` callback
+PROGRESS_STEPS = 100_000
 
 
 @dataclass(frozen=True)
@@ -62,8 +80,9 @@ class Scenario:
         Time-varying environment: ``reset(seeds, dt, n_steps)`` before the run (``seeds`` an
         int for one run, a list for a batch), then ``env(k, t) -> Env`` at every plant step k
         (held over the step; values may be arrays over runs); ``env(k, t, x)`` with the plant
-        state list ``x`` if the object has ``uses_state = True`` (e.g. apparent wind).  It takes precedence over
-        ``env``.  Its ``psi_w``/``r_w`` (first-order wave yaw) reach the sensors only.
+        state list ``x`` if the object has ``uses_state = True`` (e.g. apparent wind).  It
+        takes precedence over ``env``.  Its ``psi_w``/``r_w`` (first-order wave yaw) reach
+        the sensors only.  (Typed ``object`` here; the interface is the one just described.)
     steering : SteeringGear or None
         None: the ship's own gear.
     log_every : int
@@ -88,7 +107,7 @@ class Scenario:
     log_every: int = 1
     log_states: bool = False
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.dt > 0):
             raise ConfigError(f"scenario dt = {self.dt}: must be > 0 s")
         if not (self.duration >= self.dt):
@@ -126,15 +145,131 @@ def _multiple(a: float, b: float, what: str) -> int:
     return m
 
 
+# ---- the plant -----------------------------------------------------------------------------
+class Plant:
+    """The ship and its steering gear, integrated with RK4 at step ``h``.
+
+    The state ``s`` is the ship's state list followed by the rudder angle; ``env`` is the
+    environment held over the current step ``k`` (``t = k h``).  :meth:`step` advances one
+    step with a rudder order held.  The engine and the helm's simulated ship
+    (:class:`~coursekeeper.helm.simship.SimShip`) both run this step.
+
+    Parameters
+    ----------
+    ship : ShipModel
+    gear : SteeringGear
+    s0 : list
+        Initial state (ship states, then the rudder angle); floats, or arrays over runs.
+    h : s
+        Integration step.
+    ops : :data:`~coursekeeper.ops.SCALAR` or :data:`~coursekeeper.ops.ARRAY`
+    disturbance : object or None
+        As ``Scenario.disturbance``; reset here with ``seeds``, ``h`` and ``n_steps``.
+    env : Env
+        The constant environment when there is no disturbance.
+    """
+
+    def __init__(self, ship: ShipModel, gear: SteeringGear, s0: list, h: float, ops: Any = SCALAR,
+                 disturbance: Any = None, env: Env = CALM, seeds: Any = 0,
+                 n_steps: int = 10 ** 9):
+        self.ship, self.gear, self.h, self.ops = ship, gear, float(h), ops
+        self.s = s0
+        self.k = 0
+        self.dist = disturbance
+        self._dist_state = disturbance is not None and getattr(disturbance, "uses_state", False)
+        n, rhs, servo = ship.n_states, ship.rhs, gear.servo(ops)
+        self.n = n
+
+        def F(z: list, dcs: Any, env: Env) -> list:
+            d = z[n]
+            zd = rhs(z, d, env, ops)
+            zd.append(servo(dcs, d))
+            return zd
+
+        self.F = F
+        self.env = env
+        if disturbance is not None:
+            disturbance.reset(seeds, self.h, n_steps)
+            self.env = self._env_now()
+        h, dist, env_now = self.h, disturbance, self._env_now
+
+        def step(order: Any) -> None:   # bound once: the hot path of every run
+            self.s = rk4_step(F, self.s, h, order, self.env)
+            self.k += 1
+            if dist is not None:
+                self.env = env_now()
+        self._step = step
+
+    @classmethod
+    def for_scenario(cls, ship: ShipModel, sc: Scenario, seeds: Any, ops: Any,
+                     n_runs: int | None) -> "Plant":
+        """The plant of a scenario: its gear, initial state (broadcast over ``n_runs``) and
+        environment."""
+        s = ship.initial_state(sc.psi0, sc.r0, sc.u0) + [sc.delta0]
+        if n_runs is not None:
+            s = [np.broadcast_to(np.asarray(v, dtype=float), (n_runs,)).copy() for v in s]
+        return cls(ship, sc.steering or SteeringGear.of(ship), s, sc.dt, ops, sc.disturbance,
+                   sc.env, seeds, sc.n_steps)
+
+    def _env_now(self) -> Env:
+        k, t = self.k, self.k * self.h
+        return self.dist.env(k, t, self.s) if self._dist_state else self.dist.env(k, t)
+
+    def step(self, order: Any) -> None:
+        """Advance one step with the rudder order ``order`` (rad, already within the angle
+        limit: :meth:`SteeringGear.order`) held."""
+        self._step(order)
+
+    @property
+    def t(self) -> float:
+        return self.k * self.h
+
+    @property
+    def delta(self) -> Any:
+        return self.s[self.n]
+
+    def measurement(self, psi_m: Any, r_m: Any) -> Measurement:
+        """What the autopilot sees: the sensor samples, the rudder angle, the speed and the
+        true state."""
+        s = self.s
+        return Measurement(psi_m, r_m, s[self.n], self.ship.speed(s, self.ops), s)
+
+
+# ---- public entry points -------------------------------------------------------------------
 def simulate(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenario(),
-             seed: int = 0) -> SimResult:
-    """Simulate one run.  Returns a :class:`SimResult` with signals of shape ``(n_t,)``."""
-    return _run(ship, autopilot, scenario, seed, batch=False)
+             seed: int = 0, metrics_only: bool = False, band: float = DEG,
+             rho: float | None = None, progress: Callable[[float], None] | None = None) -> Any:
+    """Simulate one run.
+
+    Returns a :class:`SimResult` with signals of shape ``(n_t,)``; with ``metrics_only`` the
+    metrics dict of :func:`~coursekeeper.metrics.compute_metrics` (settling band ``band``,
+    rudder weight ``rho``) computed while simulating, plus ``"final"``: the last sample of
+    ``t, psi, psi_set, delta, u, r, x, y`` (SI) -- no log is kept, so any length fits in
+    memory.  ``progress(fraction)`` is called every :data:`PROGRESS_STEPS` plant steps.
+
+    Examples
+    --------
+    >>> from coursekeeper.autopilots.registry import make_autopilot
+    >>> from coursekeeper.models import get_ship
+    >>> fuji = get_ship("fuji")
+    >>> res = simulate(fuji, make_autopilot("pid", fuji), Scenario(duration=300.0,
+    ...                course_changes=((0.0, 0.0), (10.0, 0.35))))
+    >>> abs(res["psi"][-1] - 0.35) < 0.01
+    True
+    """
+    sink = None
+    if metrics_only:
+        sink = _FinalSink(accumulator_for({"scenario": {"course_changes": scenario.course_changes},
+                                           "rho": rho_of(ship), "U0": ship.U0}, band, rho))
+    else:
+        check_log_size(ship, autopilot, scenario)
+    return _run(ship, autopilot, scenario, seed, batch=False, sink=sink, progress=progress)
 
 
 def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenario(),
-                   seeds=range(8), metrics_only: bool = False, band: float = DEG,
-                   rho: float | None = None, max_bytes: float = 2.0e9):
+                   seeds: Iterable[int] = range(8), metrics_only: bool = False,
+                   band: float = DEG, rho: float | None = None, max_bytes: float = 2.0e9,
+                   progress: Callable[[float], None] | None = None) -> Any:
     """Simulate many runs at once, vectorised over runs.
 
     Run ``i`` has seed ``seeds[i]`` and is bit-for-bit the single run with that seed.  Ship
@@ -149,20 +284,40 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
     band : rad
         Settling band of the metrics.
     rho : 1/rad^2 or None
-        Rudder weight of J (None: the ship's, see :func:`compute_metrics`).
+        Rudder weight of J (None: the ship's, :func:`~coursekeeper.metrics.rho_of`).
     max_bytes : float
         Memory budget (noise and logs) of one chunk of runs; larger batches are split.
-    """
-    from .metrics import accumulator_for
+    progress : callable or None
+        ``progress(fraction)`` over the whole batch, every :data:`PROGRESS_STEPS` steps.
 
+    Returns
+    -------
+    SimResult with signals of shape ``(n_runs, n_t)``, or (``metrics_only``) the metrics
+    dict with arrays over runs.
+
+    Examples
+    --------
+    >>> from coursekeeper.autopilots.registry import make_autopilot
+    >>> from coursekeeper.models import get_ship
+    >>> from coursekeeper.sensors import heading_sensor
+    >>> fuji = get_ship("fuji")
+    >>> sc = Scenario(duration=60.0, heading_sensor=heading_sensor(0.5))
+    >>> b = simulate_batch(fuji, make_autopilot("pid", fuji), sc, seeds=[1, 2])
+    >>> one = simulate(fuji, make_autopilot("pid", fuji), sc, seed=2)
+    >>> bool((b["delta"][1] == one["delta"]).all())   # bit for bit
+    True
+    """
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ConfigError("simulate_batch: need at least one seed")
     if not autopilot.vectorized:
         raise ConfigError(f"autopilot {autopilot.name!r} does not run vectorised over runs; "
                           "simulate its runs one by one")
-    n_t = scenario.n_steps // scenario.log_every + 1
-    n_sig = 0 if metrics_only else len(PLANT_SIGNALS) + len(autopilot.internal_names)
+    n_t, n_sig = _log_shape(ship, autopilot, scenario)
+    if metrics_only:
+        n_sig = 0
+    else:
+        check_log_size(ship, autopilot, scenario, len(seeds))
     # per run: the logs (a list of values, then the result array) and the noise buffers of
     # two sensors (run- and time-major blocks, rng.NormalBlocks)
     per_run = 8.0 * (2 * n_t * n_sig + 2 * 2 * NormalBlocks.BLOCK)
@@ -176,8 +331,12 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
         sink = None
         if metrics_only:
             sink = accumulator_for({"scenario": {"course_changes": scenario.course_changes},
-                                    "rho": _rho_of(ship), "U0": ship.U0}, band, rho)
-        parts.append(_run(ship, autopilot, scenario, sub, batch=True, sink=sink))
+                                    "rho": rho_of(ship), "U0": ship.U0}, band, rho)
+        part_progress = None
+        if progress is not None:
+            part_progress = (lambda f, a=i, b=len(sub): progress((a + f * b) / len(seeds)))
+        parts.append(_run(ship, autopilot, scenario, sub, batch=True, sink=sink,
+                          progress=part_progress))
     if not metrics_only:
         if len(parts) == 1:
             return parts[0]
@@ -186,6 +345,37 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
         meta = dict(first.meta, seeds=seeds)
         return SimResult(first.t, sig, first.units, meta)
     return _merge_metrics(parts)
+
+
+def _log_shape(ship: ShipModel, ap: Autopilot, sc: Scenario) -> tuple[int, int]:
+    """``(samples, signals)`` of a run's log."""
+    n_sig = len(PLANT_SIGNALS) + len(ap.internal_names)
+    if sc.log_states:
+        n_sig += ship.n_states
+    return sc.n_steps // sc.log_every + 1, n_sig
+
+
+def max_log_duration(ship: ShipModel, ap: Autopilot, sc: Scenario, n_runs: int = 1) -> float:
+    """The longest duration (s) whose log fits :data:`MAX_LOG_BYTES` at this scenario's
+    ``dt`` and ``log_every`` (what :func:`check_log_size` accepts)."""
+    _, n_sig = _log_shape(ship, ap, sc)
+    samples = MAX_LOG_BYTES / (8.0 * n_sig * n_runs)
+    return max(0.0, (samples - 1.0) * sc.log_every * sc.dt)
+
+
+def check_log_size(ship: ShipModel, ap: Autopilot, sc: Scenario, n_runs: int = 1) -> None:
+    """:class:`ConfigError` if the log of the run(s) would exceed :data:`MAX_LOG_BYTES`,
+    naming the size and the durations accepted (at this ``dt`` and ``log_every``)."""
+    n_t, n_sig = _log_shape(ship, ap, sc)
+    need = 8.0 * n_t * n_sig * n_runs
+    if need > MAX_LOG_BYTES:
+        runs = f" x {n_runs} runs" if n_runs > 1 else ""
+        raise ConfigError(
+            f"scenario duration = {sc.duration:g} s: the log of {n_t:.3g} samples x {n_sig} "
+            f"signals{runs} needs {need / 1e9:.3g} GB (limit {MAX_LOG_BYTES / 1e9:g} GB); "
+            f"accepted duration <= {max_log_duration(ship, ap, sc, n_runs):.4g} s at dt = "
+            f"{sc.dt:g} s and log_every = {sc.log_every}, or a larger log_every, or metrics "
+            "only (no log)")
 
 
 def _merge_metrics(parts: list[dict]) -> dict:
@@ -216,7 +406,7 @@ def _tiled_transpose(a: np.ndarray, tile: int = 128) -> np.ndarray:
     return out
 
 
-def _runs_by_time(log, N) -> np.ndarray:
+def _runs_by_time(log: list, N: int) -> np.ndarray:
     """A list over time of values (floats or arrays over runs) -> array ``(N, n_t)``."""
     tm = np.empty((len(log), N))
     for i, v in enumerate(log):
@@ -224,14 +414,7 @@ def _runs_by_time(log, N) -> np.ndarray:
     return _tiled_transpose(tm)
 
 
-def _rho_of(ship) -> float:
-    """Rudder weight of Lee's index (eq 14): ``2 k_sigma`` from the ship's speed loss, else 4.0."""
-    sl = getattr(ship, "speed_loss", None)
-    k = getattr(sl, "K2", 0.0) if sl is not None else 0.0
-    return 2.0 * float(k) if k and k > 0 else 4.0
-
-
-def _has_array_params(*objs) -> bool:
+def _has_array_params(*objs: Any) -> bool:
     for o in objs:
         d = vars(o) if hasattr(o, "__dict__") else {f: getattr(o, f) for f in o.__dataclass_fields__}
         for v in d.values():
@@ -240,170 +423,184 @@ def _has_array_params(*objs) -> bool:
     return False
 
 
-def _run(ship, ap, sc: Scenario, seeds, batch: bool, sink=None, block: int = 32) -> SimResult:
+# ---- the loop ------------------------------------------------------------------------------
+def _run(ship: ShipModel, ap: Autopilot, sc: Scenario, seeds: Any, batch: bool,
+         sink: Any = None, progress: Callable[[float], None] | None = None) -> Any:
+    """One run (or one batch): at every plant step, the set course and, at autopilot ticks,
+    the sensor samples and the autopilot's order; the log; then the plant step."""
     ops = ARRAY if batch else SCALAR
     N = len(seeds) if batch else None
-    gear = sc.steering or SteeringGear.of(ship)
-    h = sc.dt
-    n_steps = sc.n_steps
+    h, n_steps = sc.dt, sc.n_steps
     m_ctrl = _multiple(ap.dt, h, f"autopilot {ap.name!r} dt")
-    n_ticks = n_steps // m_ctrl + 1
     hs, rs = sc.heading_sensor, sc.rate_sensor
     p_h = _multiple(hs.period, ap.dt, "heading sensor period") if hs.period > 0 else 1
     p_r = _multiple(rs.period, ap.dt, "rate sensor period") if rs.period > 0 else 1
 
-    def noise(sensor, name, n):
-        if not sensor.noisy:
-            return None
-        if batch:
-            nb = NormalBlocks(seeds, name)
-            it = (nb.next() for _ in itertools.count())
-        else:
-            it = iter(normals(seeds, name, n).tolist())
-        first = next(it)  # the sample of tick 0, also shown to the autopilot's reset
-        return first, itertools.chain((first,), it).__next__
+    plant = Plant.for_scenario(ship, sc, seeds, ops, N)
+    gear, n, ix_psi, ix_r, speed = plant.gear, plant.n, ship.i_psi, ship.i_r, ship.speed
+    sensors = Readout(hs, rs, seeds, ops, waves=sc.disturbance is not None)
+    ts = [float(t) for t, _ in sc.course_changes]
+    courses = [p for _, p in sc.course_changes]
+    ic = index_at(ts, 0.0)
+    psi_set = courses[ic]
+    t_next = ts[ic + 1] - SCHEDULE_EPS if ic + 1 < len(ts) else np.inf
 
-    nz_h0, nz_h = noise(hs, "heading", n_ticks // p_h + 1) or (0.0, None)
-    nz_r0, nz_r = noise(rs, "rate", n_ticks // p_r + 1) or (0.0, None)
-
-    s = ship.initial_state(sc.psi0, sc.r0, sc.u0) + [sc.delta0]
-    if batch:
-        s = [np.broadcast_to(np.asarray(v, dtype=float), (N,)).copy() for v in s]
-    ix_psi, ix_r, ix_u, ix_x, ix_y = ship.i_psi, ship.i_r, ship.i_u, ship.i_x, ship.i_y
-    one_dof = type(ship).speed is ShipModel.speed  # speed is the surge state
-    n = ship.n_states
-    speed = ship.speed
-    dist = sc.disturbance
-    if dist is not None:
-        dist.reset(seeds, h, n_steps)
-    env = sc.env
-    rhs, rate = ship.rhs, gear.rate
-
-    # rudder rate of the gear for a saturated order dcs (saturated once per control tick)
-    iTd, rmax = 1.0 / gear.T_delta, gear.delta_rate_max
-    if gear.dead_band > 0.0:
-        def F(z, dcs, env):
-            d = z[n]
-            zd = rhs(z, d, env, ops)
-            zd.append(rate(dcs, d, ops))
-            return zd
-    elif batch:
-        sat = ops.sat
-
-        def F(z, dcs, env):
-            d = z[n]
-            zd = rhs(z, d, env, ops)
-            zd.append(sat((dcs - d) * iTd, rmax))
-            return zd
-    else:
-        def F(z, dcs, env):
-            d = z[n]
-            zd = rhs(z, d, env, ops)
-            v = (dcs - d) * iTd
-            zd.append(rmax if v > rmax else (-rmax if v < -rmax else v))
-            return zd
-
-    hh, h6 = 0.5 * h, h / 6.0
-    changes = list(sc.course_changes)
-    ic = 0
-    psi_set = changes[0][1]
-
-    # sensor readings of the current state s and environment env (first-order wave yaw is
-    # seen by the sensors only)
-    def read_heading(noise):
-        p = s[ix_psi] + env.psi_w if dist is not None else s[ix_psi]
-        return wrap_2pi(hs.apply(p, noise, ops))
-
-    def read_rate(noise):
-        r = s[ix_r] + env.r_w if dist is not None else s[ix_r]
-        return rs.apply(r, noise, ops)
-
-    # the autopilot's reset sees the sensors' first samples, the same values as at tick 0
-    dist_state = dist is not None and getattr(dist, "uses_state", False)
-    if dist is not None:
-        env = dist.env(0, 0.0, s) if dist_state else dist.env(0, 0.0)
-    psi_m, r_m = read_heading(nz_h0), read_rate(nz_r0)
-    meas = Measurement(psi_m, r_m, s[n], speed(s, ops), s)
+    # the autopilot's reset sees the sensors' first samples, the values of tick 0
+    psi_m = sensors.heading(plant.s[ix_psi], plant.env)
+    r_m = sensors.rate(plant.s[ix_r], plant.env)
+    meas = plant.measurement(psi_m, r_m)
     ap.reset(ops, N, meas, psi_set)
-    names = [k for k, _ in PLANT_SIGNALS]
-    n_int = len(ap.internal_names)
-    all_names = names + ["ap." + x for x in ap.internal_names]
-    int_units = ap.internal_units or ("-",) * n_int
-    all_units = [u for _, u in PLANT_SIGNALS] + list(int_units)
-    n_plain = len(all_names)
-    if sc.log_states:
-        all_names += ["state." + x for x in ship.state_names]
-        all_units += [STATE_UNITS.get(x, "-") for x in ship.state_names]
-    logged = (list(range(len(all_names))) if sink is None
-              else [all_names.index(nm) for nm in sink.signals])
-    logs = [[] for _ in logged]
-    n_int_logged = sum(1 for j in logged if len(names) <= j < n_plain)
-    log_every = sc.log_every
-    ivals = ()
+    log = _Log(ship, ap, sc, sink, N)
+    record = log.recorder(plant)
+    want_internals = log.n_int_logged > 0
+    step, order, ap_step, log_every = plant._step, gear.order, ap.step, log.every
+    new_meas = tuple.__new__   # Measurement(...) exactly, at half the cost of its __new__
+    ivals: tuple = ()
     dc = dcs = 0.0
     tick = 0
-    for k in range(n_steps + 1):
-        t = k * h
-        if dist is not None and k:
-            env = dist.env(k, t, s) if dist_state else dist.env(k, t)
-        if k % m_ctrl == 0:
-            while ic + 1 < len(changes) and t >= changes[ic + 1][0] - 1e-9:
-                ic += 1
-                psi_set = changes[ic][1]
-            if tick % p_h == 0:
-                psi_m = read_heading(0.0 if nz_h is None else nz_h())
-            if tick % p_r == 0:
-                r_m = read_rate(0.0 if nz_r is None else nz_r())
-            meas = Measurement(psi_m, r_m, s[n], speed(s, ops), s)
-            dc = ap.step(t, meas, psi_set)
-            dcs = ops.sat(dc, gear.delta_max)
-            if n_int_logged:
-                ivals = ap.internal_values()
-            tick += 1
-        if k % log_every == 0:
-            vals = (s[ix_psi], psi_set, s[ix_r], s[n], dc, s[ix_u] if one_dof else speed(s, ops),
-                    s[ix_x], s[ix_y], psi_m, r_m) + tuple(ivals)
-            if sc.log_states:
-                vals = vals + tuple(s[:n])
-            for lg, j in zip(logs, logged):
-                lg.append(vals[j])
-            if sink is not None and (len(logs[0]) == block or k == n_steps):
-                _flush(sink, logs, k, log_every, h, N)
-        if k == n_steps:
-            break
-        k1 = F(s, dcs, env)
-        k2 = F([a + hh * b for a, b in zip(s, k1)], dcs, env)
-        k3 = F([a + hh * b for a, b in zip(s, k2)], dcs, env)
-        k4 = F([a + h * b for a, b in zip(s, k3)], dcs, env)
-        s = [a + h6 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
-
+    chunk = PROGRESS_STEPS if progress is not None else n_steps + 1
+    for k0 in range(0, n_steps + 1, chunk):
+        for k in range(k0, min(k0 + chunk, n_steps + 1)):
+            if k % m_ctrl == 0:
+                t = k * h
+                if t >= t_next:
+                    ic = index_at(ts, t, ic)
+                    psi_set = courses[ic]
+                    t_next = ts[ic + 1] - SCHEDULE_EPS if ic + 1 < len(ts) else np.inf
+                if tick:
+                    s, env = plant.s, plant.env
+                    if tick % p_h == 0:
+                        psi_m = sensors.heading(s[ix_psi], env)
+                    if tick % p_r == 0:
+                        r_m = sensors.rate(s[ix_r], env)
+                    meas = new_meas(Measurement, (psi_m, r_m, s[n], speed(s, ops), s))
+                dc = ap_step(t, meas, psi_set)
+                dcs = order(dc, ops)
+                if want_internals:
+                    ivals = ap.internal_values()
+                tick += 1
+            if k % log_every == 0:
+                record(k, psi_set, dc, psi_m, r_m, ivals)
+            if k < n_steps:
+                step(dcs)
+        if progress is not None:
+            progress(min(1.0, (k0 + chunk) / (n_steps + 1)))
     if sink is not None:
         return sink.result()
-    t_log = np.arange(0, n_steps + 1, log_every) * h
     meta = {"ship": ship.name, "ship_model": ship.model, "autopilot": ap.name,
             "scenario": sc.describe(), "version": __version__,
-            "gear": asdict(gear), "U0": ship.U0, "rho": _rho_of(ship)}
+            "gear": asdict(gear), "U0": ship.U0, "rho": rho_of(ship),
+            "rho_source": rho_source(ship)}
     meta["seeds" if batch else "seed"] = list(seeds) if batch else int(seeds)
-    signals, units = {}, {}
-    for j, lg in zip(logged, logs):
-        nm = all_names[j]
-        signals[nm] = _runs_by_time(lg, N) if batch else np.asarray(lg, dtype=float)
-        units[nm] = all_units[j]
-    return SimResult(t_log, signals, units, meta)
+    return log.result(h, meta)
 
 
-def _flush(sink, logs, k_last, log_every, h, N):
-    """Hand the logged samples (time-first arrays) to a metrics sink, then clear the logs."""
-    n = len(logs[0])
-    t = (k_last - log_every * np.arange(n - 1, -1, -1)) * h
-    arrays = []
-    for lg in logs:
-        if any(isinstance(v, np.ndarray) for v in lg[:1] + lg[-1:]):
-            a = np.empty((n, N))
-            for i, v in enumerate(lg):
-                a[i] = v
-        else:
-            a = np.asarray(lg, dtype=float)
-        arrays.append(a)
-        lg.clear()
-    sink.update(t, *arrays)
+class _Log:
+    """What a run logs: the names and units of the signals, and their samples -- kept (one
+    ``array('d')`` per signal for one run, lists of arrays over runs for a batch) or handed
+    in blocks of ``block`` samples to a metrics ``sink`` (then only the signals it reads)."""
+
+    def __init__(self, ship: ShipModel, ap: Autopilot, sc: Scenario, sink: Any,
+                 N: int | None, block: int = 32):
+        names = [k for k, _ in PLANT_SIGNALS]
+        n_int = len(ap.internal_names)
+        self.names = names + ["ap." + x for x in ap.internal_names]
+        int_units = ap.internal_units or ("-",) * n_int
+        self.units = [u for _, u in PLANT_SIGNALS] + list(int_units)
+        n_plain = len(self.names)
+        self.states = sc.log_states
+        if sc.log_states:
+            self.names += ["state." + x for x in ship.state_names]
+            self.units += [STATE_UNITS.get(x, "-") for x in ship.state_names]
+        self.logged = (list(range(len(self.names))) if sink is None
+                       else [self.names.index(nm) for nm in sink.signals])
+        self.n_int_logged = sum(1 for j in self.logged if len(names) <= j < n_plain)
+        self.every, self.sink, self.N, self.block, self.h = sc.log_every, sink, N, block, sc.dt
+        self.n_steps = sc.n_steps
+        plain = sink is None and N is None
+        self.cols: list = [array("d") if plain else [] for _ in self.logged]
+        self.ship = ship
+
+    def recorder(self, plant: Plant) -> Callable[..., None]:
+        """``record(k, psi_set, dc, psi_m, r_m, internals)``: log plant step ``k``."""
+        ship, ops, n = self.ship, plant.ops, plant.n
+        ix_psi, ix_r, ix_u, ix_x, ix_y = ship.i_psi, ship.i_r, ship.i_u, ship.i_x, ship.i_y
+        one_dof = type(ship).speed is ShipModel.speed  # speed is the surge state
+        speed, states = ship.speed, self.states
+        cols, sink, block, n_steps = self.cols, self.sink, self.block, self.n_steps
+        pick = None if sink is None else self.logged
+
+        def record(k: int, psi_set: Any, dc: Any, psi_m: Any, r_m: Any, ivals: tuple) -> None:
+            s = plant.s
+            vals = (s[ix_psi], psi_set, s[ix_r], s[n], dc, s[ix_u] if one_dof else speed(s, ops),
+                    s[ix_x], s[ix_y], psi_m, r_m) + tuple(ivals)
+            if states:
+                vals = vals + tuple(s[:n])
+            if pick is None:
+                try:
+                    for c, v in zip(cols, vals):
+                        c.append(v)
+                except TypeError:  # a value an array('d') does not take (None: NaN)
+                    m = len(cols[-1])
+                    for c, v in zip(cols, vals):
+                        if len(c) == m:
+                            c.append(np.nan if v is None else float(v))
+            else:
+                for c, j in zip(cols, pick):
+                    c.append(vals[j])
+                if len(cols[0]) == block or k == n_steps:
+                    self._flush(k)
+        return record
+
+    def _flush(self, k_last: int) -> None:
+        """Hand the logged samples (time-first arrays) to the sink, then clear the logs."""
+        cols, N = self.cols, self.N
+        n = len(cols[0])
+        t = (k_last - self.every * np.arange(n - 1, -1, -1)) * self.h
+        arrays = []
+        for lg in cols:
+            if any(isinstance(v, np.ndarray) for v in lg[:1] + lg[-1:]):
+                a = np.empty((n, N))
+                for i, v in enumerate(lg):
+                    a[i] = v
+            else:
+                a = np.asarray(lg, dtype=float)
+            arrays.append(a)
+            lg.clear()
+        self.sink.update(t, *arrays)
+
+    def result(self, h: float, meta: dict) -> SimResult:
+        t_log = np.arange(0, self.n_steps + 1, self.every) * h
+        signals, units = {}, {}
+        for j, lg in zip(self.logged, self.cols):
+            nm = self.names[j]
+            if self.N is not None:
+                signals[nm] = _runs_by_time(lg, self.N)
+            else:
+                signals[nm] = np.frombuffer(lg, dtype=float) if isinstance(lg, array) \
+                    else np.asarray(lg, dtype=float)
+            units[nm] = self.units[j]
+        return SimResult(t_log, signals, units, meta)
+
+
+class _FinalSink:
+    """A metrics accumulator that also keeps the last sample (the run's final state)."""
+
+    #: plant signals kept for the final state beyond those the metrics read
+    EXTRA = ("r", "x", "y")
+
+    def __init__(self, acc: Any):
+        self.acc = acc
+        self.signals = tuple(acc.signals) + tuple(s for s in self.EXTRA if s not in acc.signals)
+        self._n = len(acc.signals)
+        self.last: tuple = ()
+
+    def update(self, t: np.ndarray, *arrays: np.ndarray) -> None:
+        self.acc.update(t, *arrays[:self._n])
+        self.last = (float(t[-1]),) + tuple(float(a[-1]) for a in arrays)
+
+    def result(self) -> dict:
+        out = self.acc.result()
+        out["final"] = dict(zip(("t",) + self.signals, self.last))
+        return out
+

@@ -11,20 +11,39 @@ Works on floats and on arrays over runs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 from .errors import ConfigError
 from .ops import SCALAR
 from .units import DEG, wrap_pi
 
 
-def course_at(schedule, t: float) -> float:
+#: a schedule entry is in force from ``t_i - SCHEDULE_EPS`` on (sample times are k * dt)
+SCHEDULE_EPS = 1e-9
+
+
+def index_at(times: Sequence[float], t: float, i: int = -1) -> int:
+    """Index of the entry of an increasing time table in force at ``t`` (s): the last ``j``
+    with ``t >= times[j]`` (to within :data:`SCHEDULE_EPS`), -1 before the first.  Searches
+    forward from ``i``, so a caller stepping through time passes its last index (O(1) per
+    step); set-course schedules, rudder programs and the seaway's course all use it.
+
+    Examples
+    --------
+    >>> index_at((0.0, 10.0, 20.0), 15.0), index_at((5.0,), 1.0)
+    (1, -1)
+    """
+    n = len(times)
+    while i + 1 < n and t >= times[i + 1] - SCHEDULE_EPS:
+        i += 1
+    return i
+
+
+def course_at(schedule: Sequence[tuple[float, float]], t: float) -> float:
     """The set course (rad) of a schedule ``((t0, psi0), (t1, psi1), ...)`` at time ``t`` (s):
     ``psi_i`` from ``t_i`` on (the first entry before ``t0``)."""
-    v = schedule[0][1]
-    for ti, p in schedule:
-        if t >= ti - 1e-9:
-            v = p
-    return v
+    i = index_at([ti for ti, _ in schedule], t)
+    return schedule[max(i, 0)][1]
 
 
 def one_course_change(psi0: float, change: float, t_change: float = 0.0) -> tuple:

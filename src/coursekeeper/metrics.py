@@ -23,7 +23,8 @@ Definitions
   extra distance ``integral U (1 - cos(psi - psi_set)) dt`` (sailed minus made good).
 * Travel-time increase (Lee eq 13): ``Delta T = integral (I_c + sigma) dt`` with
   ``I_c = e^2/2`` (eq 12) and ``sigma = 1 - U/U0`` from the ship's speed (surge model eq 6/7).
-* Quadratic index (Lee eq 14): ``J = 1/2 integral (e^2 + rho delta^2) dt``.
+* Quadratic index (Lee eq 14): ``J = 1/2 integral (e^2 + rho delta^2) dt``, with the rudder
+  weight of :func:`rho_of` (the one rule for rho in the library).
 """
 from __future__ import annotations
 
@@ -32,6 +33,34 @@ import numpy as np
 from .units import DEG, wrap_pi
 
 _REVERSAL_EPS = 1e-3 * DEG
+
+#: rudder weight of J for a ship without speed-loss data: Lee's FUJI value (2 x 2.0)
+RHO_NO_SPEED_LOSS = 4.0
+
+
+def speed_loss_rho(ship) -> float | None:
+    """``rho = 2 k_sigma`` (Lee eq 14) from the ship's rudder speed-loss coefficient
+    ``speed_loss.K2``, or None if the ship has none (no speed-loss model, or K2 = 0)."""
+    sl = getattr(ship, "speed_loss", None)
+    k2 = getattr(sl, "K2", 0.0) if sl is not None else 0.0
+    return 2.0 * float(k2) if k2 and k2 > 0 else None
+
+
+def rho_of(ship) -> float:
+    """The rudder weight of J for runs of ``ship``: :func:`speed_loss_rho`, or, for a ship
+    without speed-loss data, :data:`RHO_NO_SPEED_LOSS` (Lee's FUJI value; the run's
+    ``meta["rho_source"]`` says which).  A design (``design.lqr``) takes no such fallback: it
+    needs ``rho`` given or measured."""
+    rho = speed_loss_rho(ship)
+    return RHO_NO_SPEED_LOSS if rho is None else rho
+
+
+def rho_source(ship) -> str:
+    """Where :func:`rho_of` took the ship's rho from, for metadata and warnings."""
+    if speed_loss_rho(ship) is not None:
+        return "2 k_sigma of the ship's speed loss (Lee eq 14)"
+    return (f"no speed-loss k_sigma for ship {getattr(ship, 'name', '?')!r}: "
+            f"rho = {RHO_NO_SPEED_LOSS:g} (Lee's FUJI value)")
 
 
 class MetricsAccumulator:
@@ -42,8 +71,8 @@ class MetricsAccumulator:
     course_changes : sequence of (t [s], psi_set [rad])
     band : rad
         Settling band.
-    rho : 1/rad^2
-        Rudder weight of J (Lee eq 14).
+    rho : 1/rad^2 or None
+        Rudder weight of J (Lee eq 14); None: not known, J is NaN.
     U0 : m/s
         Reference speed of sigma.
     """
@@ -51,9 +80,10 @@ class MetricsAccumulator:
     #: signals read by :meth:`update`
     signals = ("psi", "psi_set", "delta", "u")
 
-    def __init__(self, course_changes, band=1.0 * DEG, rho=4.0, U0=None):
+    def __init__(self, course_changes, band=1.0 * DEG, rho=None, U0=None):
         self.t_changes = [float(tc) for tc, _ in course_changes] or [0.0]
-        self.band, self.rho, self.U0 = float(band), float(rho), U0
+        self.band, self.U0 = float(band), U0
+        self.rho = float("nan") if rho is None else float(rho)
         self.prev = None
         self.n = 0
         z = 0.0
@@ -190,7 +220,7 @@ class MetricsAccumulator:
 def accumulator_for(res_meta: dict, band=1.0 * DEG, rho=None, U0=None) -> MetricsAccumulator:
     """An accumulator set up from a run's metadata (schedule, rho and U0 of the ship)."""
     changes = res_meta.get("scenario", {}).get("course_changes") or [(0.0, 0.0)]
-    rho = res_meta.get("rho", 4.0) if rho is None else rho
+    rho = res_meta.get("rho") if rho is None else rho
     U0 = res_meta.get("U0") if U0 is None else U0
     return MetricsAccumulator(changes, band, rho, U0)
 
@@ -204,8 +234,8 @@ def compute_metrics(res, band: float = 1.0 * DEG, rho: float | None = None,
     band : rad
         Settling band (default 1 deg).
     rho : 1/rad^2 or None
-        Rudder weight of J (Lee eq 14).  None: ``2 k_sigma`` of the ship's speed-loss model
-        if it has one (FUJI: 4.0), else 4.0 (Lee's FUJI value).
+        Rudder weight of J (Lee eq 14).  None: the run's (``meta["rho"]``, from
+        :func:`rho_of`); J is NaN if the run's metadata has none.
     U0 : m/s or None
         Reference speed of sigma; None: the ship's nominal speed.
     """

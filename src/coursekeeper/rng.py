@@ -3,11 +3,13 @@
 The stream of source ``name`` in a run with seed ``s`` is
 ``Generator(PCG64(SeedSequence(s, spawn_key=(crc32(name),))))``: independent of the other
 sources, and identical whether the run is simulated alone or as one member of a batch.  The
-global ``np.random`` state is never used (style.md §8).
+global ``np.random`` state is never used.
 """
 from __future__ import annotations
 
+import itertools
 import zlib
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -61,3 +63,17 @@ def normals(seeds, name: str, n: int) -> np.ndarray:
     for i, s in enumerate(seeds):
         out[i] = stream(int(s), name).standard_normal(n)
     return out
+
+
+def normal_source(seeds: int | Sequence[int], name: str) -> Callable[[], object]:
+    """An endless source of standard normal draws of source ``name``: each call returns the
+    next draw, a float for one integer seed, an array over runs for a sequence of seeds.
+
+    Drawn in blocks of :attr:`NormalBlocks.BLOCK` (the same numbers as one large draw), so a
+    run of any length holds one block, not its whole noise record.
+    """
+    if np.ndim(seeds) != 0:
+        return NormalBlocks(seeds, name).next
+    g = stream(int(seeds), name)  # type: ignore[arg-type]
+    blocks = map(lambda _: g.standard_normal(NormalBlocks.BLOCK).tolist(), itertools.repeat(None))
+    return itertools.chain.from_iterable(blocks).__next__

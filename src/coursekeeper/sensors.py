@@ -6,9 +6,11 @@ same numbers.  The gyro compass output is wrapped into ``[0, 2 pi)``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Callable, Sequence
 
 from .errors import ConfigError
-from .units import DEG
+from .rng import normal_source
+from .units import DEG, wrap_2pi
 
 
 @dataclass(frozen=True)
@@ -42,7 +44,7 @@ class Sensor:
     def noisy(self) -> bool:
         return self.sigma > 0.0
 
-    def apply(self, x, n, ops):
+    def apply(self, x: Any, n: Any, ops: Any) -> Any:
         """Measured value for true value ``x`` and standard normal draw ``n``."""
         y = x + self.sigma * n if self.sigma else x
         if self.bias:
@@ -50,6 +52,47 @@ class Sensor:
         if self.quantum > 0.0:
             y = ops.round(y / self.quantum) * self.quantum
         return y
+
+
+class Readout:
+    """The gyro compass and the rate sensor of one run (or a batch), each with its own noise
+    stream ``"heading"`` / ``"rate"`` of the run's seed (:mod:`coursekeeper.rng`).
+
+    :meth:`heading` and :meth:`rate` take a new sample of the true value plus the first-order
+    wave motion (``env.psi_w``, ``env.r_w``: the sensors see the waves, the model does not);
+    when to sample (each sensor's period) is the caller's: the engine samples at autopilot
+    ticks, the helm's simulated ship when it sends.  The same calls give the same numbers in
+    both, for the same seed.
+
+    Parameters
+    ----------
+    heading, rate : Sensor
+    seeds : int, or a sequence of ints (batch: values are arrays over runs)
+    ops : :data:`coursekeeper.ops.SCALAR` or :data:`coursekeeper.ops.ARRAY`
+    waves : bool
+        Add the wave motion of ``env`` (False: ``env`` is calm, skip the additions).
+    """
+
+    def __init__(self, heading: Sensor, rate: Sensor, seeds: int | Sequence[int], ops: Any,
+                 waves: bool = False):
+        self.hs, self.rs, self.ops, self.waves = heading, rate, ops, waves
+        nh = normal_source(seeds, "heading") if heading.noisy else None
+        nr = normal_source(seeds, "rate") if rate.noisy else None
+        h_apply, r_apply = heading.apply, rate.apply
+
+        # bound once per run: called at every autopilot tick
+        def read_heading(psi: Any, env: Any) -> Any:
+            p = psi + env.psi_w if waves else psi
+            return wrap_2pi(h_apply(p, 0.0 if nh is None else nh(), ops))
+
+        def read_rate(r: Any, env: Any) -> Any:
+            v = r + env.r_w if waves else r
+            return r_apply(v, 0.0 if nr is None else nr(), ops)
+
+        self.heading: Callable[[Any, Any], Any] = read_heading
+        """A gyro sample (rad, in ``[0, 2 pi)``) of the true heading ``psi`` in ``env``."""
+        self.rate: Callable[[Any, Any], Any] = read_rate
+        """A rate-of-turn sample (rad/s) of the true yaw rate ``r`` in ``env``."""
 
 
 def heading_sensor(sigma_deg=0.0, bias_deg=0.0, quantum_deg=0.0, period=0.0) -> Sensor:

@@ -1,13 +1,15 @@
 """Steering gear (van Amerongen 1982; Fossen 2021 §9.4; MSS): position and rate limits.
 
 ``delta' = sat((sat(delta_c, delta_max) - delta) / T_delta, delta_rate_max)``, with an
-optional dead band on the servo error.  **Sign convention:** a positive rudder angle gives a
+optional dead band on the servo error: :meth:`SteeringGear.rate`, the one rudder law of the
+library (the engine, the SIL ship of the helm and the knowledge-base tables all use it).  **Sign convention:** a positive rudder angle gives a
 positive (starboard) yaw rate, for every ship of the library.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any, Callable
 
 from .errors import ConfigError
 from .units import DEG
@@ -34,18 +36,8 @@ class SteeringGear:
     T_delta: float = 1.0
     dead_band: float = 0.0
 
-    def __post_init__(self):
-        if not (0 < self.delta_max <= math.pi / 2):
-            raise ConfigError(f"steering.delta_max_deg = {self.delta_max / DEG:g}: accepted "
-                              "0 < delta_max_deg <= 90")
-        if not (self.delta_rate_max > 0):
-            raise ConfigError(f"steering.delta_rate_max_deg_s = {self.delta_rate_max / DEG:g}: "
-                              "must be > 0")
-        if not (self.T_delta > 0):
-            raise ConfigError(f"steering.T_delta_s = {self.T_delta:g}: must be > 0")
-        if not (0 <= self.dead_band < self.delta_max):
-            raise ConfigError(f"steering.dead_band_deg = {self.dead_band / DEG:g}: accepted "
-                              "0 <= dead_band_deg < delta_max_deg")
+    def __post_init__(self) -> None:
+        check_gear(self.delta_max, self.delta_rate_max, self.T_delta, self.dead_band)
 
     @classmethod
     def of(cls, ship, **overrides) -> "SteeringGear":
@@ -55,9 +47,47 @@ class SteeringGear:
         kw.update(overrides)
         return cls(**kw)
 
-    def rate(self, delta_c, delta, ops):
+    def order(self, delta_c: Any, ops: Any) -> Any:
+        """The order the servo acts on: ``delta_c`` (rad) within the angle limit ``delta_max``."""
+        return ops.sat(delta_c, self.delta_max)
+
+    def rate(self, delta_c: Any, delta: Any, ops: Any) -> Any:
         """Rudder rate ``delta'`` (rad/s) for order ``delta_c`` and angle ``delta`` (rad)."""
-        e = ops.sat(delta_c, self.delta_max) - delta
-        if self.dead_band > 0.0:
-            e = ops.sign(e) * ops.maximum(ops.abs(e) - self.dead_band, 0.0)
-        return ops.sat(e / self.T_delta, self.delta_rate_max)
+        return self.servo(ops)(ops.sat(delta_c, self.delta_max), delta)
+
+    def servo(self, ops: Any) -> Callable[[Any, Any], Any]:
+        """The servo law ``rate(order, delta)`` (rad/s) on ``ops`` values, for an order
+        already within the angle limit (:meth:`order`): the servo error less the dead band,
+        over ``T_delta``, within the rate limit.  The one rudder law of the library; the
+        engine binds it once per run and calls it at every RK4 stage.
+        """
+        T, rmax, db = self.T_delta, self.delta_rate_max, self.dead_band
+        sat, sign, maximum, absf = ops.sat, ops.sign, ops.maximum, ops.abs
+        floats = ops.name == "scalar"
+
+        def rate(order: Any, delta: Any) -> Any:
+            e = order - delta
+            if db:
+                e = sign(e) * maximum(absf(e) - db, 0.0)
+            v = e / T
+            if floats:  # ops.SCALAR's sat, inlined: this runs 4 times per plant step
+                return rmax if v > rmax else (-rmax if v < -rmax else v)
+            return sat(v, rmax)
+        return rate
+
+
+def check_gear(delta_max: float, delta_rate_max: float, T_delta: float, dead_band: float = 0.0,
+               where: str = "steering") -> None:
+    """The one check of steering-gear data (rad, rad/s, s): :class:`ConfigError` naming
+    ``where`` and the accepted range for the first value out of it."""
+    if not (0 < delta_max <= math.pi / 2):
+        raise ConfigError(f"{where}.delta_max_deg = {delta_max / DEG:g}: accepted "
+                          "0 < delta_max_deg <= 90")
+    if not (delta_rate_max > 0):
+        raise ConfigError(f"{where}.delta_rate_max_deg_s = {delta_rate_max / DEG:g}: "
+                          "must be > 0")
+    if not (T_delta > 0):
+        raise ConfigError(f"{where}.T_delta_s = {T_delta:g}: must be > 0")
+    if not (0 <= dead_band < delta_max):
+        raise ConfigError(f"{where}.dead_band_deg = {dead_band / DEG:g}: accepted "
+                          "0 <= dead_band_deg < delta_max_deg")

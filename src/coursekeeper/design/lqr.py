@@ -223,12 +223,12 @@ def rho_of_ship(ship) -> float:
 
     Raises :class:`ConfigError` if the ship has none (give ``rho`` or trials then).
     """
-    sl = getattr(ship, "speed_loss", None)
-    k2 = getattr(sl, "K2", 0.0) if sl is not None else 0.0
-    if not (k2 and k2 > 0):
+    from ..metrics import speed_loss_rho
+    rho = speed_loss_rho(ship)
+    if rho is None:
         raise ConfigError(f"ship {ship.name!r} has no rudder speed-loss coefficient "
                           "(speed_loss.K2 = 0): give rho, or trials to measure it (Lee eq 10)")
-    return 2.0 * float(k2)
+    return rho
 
 
 def lqr_for_ship(ship, rho: float | None = None, integral: bool = False,

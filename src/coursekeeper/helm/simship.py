@@ -1,5 +1,5 @@
-"""A simulated ship on the wire: the core's ship and steering-gear models, integrated with the
-engine's fixed-step RK4, sending heading (HDT, and HDG from a simulated magnetic compass),
+"""A simulated ship on the wire: the engine's plant (ship, steering gear, RK4, disturbance) and
+sensors with their seeded random streams, sending heading (HDT, and HDG from a simulated magnetic compass),
 rate of turn (ROT), rudder angle (RSA) and speed (VHW) and obeying rudder orders (ROR).
 
 :class:`SimShip` is pure (no clock): :meth:`SimShip.advance_to` integrates to a ship time,
@@ -17,11 +17,11 @@ import sys
 import time
 from dataclasses import dataclass
 
-import numpy as np
-
 from ..errors import ConfigError
-from ..models.base import CALM
+from ..models.base import CALM, Env
 from ..ops import SCALAR
+from ..rng import normal_source
+from ..sensors import Readout, Sensor
 from ..steering import SteeringGear
 from ..units import DEG, wrap_2pi
 from . import nmea
@@ -58,7 +58,11 @@ class Fault:
 
 
 class SimShip:
-    """A ship model with its steering gear and sensors.
+    """A ship on the wire: the engine's plant (:class:`~coursekeeper.engine.Plant`: ship,
+    steering gear, RK4, disturbance with the ship state) and sensors
+    (:class:`~coursekeeper.sensors.Readout`, the run's ``"heading"`` and ``"rate"`` random
+    streams), so that a scenario and seed give here the trajectory ``simulate`` gives for the
+    same rudder orders.
 
     Parameters
     ----------
@@ -68,59 +72,92 @@ class SimShip:
     dt : s
         RK4 step.
     heading_sigma : rad
-        Gyro noise (a real gyro always moves in its last digit; the frozen-data check of the
-        pilot relies on it only over long times).
+        Gyro noise when no ``heading_sensor`` is given (a real gyro always moves in its last
+        digit; the frozen-data check of the pilot relies on it only over long times).
     rate_sigma : rad/s
+        Rate-sensor noise when no ``rate_sensor`` is given.
     variation : rad
         Magnetic variation (east positive) the simulated magnetic compass reports in HDG.
     compass_error : rad
         Extra error of the magnetic compass (to exercise the heading monitor).
     disturbance : object or None
-        A :class:`~coursekeeper.engine.Scenario` disturbance (``reset``/``env(k, t)``), e.g.
+        A :class:`~coursekeeper.engine.Scenario` disturbance (``reset``/``env``), e.g.
         the seaway of :mod:`coursekeeper.environment`.
     faults : sequence of Fault
+    seed : int
+        Seed of the sensor noise and of the disturbance.
     talkers : dict
         Talker IDs of ``heading`` (HE), ``compass`` (HC), ``rate`` (TI), ``rudder`` (II),
         ``speed`` (VW).
+    heading_sensor, rate_sensor : Sensor or None
+        Full sensor models (noise, bias, quantisation, sample period in ship seconds); they
+        take precedence over ``heading_sigma`` / ``rate_sigma``.
+    steering : SteeringGear or None
+        None: the ship's own gear.
+    r0, u0, delta0, env :
+        Initial yaw rate (rad/s), speed (m/s, None: nominal), rudder angle (rad) and the
+        constant environment, as in :class:`~coursekeeper.engine.Scenario`.
     """
 
     def __init__(self, ship, psi0: float = 0.0, dt: float = 0.05, heading_sigma: float = 0.05 * DEG,
                  rate_sigma: float = 0.01 * DEG, variation: float = 2.0 * DEG,
                  compass_error: float = 0.0, disturbance=None, faults=(), seed: int = 0,
-                 talkers: dict | None = None, send_compass: bool = True):
+                 talkers: dict | None = None, send_compass: bool = True,
+                 heading_sensor: Sensor | None = None, rate_sensor: Sensor | None = None,
+                 steering: SteeringGear | None = None, r0: float = 0.0,
+                 u0: float | None = None, delta0: float = 0.0, env: Env = CALM):
+        from ..engine import Plant
+
         if not (dt > 0):
             raise ConfigError(f"sim dt = {dt}: must be > 0 s")
         self.ship = ship
-        self.gear = SteeringGear.of(ship)
+        self.gear = steering or SteeringGear.of(ship)
         self.h = float(dt)
-        self.x = ship.initial_state(psi0) + [0.0]
+        self.plant = Plant(ship, self.gear, ship.initial_state(psi0, r0, u0) + [delta0], self.h,
+                           SCALAR, disturbance, env, seed)
         self.t = 0.0
-        self.k = 0
         self.delta_c = 0.0
         self.n_orders = 0
-        self.heading_sigma, self.rate_sigma = heading_sigma, rate_sigma
+        hs = heading_sensor if heading_sensor is not None else Sensor(heading_sigma)
+        rs = rate_sensor if rate_sensor is not None else Sensor(rate_sigma)
+        self.heading_sensor, self.rate_sensor = hs, rs
+        self.readout = Readout(hs, rs, seed, SCALAR, waves=disturbance is not None)
+        self._compass_noise = normal_source(seed, "compass")
+        self._next_h = self._next_r = 0.0
+        self._psi_m = self._r_m = 0.0
         self.variation, self.compass_error = variation, compass_error
         self.faults = tuple(faults)
-        self.rng = np.random.default_rng(seed)
         self.talkers = dict(heading="HE", compass="HC", rate="TI", rudder="II", speed="VW")
         self.talkers.update(talkers or {})
         self.send_compass = send_compass
         self.dist = disturbance
-        self.env = CALM
-        if disturbance is not None:
-            disturbance.reset(seed, self.h, 10 ** 9)
-            self.env = disturbance.env(0, 0.0)
         self._frozen = None
-        n = ship.n_states
-        rhs, rate = ship.rhs, self.gear.rate
 
-        def F(z, dc, env):
-            zd = rhs(z, z[n], env, SCALAR)
-            zd.append(rate(dc, z[n], SCALAR))
-            return zd
-        self._F = F
+    @classmethod
+    def from_scenario(cls, ship, scenario, seed: int = 0, **kw) -> "SimShip":
+        """The SIL ship of a :class:`~coursekeeper.engine.Scenario` (what
+        :func:`coursekeeper.scenario.build` gives ``simulate``): its step, initial state,
+        sensors, gear, environment and disturbance; ``kw`` for the wire (faults, talkers,
+        compass)."""
+        sc = scenario
+        return cls(ship, psi0=sc.psi0, dt=sc.dt, disturbance=sc.disturbance, seed=seed,
+                   heading_sensor=sc.heading_sensor, rate_sensor=sc.rate_sensor,
+                   steering=sc.steering, r0=sc.r0, u0=sc.u0, delta0=sc.delta0, env=sc.env, **kw)
 
     # ------------------------------------------------------------------ plant
+    @property
+    def x(self) -> list:
+        """The plant state list (ship states, then the rudder angle)."""
+        return self.plant.s
+
+    @property
+    def k(self) -> int:
+        return self.plant.k
+
+    @property
+    def env(self) -> Env:
+        return self.plant.env
+
     @property
     def psi(self):
         return wrap_2pi(self.x[self.ship.i_psi])
@@ -144,26 +181,15 @@ class SimShip:
             self.delta_c = self.delta
             self.n_orders += 1
             return
-        self.delta_c = max(-self.gear.delta_max, min(self.gear.delta_max, float(delta_c)))
+        self.delta_c = self.gear.order(float(delta_c), SCALAR)
         self.n_orders += 1
 
     def advance_to(self, t: float) -> None:
-        """Integrate (RK4, as :mod:`coursekeeper.engine`) while a whole step fits before ``t``."""
-        F, h, dc = self._F, self.h, self.delta_c
-        hh, h6 = 0.5 * h, h / 6.0
-        s = self.x
+        """Integrate (the engine's plant step) while a whole step fits before ``t``."""
+        p, h, dc = self.plant, self.h, self.delta_c
         while self.t + h <= t + 1e-9:
-            env = self.env
-            k1 = F(s, dc, env)
-            k2 = F([a + hh * b for a, b in zip(s, k1)], dc, env)
-            k3 = F([a + hh * b for a, b in zip(s, k2)], dc, env)
-            k4 = F([a + h * b for a, b in zip(s, k3)], dc, env)
-            s = [a + h6 * (b + 2.0 * (c + d) + e) for a, b, c, d, e in zip(s, k1, k2, k3, k4)]
-            self.k += 1
-            self.t = self.k * h
-            if self.dist is not None:
-                self.env = self.dist.env(self.k, self.t)
-        self.x = s
+            p.step(dc)
+            self.t = p.t
 
     # ------------------------------------------------------------------ sensors
     def _fault(self, t):
@@ -172,15 +198,25 @@ class SimShip:
                 return f
         return None
 
+    def measure(self) -> tuple[float, float]:
+        """The gyro and rate-sensor readings now (rad, rad/s): a new sample of each sensor
+        whose sample period has come (every call for period 0), else the one it holds."""
+        t, env, x, eps = self.t, self.plant.env, self.x, 1e-9
+        hs, rs = self.heading_sensor, self.rate_sensor
+        if t >= self._next_h - eps:
+            self._psi_m = self.readout.heading(x[self.ship.i_psi], env)
+            self._next_h = t + hs.period if hs.period > 0 else t
+        if t >= self._next_r - eps:
+            self._r_m = self.readout.rate(x[self.ship.i_r], env)
+            self._next_r = t + rs.period if rs.period > 0 else t
+        return self._psi_m, self._r_m
+
     def sentences(self) -> list[bytes]:
         """What the sensors send at the current ship time."""
         t, tk = self.t, self.talkers
-        env = self.env
+        env = self.plant.env
         psi_true = self.x[self.ship.i_psi] + env.psi_w
-        r_true = self.r + env.r_w
-        g = self.rng
-        psi_g = psi_true + self.heading_sigma * g.standard_normal()
-        r_m = r_true + self.rate_sigma * g.standard_normal()
+        psi_g, r_m = self.measure()
         f = self._fault(t)
         if f is not None and f.kind == "rudder-stuck":
             f = None  # the sensors are fine
@@ -199,7 +235,7 @@ class SimShip:
         if f is not None and f.kind == "cut-all":
             return out
         if self.send_compass:
-            psi_c = psi_true + self.compass_error + 0.2 * DEG * g.standard_normal()
+            psi_c = psi_true + self.compass_error + 0.2 * DEG * self._compass_noise()
             out.append(nmea.hdg(psi_c - self.variation, self.variation, None, tk["compass"]))
         out.append(nmea.rot(r_m, tk["rate"]))
         out.append(nmea.rsa(self.delta, tk["rudder"]))

@@ -23,6 +23,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from ..errors import ConfigError, DataError
+from ..integrate import rk4_step
 from ..ops import ARRAY
 from ..steering import SteeringGear
 from ..units import DEG
@@ -279,21 +280,15 @@ def _rk4_tables(model, grid: Grid, gear: SteeringGear, r0, d0, order):
     """Integrate ``psi' = r, r' = model.rdot(r, delta), delta' = gear.rate`` over ``dt``."""
     h = grid.h
     n = int(round(grid.dt / h))
-    psi = np.zeros_like(r0)
-    r = r0.copy()
-    d = d0.copy()
 
-    def F(r, d):
-        return r, model.rdot(r, d), gear.rate(order, d, ARRAY)
+    def F(z, order, _):
+        r, d = z[1], z[2]
+        return [r, model.rdot(r, d), gear.rate(order, d, ARRAY)]
 
+    z = [np.zeros_like(r0), r0.copy(), d0.copy()]
     for _ in range(n):
-        k1 = F(r, d)
-        k2 = F(r + 0.5 * h * k1[1], d + 0.5 * h * k1[2])
-        k3 = F(r + 0.5 * h * k2[1], d + 0.5 * h * k2[2])
-        k4 = F(r + h * k3[1], d + h * k3[2])
-        psi = psi + h / 6.0 * (k1[0] + 2 * (k2[0] + k3[0]) + k4[0])
-        r = r + h / 6.0 * (k1[1] + 2 * (k2[1] + k3[1]) + k4[1])
-        d = d + h / 6.0 * (k1[2] + 2 * (k2[2] + k3[2]) + k4[2])
+        z = rk4_step(F, z, h, order)
+    psi, r, d = z
     return r, psi, d
 
 

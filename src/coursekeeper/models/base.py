@@ -231,16 +231,13 @@ class ShipModel:
     def coast(self, delta: float, duration: float, h: float = 0.5, x0=None) -> list:
         """State after ``duration`` s under a constant rudder angle ``delta`` (rad) in calm
         water, from ``x0`` (default a straight course at U0), RK4 at step ``h`` (no gear)."""
+        from ..integrate import rk4_step
         from ..ops import SCALAR
 
         x = self.initial_state() if x0 is None else list(x0)
-        f = lambda z: self.rhs(z, delta, CALM, SCALAR)
+        f = lambda z, d, env: self.rhs(z, d, env, SCALAR)
         for _ in range(int(round(duration / h))):
-            k1 = f(x)
-            k2 = f([a + 0.5 * h * b for a, b in zip(x, k1)])
-            k3 = f([a + 0.5 * h * b for a, b in zip(x, k2)])
-            k4 = f([a + h * b for a, b in zip(x, k3)])
-            x = [a + h / 6 * (b + 2 * (c + d) + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
+            x = rk4_step(f, x, h, delta, CALM)
         return x
 
     def nomoto2(self) -> tuple[float, float, float, float]:
