@@ -242,91 +242,14 @@ def read_scenario(path) -> ScenarioFile:
     """Parse and check a scenario TOML file (see README, "Scenario files")."""
     src = str(path)
     d = check_table(src, "", read_toml(path), TOP)
-    ship = None
-    if "ship" in d:
-        sd = d["ship"]
-        if set(sd) == {"name"} and isinstance(sd["name"], str):
-            ship = sd["name"]
-        elif set(sd) == {"file"} and isinstance(sd["file"], str):
-            p = Path(sd["file"])
-            ship = str(p if p.is_absolute() else Path(path).parent / p)
-        else:
-            ship = ship_from_dict(sd, f"{src} [ship]")
-    ap_name, ap_opts = None, {}
-    turn = (None, None)
-    if "autopilot" in d:
-        # typed fields are checked here; any other option goes to the autopilot's factory,
-        # which rejects what it does not take (the CLI prefixes that message with the file)
-        raw = d["autopilot"]
-        if not isinstance(raw, dict):
-            raise ConfigError(f"{src}: [autopilot] must be a table")
-        a = check_table(src, "autopilot", {k: v for k, v in raw.items() if k in AUTOPILOT}, AUTOPILOT)
-        extra = {k: v for k, v in raw.items() if k not in AUTOPILOT}
-        if isinstance(extra.get("trials"), str):
-            tp = Path(extra["trials"])
-            extra["trials"] = str(tp if tp.is_absolute() else Path(path).parent / tp)
-        ap_opts.update(extra)
-        ap_name = a.pop("name", None)
-        tr = a.pop("turn_rate_deg_s", None)
-        turn = (None if tr is None else tr * DEG, a.pop("turn_radius_m", None))
-        if turn[0] is not None and turn[1] is not None:
-            raise ConfigError(f"{src}: [autopilot] give turn_rate_deg_s or turn_radius_m, not both")
-        if "dt_s" in a:
-            ap_opts["dt"] = a.pop("dt_s")
-        if "wn_rad_s" in a:
-            ap_opts["wn"] = a.pop("wn_rad_s")
-        if "W" in a:
-            W = a.pop("W")
-            if not all(isinstance(w, (int, float)) and not isinstance(w, bool) for w in W):
-                raise ConfigError(f"{src}: [autopilot] W = {W!r}: accepted a list of numbers")
-            ap_opts["W"] = [float(w) for w in W]
-        ap_opts.update(a)
+    ship = _ship_field(src, path, d["ship"]) if "ship" in d else None
+    ap_name, ap_opts, turn = _autopilot_section(src, path, d.get("autopilot"))
     s = check_table(src, "scenario", d.get("scenario", {}), SCENARIO_SCHEMA)
-    kw = {}
-    if "duration_s" in s:
-        kw["duration"] = s["duration_s"]
-    if "dt_s" in s:
-        kw["dt"] = s["dt_s"]
-    for k, (name, f) in {"psi0_deg": ("psi0", DEG), "r0_deg_s": ("r0", DEG),
-                         "delta0_deg": ("delta0", DEG), "u0_kn": ("u0", KNOT)}.items():
-        if k in s:
-            kw[name] = s[k] * f
-    if "log_every" in s:
-        kw["log_every"] = s["log_every"]
-    if "log_states" in s:
-        kw["log_states"] = s["log_states"]
-    if "course_changes" in s and "course_change_deg" in s:
-        raise ConfigError(f"{src}: [scenario] give course_changes or course_change_deg, not both")
-    if "course_changes" in s:
-        pairs = _pairs(src, "scenario", "course_changes", s["course_changes"])
-        if pairs[0][0] != 0.0:
-            pairs.insert(0, (0.0, kw.get("psi0", 0.0) / DEG))
-        kw["course_changes"] = tuple((t, v * DEG) for t, v in pairs)
-    elif "course_change_deg" in s:
-        kw["course_changes"] = one_course_change(kw.get("psi0", 0.0), s["course_change_deg"] * DEG,
-                                                 s.get("course_change_t_s", 0.0))
-    else:
-        kw["course_changes"] = ((0.0, kw.get("psi0", 0.0)),)
-    table = None
-    if "rudder_deg" in s and "rudder_table" in s:
-        raise ConfigError(f"{src}: [scenario] give rudder_deg or rudder_table, not both")
-    if "rudder_table" in s:
-        table = [(t, v * DEG) for t, v in _pairs(src, "scenario", "rudder_table", s["rudder_table"])]
-    elif "rudder_deg" in s:
-        table = [(0.0, s["rudder_deg"] * DEG)]
-    sens = d.get("sensors", {})
-    sens = check_table(src, "sensors", sens, {"heading": F(dict), "rate": F(dict)})
-    if "heading" in sens:
-        h = check_table(src, "sensors.heading", sens["heading"], SENSOR_H)
-        kw["heading_sensor"] = Sensor(h.get("sigma_deg", 0) * DEG, h.get("bias_deg", 0) * DEG,
-                                      h.get("quantum_deg", 0) * DEG, h.get("period_s", 0))
-    if "rate" in sens:
-        r = check_table(src, "sensors.rate", sens["rate"], SENSOR_R)
-        kw["rate_sensor"] = Sensor(r.get("sigma_deg_s", 0) * DEG, r.get("bias_deg_s", 0) * DEG,
-                                   r.get("quantum_deg_s", 0) * DEG, r.get("period_s", 0))
+    kw = _scenario_section(src, s)
+    kw.update(_sensors_section(src, d.get("sensors", {})))
     if "steering" in d:
-        g = check_table(src, "steering", d["steering"], STEERING)
-        kw["steering"] = {k: v for k, v in g.items()}  # completed with the ship's gear later
+        # completed with the ship's gear by steering_for
+        kw["steering"] = dict(check_table(src, "steering", d["steering"], STEERING))
     seaway = None
     if "environment" in d:
         e = check_table(src, "environment", d["environment"], ENVIRONMENT)
@@ -334,7 +257,103 @@ def read_scenario(path) -> ScenarioFile:
         kw["env"] = Env(e.get("delta_w_deg", 0.0) * DEG, c * math.cos(cd), c * math.sin(cd))
         if any(k in e for k in SEAWAY_FIELDS):
             seaway = seaway_spec(e, src)
-    return ScenarioFile(ship, ap_name, ap_opts, kw, s.get("seed"), table, seaway, turn)
+    return ScenarioFile(ship, ap_name, ap_opts, kw, s.get("seed"), _rudder_table(src, s),
+                        seaway, turn)
+
+
+def _relative(path, name: str) -> str:
+    """A file named in a scenario file: relative to that file."""
+    p = Path(name)
+    return str(p if p.is_absolute() else Path(path).parent / p)
+
+
+def _ship_field(src: str, path, sd: dict):
+    """``[ship]``: a built-in name, a ship file, or a whole ship table."""
+    if set(sd) == {"name"} and isinstance(sd["name"], str):
+        return sd["name"]
+    if set(sd) == {"file"} and isinstance(sd["file"], str):
+        return _relative(path, sd["file"])
+    return ship_from_dict(sd, f"{src} [ship]")
+
+
+#: [autopilot] fields with another name in the autopilot's options
+_AP_RENAME = {"dt_s": "dt", "wn_rad_s": "wn"}
+
+
+def _autopilot_section(src: str, path, raw) -> tuple[str | None, dict, tuple]:
+    """``[autopilot]``: name, options (typed fields checked here; any other option goes to
+    the autopilot's factory, which rejects what it does not take) and the turn mode."""
+    if raw is None:
+        return None, {}, (None, None)
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{src}: [autopilot] must be a table")
+    a = check_table(src, "autopilot", {k: v for k, v in raw.items() if k in AUTOPILOT}, AUTOPILOT)
+    opts = {k: v for k, v in raw.items() if k not in AUTOPILOT}
+    if isinstance(opts.get("trials"), str):
+        opts["trials"] = _relative(path, opts["trials"])
+    name = a.pop("name", None)
+    tr = a.pop("turn_rate_deg_s", None)
+    turn = (None if tr is None else tr * DEG, a.pop("turn_radius_m", None))
+    if turn[0] is not None and turn[1] is not None:
+        raise ConfigError(f"{src}: [autopilot] give turn_rate_deg_s or turn_radius_m, not both")
+    if "W" in a:
+        W = a.pop("W")
+        if not all(isinstance(w, (int, float)) and not isinstance(w, bool) for w in W):
+            raise ConfigError(f"{src}: [autopilot] W = {W!r}: accepted a list of numbers")
+        opts["W"] = [float(w) for w in W]
+    opts.update({_AP_RENAME.get(k, k): v for k, v in a.items()})
+    return name, opts, turn
+
+
+#: [scenario] fields -> (Scenario field, factor to SI)
+_SCENARIO_SI = {"duration_s": ("duration", 1.0), "dt_s": ("dt", 1.0), "psi0_deg": ("psi0", DEG),
+                "r0_deg_s": ("r0", DEG), "delta0_deg": ("delta0", DEG), "u0_kn": ("u0", KNOT),
+                "log_every": ("log_every", None), "log_states": ("log_states", None)}
+
+
+def _scenario_section(src: str, s: dict) -> dict:
+    """``[scenario]`` (checked) -> :class:`~coursekeeper.engine.Scenario` keywords."""
+    kw = {}
+    for k, (name, f) in _SCENARIO_SI.items():
+        if k in s:
+            kw[name] = s[k] if f is None else s[k] * f
+    if "course_changes" in s and "course_change_deg" in s:
+        raise ConfigError(f"{src}: [scenario] give course_changes or course_change_deg, not both")
+    psi0 = kw.get("psi0", 0.0)
+    if "course_changes" in s:
+        pairs = _pairs(src, "scenario", "course_changes", s["course_changes"])
+        if pairs[0][0] != 0.0:
+            pairs.insert(0, (0.0, psi0 / DEG))
+        kw["course_changes"] = tuple((t, v * DEG) for t, v in pairs)
+    elif "course_change_deg" in s:
+        kw["course_changes"] = one_course_change(psi0, s["course_change_deg"] * DEG,
+                                                 s.get("course_change_t_s", 0.0))
+    else:
+        kw["course_changes"] = ((0.0, psi0),)
+    return kw
+
+
+def _rudder_table(src: str, s: dict) -> list | None:
+    """``[scenario] rudder_deg`` or ``rudder_table`` -> ``[(t_s, rad), ...]`` or None."""
+    if "rudder_deg" in s and "rudder_table" in s:
+        raise ConfigError(f"{src}: [scenario] give rudder_deg or rudder_table, not both")
+    if "rudder_table" in s:
+        return [(t, v * DEG) for t, v in _pairs(src, "scenario", "rudder_table", s["rudder_table"])]
+    if "rudder_deg" in s:
+        return [(0.0, s["rudder_deg"] * DEG)]
+    return None
+
+
+def _sensors_section(src: str, sens) -> dict:
+    """``[sensors.heading]``, ``[sensors.rate]`` -> ``heading_sensor``, ``rate_sensor``."""
+    sens = check_table(src, "sensors", sens, {"heading": F(dict), "rate": F(dict)})
+    out = {}
+    for name, schema, u in (("heading", SENSOR_H, "_deg"), ("rate", SENSOR_R, "_deg_s")):
+        if name in sens:
+            v = check_table(src, f"sensors.{name}", sens[name], schema)
+            out[f"{name}_sensor"] = Sensor(v.get("sigma" + u, 0) * DEG, v.get("bias" + u, 0) * DEG,
+                                           v.get("quantum" + u, 0) * DEG, v.get("period_s", 0))
+    return out
 
 
 def seaway_spec(e: dict, src: str = "environment") -> dict:

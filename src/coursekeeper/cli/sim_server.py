@@ -6,6 +6,7 @@ import sys
 from ..errors import ConfigError
 from ..units import DEG
 from .common import float_in, int_in
+from .simulate import speed_dir
 
 
 def _has_seaway() -> bool:
@@ -24,7 +25,7 @@ def register(sub):
                     "compass), rate of turn (ROT), rudder angle (RSA) and speed (VHW) at --rate "
                     "and obeys rudder orders (ROR).  Stops after --duration (ship seconds) or "
                     "on Ctrl-C.")
-    p.add_argument("--ship", required=True, help="built-in ship name or ship .toml file")
+    p.add_argument("--ship", help="built-in ship name or ship .toml file (or [ship] in --config)")
     p.add_argument("--listen", required=True, metavar="ADDRESS",
                    help="e.g. udp-listen://127.0.0.1:10110 (udp:// is taken as udp-listen), "
                         "tcp-listen://127.0.0.1:10110, serial:///dev/ttyUSB0?baud=38400")
@@ -34,10 +35,17 @@ def register(sub):
                    default=1.0, metavar="X", help="ship seconds per wall second (default 1)")
     p.add_argument("--duration", type=float_in(0.0, 1e7, "--duration", lo_open=True),
                    metavar="S", help="stop after S ship seconds (default: run until Ctrl-C)")
-    p.add_argument("--heading", type=float_in(-360, 360, "--heading"), default=0.0,
-                   metavar="DEG", help="initial heading (deg)")
-    p.add_argument("--heading-noise", type=float_in(0.0, 10.0, "--heading-noise"), default=0.05,
+    p.add_argument("--heading", type=float_in(-360, 360, "--heading"),
+                   metavar="DEG", help="initial heading (deg, default 0 or the file's psi0_deg)")
+    p.add_argument("--heading-noise", type=float_in(0.0, 10.0, "--heading-noise"),
                    metavar="DEG", help="gyro noise sigma (deg, default 0.05)")
+    p.add_argument("--rate-noise", type=float_in(0.0, 10.0, "--rate-noise"), metavar="DEG_S",
+                   help="rate-of-turn noise sigma (deg/s, default 0.01)")
+    p.add_argument("--dt", type=float_in(0.0, 1.0, "--dt", lo_open=True), metavar="S",
+                   help="plant integration step (default 0.05 s)")
+    p.add_argument("--config", metavar="scenario.toml",
+                   help="scenario file, as for simulate: ship, initial state, sensors, steering, "
+                        "environment (the flags override it; the autopilot is the pilot's)")
     p.add_argument("--variation", type=float_in(-90, 90, "--variation"), default=2.0,
                    metavar="DEG", help="magnetic variation sent in HDG (deg east, default 2)")
     p.add_argument("--compass-error", type=float_in(-180, 180, "--compass-error"), default=0.0,
@@ -48,36 +56,65 @@ def register(sub):
                         "rudder-stuck (orders ignored) from T0 for DUR ship seconds, e.g. "
                         "cut@30:5; repeatable")
     if _has_seaway():
-        p.add_argument("--sea-state", type=int_in(0, 9, "--sea-state"), default=0, metavar="N",
+        p.add_argument("--sea-state", type=int_in(0, 9, "--sea-state"), metavar="N",
                        help="WMO sea state 0..9: wave yaw on the sensors (coursekeeper.environment)")
-        p.add_argument("--wave-dir", type=float_in(-360, 360, "--wave-dir"), default=45.0,
-                       metavar="DEG", help="direction the waves come from (deg, default 45)")
+        p.add_argument("--wave-dir", type=float_in(-360, 360, "--wave-dir"), metavar="DEG",
+                       help="direction the waves come from (deg, default 45 with --sea-state)")
+        p.add_argument("--wave-spectrum", choices=("jonswap", "pm"),
+                       help="wave spectrum (default jonswap)")
+        p.add_argument("--wave-method", choices=("sinusoids", "filter"),
+                       help="wave yaw as a sum of sinusoids (default) or a shaping filter")
+        p.add_argument("--wind", type=speed_dir("--wind"), metavar="KN,DEG",
+                       help="mean wind speed and the direction it comes from (gusts 10 %%)")
+        p.add_argument("--current", type=speed_dir("--current"), metavar="KN,DEG",
+                       help="current speed and the direction it flows towards")
     p.add_argument("--wait-client", type=float_in(0.0, 3600, "--wait-client", lo_open=True),
                    metavar="S", help="start the ship's clock when the first client shows up "
                    "(give up after S wall seconds); default: start at once")
-    p.add_argument("--seed", type=int_in(0, 2 ** 31 - 1, "--seed"), default=0)
+    p.add_argument("--seed", type=int_in(0, 2 ** 31 - 1, "--seed"),
+                   help="seed of the sensor noise and the seaway (default 0, or the file's)")
     p.add_argument("--log", metavar="FILE.csv", help="write the true ship state at each send")
     p.add_argument("--status-every", type=float_in(0.0, 1e6, "--status-every"), default=0.0,
                    metavar="S", help="print a status line every S ship seconds (0: never)")
     p.set_defaults(func=run)
 
 
-def _disturbance(ship, args, psi0):
-    ss = getattr(args, "sea_state", 0)
-    if not ss:
-        return None
-    from ..environment.seaway import Seaway
-    from ..environment.waves import WaveField
-    return Seaway(ship, waves=WaveField.from_sea_state(ss, dir_from=args.wave_dir * DEG),
-                  course=psi0)
+#: sim-server's flags by the scenario-spec field they set (coursekeeper.scenario.Spec)
+FLAGS = {"ship": "--ship", "psi0": "--heading", "heading_sigma": "--heading-noise",
+         "rate_sigma": "--rate-noise", "dt": "--dt", "seed": "--seed",
+         "sea_state": "--sea-state", "wave_dir": "--wave-dir",
+         "wave_spectrum": "--wave-spectrum", "wave_method": "--wave-method", "wind": "--wind",
+         "current": "--current"}
+
+
+def build_ship(args):
+    """The SIL ship of the flags and ``--config``, through the scenario builder that
+    ``simulate`` uses (same scenario and seed, same plant, sensors and random streams)."""
+    from ..helm.simship import Fault, SimShip
+    from ..scenario import build
+    from .simulate import spec_of
+
+    if getattr(args, "wave_dir", None) is None and getattr(args, "sea_state", None):
+        args.wave_dir = 45.0   # this command's default direction of the waves
+    spec = spec_of(args, FLAGS, duration=10.0, default_dt=0.05,  # the duration is serve()'s
+                   sensor_defaults=(0.05 * DEG, 0.01 * DEG))
+    spec.psi0 = None if args.heading is None else args.heading * DEG
+    spec.options = {}
+    b = build(spec)
+    for w in b.warnings:
+        if "course change" not in w:   # the pilot sets the course here
+            print(f"warning: {w}", file=sys.stderr)
+    faults = [Fault.parse(f) for f in args.fault]
+    sim = SimShip.from_scenario(b.ship, b.scenario, b.seed, variation=args.variation * DEG,
+                                compass_error=args.compass_error * DEG, faults=faults,
+                                send_compass=not args.no_compass)
+    return b.ship, sim
 
 
 def run(args) -> int:
-    from ..helm.simship import Fault, SimShip, serve, wait_for_client
+    from ..helm.simship import serve, wait_for_client
     from ..helm.transports import open_transport, parse_address
-    from ..models import get_ship
 
-    ship = get_ship(args.ship)
     addr = args.listen
     if addr.startswith("udp://"):
         addr = "udp-listen://" + addr[len("udp://"):]
@@ -85,12 +122,7 @@ def run(args) -> int:
     if a.scheme in ("tcp",):
         raise ConfigError(f"--listen {args.listen}: a server listens: use tcp-listen:// or "
                           "udp-listen://")
-    faults = [Fault.parse(f) for f in args.fault]
-    psi0 = args.heading * DEG
-    sim = SimShip(ship, psi0=psi0, heading_sigma=args.heading_noise * DEG,
-                  variation=args.variation * DEG, compass_error=args.compass_error * DEG,
-                  disturbance=_disturbance(ship, args, psi0), faults=faults, seed=args.seed,
-                  send_compass=not args.no_compass)
+    ship, sim = build_ship(args)
     tr = open_transport(a)
     print(f"sim-server: ship {ship.name} on {addr}, {args.rate:g} Hz, x{args.time_factor:g}",
           file=sys.stderr, flush=True)

@@ -8,17 +8,14 @@ from __future__ import annotations
 
 import argparse
 import math
-from dataclasses import replace
+import sys
 
-from ..autopilots.base import OpenLoop
-from ..autopilots.registry import AUTOPILOTS, DESCRIPTIONS, make_autopilot
-from ..config import read_scenario, steering_for
-from ..engine import Scenario, simulate
+from ..autopilots.registry import DESCRIPTIONS
+from ..engine import MAX_LOG_BYTES, check_log_size, max_log_duration, simulate
 from ..errors import ConfigError
-from ..guidance import one_course_change
 from ..metrics import compute_metrics
-from ..models import get_ship
-from ..sensors import Sensor
+from ..scenario import Spec
+from ..scenario import build as build_scenario
 from ..units import DEG, KNOT, wrap_2pi
 from .common import emit_json, float_in, int_in, out_dir, write_json
 
@@ -95,117 +92,34 @@ def speed_dir(name):
     return parse
 
 
-def _seaway_spec(args, cfg) -> dict | None:
-    """The seaway of the scenario file, overridden by the flags (SI), or None."""
-    spec = dict(cfg.seaway) if cfg and getattr(cfg, "seaway", None) else {}
-    if getattr(args, "sea_state", None) is not None:
-        from ..environment.waves import sea_state
-        spec["Hs"], spec["Tp"] = sea_state(args.sea_state)
-    for flag, key in (("wave_dir", "wave_dir"), ("wave_spectrum", "spectrum"),
-                      ("wave_method", "method")):
-        v = getattr(args, flag, None)
-        if v is not None:
-            spec[key] = v * DEG if flag == "wave_dir" else v
-    for flag in ("wind", "current"):
-        v = getattr(args, flag, None)
-        if v is not None:
-            spec[flag], spec[flag + "_dir"] = v
-    if not spec:
-        return None
-    if cfg and "env" in cfg.scenario_kw and getattr(args, "current", None) is None \
-            and "current" not in spec:
-        env = cfg.scenario_kw["env"]   # the file's constant current goes into the seaway
-        c = math.hypot(env.cx, env.cy)
-        if c > 0:
-            spec["current"], spec["current_dir"] = c, math.atan2(env.cy, env.cx)
-        if env.delta_w:
-            spec.setdefault("delta_w", env.delta_w)
-    return spec
+#: simulate's flags by the scenario-spec field they set (coursekeeper.scenario.Spec)
+FLAGS = {"ship": "--ship", "autopilot": "--autopilot", "duration": "--duration", "dt": "--dt",
+         "seed": "--seed", "course_change": "--course-change",
+         "course_change_at": "--course-change-at", "heading_sigma": "--heading-noise",
+         "rate_sigma": "--rate-noise", "sea_state": "--sea-state", "wave_dir": "--wave-dir",
+         "wave_spectrum": "--wave-spectrum", "wave_method": "--wave-method", "wind": "--wind",
+         "current": "--current", "wave_filter": "--wave-filter", "rudder": "--rudder",
+         "turn_rate": "--turn-rate", "turn_radius": "--turn-radius"}
+#: flags given in degrees (the spec is SI)
+_IN_DEG = ("course_change", "heading_sigma", "rate_sigma", "wave_dir", "rudder", "turn_rate")
+
+
+def spec_of(args, flags: dict = FLAGS, **extra) -> Spec:
+    """The scenario spec of parsed flags: each flag given overrides the ``--config`` file."""
+    kw = {}
+    for name, flag in flags.items():
+        v = getattr(args, flag.lstrip("-").replace("-", "_"), None)
+        if v is None or v is False:
+            continue
+        kw[name] = v * DEG if name in _IN_DEG else v
+    return Spec(config=getattr(args, "config", None), options=_options(args),
+                labels=dict(flags), **kw, **extra)
 
 
 def build(args):
     """Ship, autopilot, scenario and seed from flags and the scenario file."""
-    cfg = read_scenario(args.config) if args.config else None
-    ship = args.ship or (cfg.ship if cfg and cfg.ship is not None else None)
-    if ship is None:
-        raise ConfigError("--ship is required (or [ship] in the --config file)")
-    ship = get_ship(ship) if isinstance(ship, str) else ship
-    kw = dict(cfg.scenario_kw) if cfg else {}
-    steering = steering_for(ship, kw.pop("steering", None))
-    kw["steering"] = steering
-    if args.duration is not None:
-        kw["duration"] = args.duration
-    kw.setdefault("duration", 600.0)
-    if args.dt is not None:
-        kw["dt"] = args.dt
-    if args.course_change is not None:
-        kw["course_changes"] = one_course_change(kw.get("psi0", 0.0), args.course_change * DEG,
-                                                 args.course_change_at or 0.0)
-    elif args.course_change_at is not None:
-        raise ConfigError("--course-change-at needs --course-change")
-    if args.heading_noise is not None:
-        kw["heading_sensor"] = replace(kw.get("heading_sensor", Sensor()), sigma=args.heading_noise * DEG)
-    if args.rate_noise is not None:
-        kw["rate_sensor"] = replace(kw.get("rate_sensor", Sensor()), sigma=args.rate_noise * DEG)
-    spec = _seaway_spec(args, cfg)
-    seaway = None
-    if spec is not None:
-        from ..environment.seaway import Seaway
-        seaway = Seaway.from_spec(ship, spec, kw.get("course_changes", ((0.0, kw.get("psi0", 0.0)),)))
-        kw["disturbance"] = seaway
-    scenario = Scenario(**kw)
-    name = args.autopilot or (cfg.autopilot if cfg else None)
-    opts = dict(cfg.autopilot_opts) if cfg else {}
-    opts.update(_options(args))
-    if getattr(args, "wave_filter", False):
-        if name != "lqg":
-            raise ConfigError(f"--wave-filter is an option of --autopilot lqg, not {name}")
-        opts["wave_filter"] = True
-    if seaway is not None and seaway.wave_filter is not None and name == "lqg" \
-            and opts.get("wave_filter") in (True, "true", "yes", "1"):
-        for k, v in seaway.wave_filter_options().items():  # tuned to this (known) sea
-            opts.setdefault(k, v)
-    table = cfg.rudder_table if cfg else None
-    if args.rudder is not None:
-        if name not in (None, "none"):
-            raise ConfigError(f"--rudder is an open-loop order: it cannot be combined with "
-                              f"--autopilot {name}")
-        name, table = "none", [(0.0, args.rudder * DEG)]
-    if name is None:
-        name = "none" if table else "pid"
-    if name == "none":
-        dt = opts.pop("dt", 0.1)
-        if opts:
-            raise ConfigError(f"autopilot 'none' takes no option(s) {', '.join(opts)}")
-        table = table or [(0.0, 0.0)]
-        ap = OpenLoop([t for t, _ in table], [d for _, d in table], dt=dt)
-    else:
-        if table:
-            raise ConfigError(f"a rudder table is open-loop: it cannot be combined with autopilot {name}")
-        if name not in AUTOPILOTS:
-            raise ConfigError(f"--autopilot {name!r}: accepted {', '.join(AUTOPILOTS)}")
-        try:
-            ap = make_autopilot(name, ship, opts)
-        except ConfigError as e:
-            if args.config:
-                raise ConfigError(f"{args.config}: [autopilot] {e}") from None
-            raise
-        ap = _turn_mode(ap, ship, args, cfg)
-    seed = args.seed if args.seed is not None else (cfg.seed if cfg and cfg.seed is not None else 0)
-    return ship, ap, scenario, seed
-
-
-def _turn_mode(ap, ship, args, cfg):
-    """Apply ``--turn-rate`` / ``--turn-radius`` (or the file's ``[autopilot]`` turn fields)."""
-    from ..autopilots.turning import apply_turn_mode, turn_rate_of
-    rate = getattr(args, "turn_rate", None)
-    radius = getattr(args, "turn_radius", None)
-    if rate is None and radius is None and cfg is not None:
-        rate_rad, radius = getattr(cfg, "turn", (None, None))
-    else:
-        rate_rad = None if rate is None else rate * DEG
-    r_max = turn_rate_of(rate_rad, radius, ship.U0)
-    return ap if r_max is None else apply_turn_mode(ap, ship, r_max)
+    b = build_scenario(spec_of(args))
+    return b.ship, b.autopilot, b.scenario, b.seed
 
 
 def _options(args) -> dict:
@@ -235,23 +149,36 @@ def final_state(res) -> dict:
 
 
 def run(args):
-    ship, ap, scenario, seed = build(args)
-    res = simulate(ship, ap, scenario, seed=seed)
-    m = compute_metrics(res, band=args.band * DEG)
+    b = build_scenario(spec_of(args))
+    ship, ap, scenario, seed = b.ship, b.autopilot, b.scenario, b.seed
+    warnings = b.warnings + _linear_model_warnings(ship, ap)
+    for w in warnings:
+        print(f"warning: {w}", file=sys.stderr)
+    progress = progress_line("simulate", scenario.n_steps)
+    if args.out:
+        _check_log(ship, ap, scenario)
+        res = simulate(ship, ap, scenario, seed=seed, progress=progress)
+        m = compute_metrics(res, band=args.band * DEG)
+        final = final_state(res)
+    else:  # nothing needs the trajectory: the metrics stream, no log is kept
+        m = simulate(ship, ap, scenario, seed=seed, metrics_only=True, band=args.band * DEG,
+                     progress=progress)
+        final = _final_of(m.pop("final"))
+    if progress is not None:
+        progress.close()
     if args.out:
         from ..plots import plot_runs, plot_tracks
         d = out_dir(args.out)
         res.to_csv(d / "trajectory.csv")
         res.to_npz(d / "trajectory.npz")
-        write_json(d / "metrics.json", {"metrics": m, "final": final_state(res),
-                                        "meta": res.meta})
+        write_json(d / "metrics.json", {"metrics": m, "final": final, "meta": res.meta})
         label = f"{ap.name} on {ship.name}"
         plot_runs({label: res}, d / "simulation.png", title=label)
         plot_tracks({label: res}, d / "track.png", title=label)
     if args.json:
-        emit_json({"metrics": m, "final": final_state(res)})
+        emit_json({"metrics": m, "final": final})
     else:
-        f = final_state(res)
+        f = final
         print(f"{ship.name} with {ap.name}: {scenario.duration:g} s, seed {seed}")
         print(f"  final heading {f['psi_deg']:.2f} deg, rate {f['r_deg_s']:.3f} deg/s, "
               f"rudder {f['delta_deg']:.2f} deg, speed {f['u_m_s']:.2f} m/s")
@@ -262,3 +189,54 @@ def run(args):
             print(f"  wrote {args.out}/trajectory.csv, trajectory.npz, metrics.json, "
                   "simulation.png, track.png")
     return 0
+
+
+def _final_of(last: dict) -> dict:
+    """:func:`final_state` from the last sample of a metrics-only run (SI)."""
+    return {"t_s": last["t"], "psi_deg": float(wrap_2pi(last["psi"]) / DEG),
+            "r_deg_s": last["r"] / DEG, "delta_deg": last["delta"] / DEG, "u_m_s": last["u"],
+            "x_m": last["x"], "y_m": last["y"]}
+
+
+def _check_log(ship, ap, scenario) -> None:
+    """The engine's log-size rule (engine.MAX_LOG_BYTES), said in this command's flags."""
+    try:
+        check_log_size(ship, ap, scenario)
+    except ConfigError:
+        longest = max_log_duration(ship, ap, scenario)
+        raise ConfigError(
+            f"--duration {scenario.duration:g} with --out: the trajectory log would exceed "
+            f"{MAX_LOG_BYTES / 1e9:g} GB; accepted --duration <= {longest:.4g} s at --dt "
+            f"{scenario.dt:g} s (or log_every in the --config file), or leave out --out: "
+            "--json and the summary stream the metrics and keep no log") from None
+
+
+def _linear_model_warnings(ship, ap) -> list[str]:
+    """An open-loop rudder program beyond the small-rudder range of a linear yaw model."""
+    from .maneuver import validity_warnings
+    orders = [abs(o) for o in getattr(ap, "orders", ())]
+    return validity_warnings(ship, max(orders)) if ap.name == "none" and orders else []
+
+
+class progress_line:
+    """A progress line on stderr for runs of more than ``min_steps`` plant steps (None
+    otherwise): ``NAME  42 %``, rewritten in place, ended by :meth:`close`."""
+
+    def __new__(cls, name: str, n_steps: int, min_steps: int = 2_000_000):
+        if n_steps < min_steps:
+            return None
+        return super().__new__(cls)
+
+    def __init__(self, name: str, n_steps: int, min_steps: int = 2_000_000):
+        self.name, self.last = name, -1
+
+    def __call__(self, fraction: float) -> None:
+        pct = int(100 * fraction)
+        if pct != self.last:
+            self.last = pct
+            sys.stderr.write(f"\r{self.name}: {pct:3d} %")
+            sys.stderr.flush()
+
+    def close(self) -> None:
+        sys.stderr.write("\n")
+        sys.stderr.flush()

@@ -1,0 +1,285 @@
+"""From a scenario spec (a scenario file and overrides) to ship, autopilot and :class:`Scenario`.
+
+:func:`build` is the one place where a run is assembled: ``coursekeeper simulate`` and
+``sim-server`` (their flags are overrides of the ``--config`` file), the sweep (one cell) and
+the demo (one case) all call it, so a scenario means the same everywhere.  Its rules:
+
+* flags override the file; the ship is the override's, else the file's ``[ship]``;
+* a course change ``course_change`` (rad) at ``course_change_at`` (s) replaces the file's
+  schedule (:func:`~coursekeeper.guidance.one_course_change`);
+* a seaway is built when waves, wind or current are asked for (file ``[environment]`` or
+  overrides); the file's constant current and ``delta_w`` then move into it (the seaway
+  takes the place of the constant environment); a sea state without height (0) is calm;
+* ``rudder`` (rad) or the file's ``rudder_table`` is an open-loop program, autopilot
+  ``none``; no autopilot named: ``none`` with a rudder program, else ``pid``;
+* ``wave_filter`` is an option of ``lqg`` only; tuned to the known sea when there is one;
+* a preset rate of turn or turning radius (override, else the file's ``[autopilot]``) goes
+  into the autopilot (:func:`~coursekeeper.autopilots.turning.apply_turn_mode`).
+
+What is accepted but means less than asked is returned as ``warnings`` (the CLI prints them
+on stderr); what cannot mean anything is a :class:`~coursekeeper.errors.ConfigError`.
+Override values are SI (radians, m/s); messages name them by ``labels`` (the CLI's flags).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+from .autopilots.base import Autopilot, OpenLoop
+from .autopilots.registry import AUTOPILOTS, make_autopilot
+from .config import ScenarioFile, read_scenario, steering_for
+from .engine import Scenario
+from .errors import ConfigError
+from .guidance import one_course_change
+from .models.base import CALM, ShipModel
+from .sensors import Sensor
+from .units import DEG
+
+
+@dataclass
+class Spec:
+    """A scenario spec: an optional scenario file and overrides of it (None: not given).
+
+    Angles in rad, speeds in m/s, times in s.  ``wind`` and ``current`` are
+    ``(speed, direction)`` pairs (wind: the direction it comes from; current: towards).
+    ``labels`` maps a field name to the name the user knows it by (e.g. ``"--duration"``),
+    for messages; ``sensor_defaults`` are the ``(heading, rate)`` noise sigmas used when
+    neither the file nor an override gives that sensor.
+    """
+
+    config: str | None = None
+    ship: str | ShipModel | None = None
+    autopilot: str | None = None
+    options: dict = field(default_factory=dict)
+    duration: float | None = None
+    dt: float | None = None
+    seed: int | None = None
+    psi0: float | None = None
+    course_change: float | None = None
+    course_change_at: float | None = None
+    course_changes: tuple | None = None
+    heading_sigma: float | None = None
+    rate_sigma: float | None = None
+    sea_state: int | None = None
+    wave_dir: float | None = None
+    wave_spectrum: str | None = None
+    wave_method: str | None = None
+    wind: tuple | None = None
+    current: tuple | None = None
+    wave_filter: bool = False
+    rudder: float | None = None
+    turn_rate: float | None = None
+    turn_radius: float | None = None
+    default_duration: float = 600.0
+    default_dt: float | None = None
+    sensor_defaults: tuple = (0.0, 0.0)
+    labels: dict = field(default_factory=dict)
+
+    def label(self, name: str) -> str:
+        return self.labels.get(name, name)
+
+
+@dataclass
+class Built:
+    """What :func:`build` gives: the run's parts and what it had to say."""
+
+    ship: ShipModel
+    autopilot: Autopilot
+    scenario: Scenario
+    seed: int
+    warnings: list[str] = field(default_factory=list)
+    file: ScenarioFile | None = None
+
+
+def build(spec: Spec | None = None, **overrides: Any) -> Built:
+    """Ship, autopilot, :class:`Scenario` and seed of a spec (or of keyword overrides).
+
+    Returns a :class:`Built`.
+
+    Examples
+    --------
+    >>> b = build(ship="fuji", autopilot="pid", course_change=0.35, course_change_at=10.0,
+    ...           duration=300.0, heading_sigma=0.5 * DEG)
+    >>> b.ship.name, b.autopilot.name, b.scenario.course_changes, b.seed
+    ('fuji', 'pid', ((0.0, 0.0), (10.0, 0.35)), 0)
+    """
+    spec = replace(spec, **overrides) if spec is not None else Spec(**overrides)
+    cfg = read_scenario(spec.config) if spec.config else None
+    warnings: list[str] = []
+    ship = _ship(spec, cfg)
+    kw = _scenario_kw(spec, cfg, ship)
+    seaway = _seaway(spec, cfg, ship, kw, warnings)
+    if seaway is not None:
+        kw["disturbance"] = seaway  # it takes precedence over the constant kw["env"]
+    scenario = Scenario(**kw)
+    ap = _autopilot(spec, cfg, ship, seaway, scenario, warnings)
+    _check_schedule(spec, scenario, ap, warnings)
+    seed = spec.seed if spec.seed is not None else (cfg.seed if cfg and cfg.seed is not None else 0)
+    return Built(ship, ap, scenario, seed, warnings, cfg)
+
+
+def _ship(spec: Spec, cfg: ScenarioFile | None) -> ShipModel:
+    from .models import get_ship
+
+    ship = spec.ship if spec.ship is not None else (cfg.ship if cfg else None)
+    if ship is None:
+        raise ConfigError(f"{spec.label('ship')} is required (or [ship] in the scenario file)")
+    return get_ship(ship) if isinstance(ship, str) else ship
+
+
+def _scenario_kw(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel) -> dict:
+    """The :class:`Scenario` fields: the file's, then the overrides."""
+    kw = dict(cfg.scenario_kw) if cfg else {}
+    kw["steering"] = steering_for(ship, kw.pop("steering", None))
+    if spec.duration is not None:
+        kw["duration"] = spec.duration
+    kw.setdefault("duration", spec.default_duration)
+    if spec.dt is not None:
+        kw["dt"] = spec.dt
+    elif spec.default_dt is not None:
+        kw.setdefault("dt", spec.default_dt)
+    if spec.psi0 is not None:
+        kw["psi0"] = spec.psi0
+        if "course_changes" not in kw or (cfg and len(kw["course_changes"]) == 1):
+            kw["course_changes"] = ((0.0, spec.psi0),)
+    if spec.course_changes is not None:
+        kw["course_changes"] = tuple(spec.course_changes)
+    if spec.course_change is not None:
+        kw["course_changes"] = one_course_change(kw.get("psi0", 0.0), spec.course_change,
+                                                 spec.course_change_at or 0.0)
+    elif spec.course_change_at is not None:
+        raise ConfigError(f"{spec.label('course_change_at')} needs {spec.label('course_change')}")
+    for name, sigma, default in (("heading_sensor", spec.heading_sigma, spec.sensor_defaults[0]),
+                                 ("rate_sensor", spec.rate_sigma, spec.sensor_defaults[1])):
+        if sigma is not None:
+            kw[name] = replace(kw.get(name, Sensor()), sigma=sigma)
+        elif name not in kw and default:
+            kw[name] = Sensor(default)
+    return kw
+
+
+#: spec fields of the waves, by the seaway key they set
+_WAVE_FIELDS = (("wave_dir", "wave_dir"), ("wave_spectrum", "spectrum"), ("wave_method", "method"))
+
+
+def _seaway(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, kw: dict,
+            warnings: list[str]) -> Any:
+    """The seaway of the file's ``[environment]`` with the overrides, or None (calm)."""
+    from .environment.waves import sea_state
+
+    sw = dict(cfg.seaway) if cfg and cfg.seaway else {}
+    if spec.sea_state is not None:
+        sw["Hs"], sw["Tp"] = sea_state(spec.sea_state)
+    for name, key in _WAVE_FIELDS:
+        v = getattr(spec, name)
+        if v is not None:
+            sw[key] = v
+    given = [spec.label(n) for n, _ in _WAVE_FIELDS if getattr(spec, n) is not None]
+    if given and "Hs" not in sw:
+        raise ConfigError(f"{', '.join(given)} without waves: give a sea state "
+                          f"({spec.label('sea_state')}, or sea_state / Hs_m in [environment])")
+    if given and sw.get("Hs", 0.0) == 0.0:
+        warnings.append(f"{', '.join(given)} in calm water (sea state 0): there are no waves")
+    for name in ("wind", "current"):
+        v = getattr(spec, name)
+        if v is not None:
+            sw[name], sw[name + "_dir"] = v
+    env = kw.get("env", CALM)
+    if sw and spec.current is None and "current" not in sw:
+        c = math.hypot(env.cx, env.cy)   # the file's constant current goes into the seaway
+        if c > 0:
+            sw["current"], sw["current_dir"] = c, math.atan2(env.cy, env.cx)
+    if sw and env.delta_w:
+        sw.setdefault("delta_w", env.delta_w)
+    if not any(sw.get(k, 0.0) > 0 for k in ("Hs", "wind", "current", "current_sigma")):
+        return None   # nothing moves: the constant environment (if any) stays as it is
+    from .environment.seaway import Seaway
+    return Seaway.from_spec(ship, sw, kw.get("course_changes", ((0.0, kw.get("psi0", 0.0)),)))
+
+
+def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: Any,
+               scenario: Scenario, warnings: list[str]) -> Autopilot:
+    name = spec.autopilot or (cfg.autopilot if cfg else None)
+    opts = dict(cfg.autopilot_opts) if cfg else {}
+    opts.update(spec.options)
+    if spec.wave_filter:
+        if name != "lqg":
+            raise ConfigError(f"{spec.label('wave_filter')} is an option of autopilot lqg, "
+                              f"not {name}")
+        opts["wave_filter"] = True
+    if seaway is not None and seaway.wave_filter is not None and name == "lqg" \
+            and opts.get("wave_filter") in (True, "true", "yes", "1"):
+        for k, v in seaway.wave_filter_options().items():  # tuned to this (known) sea
+            opts.setdefault(k, v)
+    table = cfg.rudder_table if cfg else None
+    if spec.rudder is not None:
+        if name not in (None, "none"):
+            raise ConfigError(f"{spec.label('rudder')} is an open-loop order: it cannot be "
+                              f"combined with autopilot {name}")
+        name, table = "none", [(0.0, spec.rudder)]
+    if name is None:
+        name = "none" if table else "pid"
+    if name == "none":
+        return _open_loop(spec, opts, table or [(0.0, 0.0)], scenario, warnings)
+    if table:
+        raise ConfigError(f"a rudder table is open-loop: it cannot be combined with autopilot {name}")
+    if name not in AUTOPILOTS:
+        where = (spec.label("autopilot") if spec.autopilot is not None
+                 else f"{spec.config}: [autopilot] name =")
+        raise ConfigError(f"{where} {name!r}: accepted {', '.join(AUTOPILOTS)}")
+    try:
+        ap = make_autopilot(name, ship, opts)
+    except ConfigError as e:
+        if cfg is not None and spec.autopilot is None:
+            raise ConfigError(f"{spec.config}: [autopilot] {e}") from None
+        raise
+    return _turn_mode(ap, ship, spec, cfg)
+
+
+def _open_loop(spec: Spec, opts: dict, table: list, scenario: Scenario,
+               warnings: list[str]) -> Autopilot:
+    """Autopilot ``none``: the rudder program (constant orders through the registry)."""
+    dt = opts.pop("dt", 0.1)
+    if opts:
+        raise ConfigError(f"autopilot 'none' takes no option(s) {', '.join(opts)}")
+    gear = scenario.steering
+    assert gear is not None
+    what = spec.label("rudder") if spec.rudder is not None else "rudder_table order"
+    for t, d in table:
+        if abs(d) > gear.delta_max + 1e-12:
+            warnings.append(f"{what} {d / DEG:g} deg at t = {t:g} s is beyond the "
+                            f"steering gear's limit {gear.delta_max / DEG:g} deg: the rudder "
+                            f"stops at {math.copysign(gear.delta_max, d) / DEG:g} deg")
+    if len(table) == 1 and table[0][0] == 0.0:
+        return make_autopilot("none", None, {"rudder": table[0][1], "dt": dt})
+    return OpenLoop([t for t, _ in table], [d for _, d in table], dt=dt)
+
+
+def _turn_mode(ap: Autopilot, ship: ShipModel, spec: Spec, cfg: ScenarioFile | None) -> Autopilot:
+    """The preset rate of turn / turning radius of the overrides, else of the file."""
+    from .autopilots.turning import apply_turn_mode, turn_rate_of
+
+    rate, radius = spec.turn_rate, spec.turn_radius
+    if rate is None and radius is None and cfg is not None:
+        rate, radius = cfg.turn
+    r_max = turn_rate_of(rate, radius, ship.U0)
+    return ap if r_max is None else apply_turn_mode(ap, ship, r_max)
+
+
+def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]) -> None:
+    """Course changes that cannot happen, or that nothing follows."""
+    late = [(t, p) for t, p in sc.course_changes[1:] if t >= sc.duration]
+    for t, p in late:
+        warnings.append(f"the course change to {p / DEG:g} deg at t = {t:g} s is at or after "
+                        f"the end of the run ({spec.label('duration')} {sc.duration:g} s): "
+                        "it never happens")
+    changes = {p for _, p in sc.course_changes}
+    if ap.name == "none" and len(changes) > 1:
+        warnings.append("autopilot none (an open-loop rudder) does not steer to the set "
+                        "course: the course change only moves the reference of the metrics")
+
+
+def spec_fields() -> tuple[str, ...]:
+    """The names of the :class:`Spec` fields (for the CLI's mapping of flags)."""
+    return tuple(f.name for f in fields(Spec))
