@@ -180,3 +180,85 @@ def test_maneuver_warns_on_linear_model_extrapolation(capsys):
     assert "linear yaw model" in json.loads(capsys.readouterr().out)["warnings"][0]
     assert main(["maneuver", "zigzag", "--ship", "fuji", "--json"]) == 0  # 10/10: small rudder
     assert "warnings" not in json.loads(capsys.readouterr().out)
+
+
+def test_long_run_with_out_is_refused_before_it_starts_naming_the_flag(tmp_path, capsys):
+    """The one memory rule (engine.MAX_LOG_BYTES): a log that would not fit is refused at
+    once, with the accepted range of --duration; without --out the run needs no log."""
+    import time
+    from coursekeeper import engine
+    t0 = time.process_time()
+    out = str(tmp_path / "o")
+    assert main(["simulate", "--ship", "fuji", "--duration", "5e6", "--out", out]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and err.startswith("error: --duration 5e+06 with --out")
+    assert "accepted --duration <= " in err and "--json" in err
+    assert time.process_time() - t0 < 20   # refused, not run (a 5e7-step run takes minutes)
+    from coursekeeper.autopilots.registry import make_autopilot
+    from coursekeeper.models import get_ship
+    ship = get_ship("fuji")
+    ap = make_autopilot("pid", ship)
+    longest = engine.max_log_duration(ship, ap, engine.Scenario(dt=0.1))
+    engine.check_log_size(ship, ap, engine.Scenario(duration=longest, dt=0.1))
+    with pytest.raises(ConfigError, match="accepted duration <="):
+        engine.check_log_size(ship, ap, engine.Scenario(duration=longest + 1.0, dt=0.1))
+
+
+def test_metrics_only_run_streams_the_same_metrics_and_final_state():
+    from coursekeeper.engine import Scenario, simulate
+    from coursekeeper.metrics import compute_metrics
+    from coursekeeper.autopilots.registry import make_autopilot
+    from coursekeeper.models import get_ship
+    from coursekeeper.sensors import heading_sensor
+    from coursekeeper.units import DEG
+    ship = get_ship("fuji")
+    sc = Scenario(duration=300.0, course_changes=((0.0, 0.0), (20.0, 30 * DEG)),
+                  heading_sensor=heading_sensor(0.5))
+    full = simulate(ship, make_autopilot("pid", ship), sc, seed=4)
+    m = simulate(ship, make_autopilot("pid", ship), sc, seed=4, metrics_only=True)
+    ref = compute_metrics(full)
+    for k in ("J", "delta_T_s", "heading_rms_deg", "rudder_travel_deg", "settling_s",
+              "overshoot_deg", "rudder_reversals"):
+        assert m[k] == pytest.approx(ref[k], rel=1e-12), k
+    for k in ("psi", "r", "delta", "u", "x", "y"):
+        assert m["final"][k] == full[k][-1], k
+    assert m["final"]["t"] == full.t[-1]
+
+
+def test_engine_reports_progress_in_ship_steps(monkeypatch):
+    from coursekeeper import engine
+    from coursekeeper.autopilots import OpenLoop
+    from coursekeeper.models import get_ship
+    monkeypatch.setattr(engine, "PROGRESS_STEPS", 100)
+    seen = []
+    engine.simulate(get_ship("fuji"), OpenLoop.constant(0.0), engine.Scenario(duration=100.0),
+                    metrics_only=True, progress=seen.append)
+    assert len(seen) == 11 and seen == sorted(seen) and seen[-1] == 1.0
+
+
+@pytest.mark.parametrize("argv,warning", [
+    (["--autopilot", "pid", "--course-change", "20", "--course-change-at", "200"],
+     "at t = 200 s is at or after the end of the run (--duration 100 s): it never happens"),
+    (["--autopilot", "none", "--course-change", "20"], "does not steer to the set course"),
+    (["--rudder", "90"], "--rudder 90 deg at t = 0 s is beyond the steering gear's limit 35 deg"),
+    (["--rudder", "30"], "is a linear yaw model"),
+    (["--autopilot", "pid", "--sea-state", "0", "--wave-dir", "45"], "in calm water"),
+])
+def test_simulate_says_what_it_would_ignore(argv, warning, capsys):
+    assert main(["simulate", "--ship", "fuji", "--duration", "100", "--json", *argv]) == 0
+    err = capsys.readouterr().err
+    assert "warning: " in err and warning in err
+
+
+def test_wave_direction_without_waves_is_an_error(capsys):
+    assert main(["simulate", "--ship", "fuji", "--wave-dir", "45", "--duration", "10"]) == 2
+    assert "--wave-dir without waves: give a sea state (--sea-state" in capsys.readouterr().err
+
+
+def test_a_sweep_of_1e8_seeds_plans_its_tasks_without_listing_the_seeds(tmp_path):
+    from coursekeeper.sweep import read_sweep
+    p = _write(tmp_path, '[sweep]\nseeds = 100000000\nruns_per_task = 1000000\n'
+               '[grid]\nautopilots = ["pid"]\nships = ["fuji"]\n', "big.toml")
+    tasks = read_sweep(p).tasks()
+    assert len(tasks) == 100 and all(isinstance(s, range) for _, s in tasks)
+    assert tasks[0][1] == range(0, 1000000) and tasks[-1][1][-1] == 10 ** 8 - 1

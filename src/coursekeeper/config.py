@@ -56,7 +56,7 @@ def check_table(src: str, section: str, table, schema: dict[str, F], required=()
     for k in required:
         if k not in table:
             raise ConfigError(f"{where} missing field '{k}' ({_range_text(schema[k])})")
-    out = {}
+    out: dict = {}
     for k, v in table.items():
         f = schema[k]
         if f.kind in (float, int):

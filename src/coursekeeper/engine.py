@@ -359,8 +359,8 @@ def max_log_duration(ship: ShipModel, ap: Autopilot, sc: Scenario, n_runs: int =
     """The longest duration (s) whose log fits :data:`MAX_LOG_BYTES` at this scenario's
     ``dt`` and ``log_every`` (what :func:`check_log_size` accepts)."""
     _, n_sig = _log_shape(ship, ap, sc)
-    samples = MAX_LOG_BYTES / (8.0 * n_sig * n_runs)
-    return max(0.0, (samples - 1.0) * sc.log_every * sc.dt)
+    samples = int(MAX_LOG_BYTES // (8.0 * n_sig * n_runs))
+    return max(0.0, (samples - 1) * sc.log_every * sc.dt)
 
 
 def check_log_size(ship: ShipModel, ap: Autopilot, sc: Scenario, n_runs: int = 1) -> None:
@@ -382,7 +382,7 @@ def _merge_metrics(parts: list[dict]) -> dict:
     if len(parts) == 1:
         return parts[0]
     cat = lambda vals: np.concatenate([np.atleast_1d(v) for v in vals])
-    out = {}
+    out: dict[str, Any] = {}
     for k in parts[0]:
         if k == "legs":
             out[k] = [{f: (lg[0][f] if f == "t0_s" else cat([x[f] for x in lg]))
@@ -559,7 +559,7 @@ class _Log:
         t = (k_last - self.every * np.arange(n - 1, -1, -1)) * self.h
         arrays = []
         for lg in cols:
-            if any(isinstance(v, np.ndarray) for v in lg[:1] + lg[-1:]):
+            if N is not None and any(isinstance(v, np.ndarray) for v in lg[:1] + lg[-1:]):
                 a = np.empty((n, N))
                 for i, v in enumerate(lg):
                     a[i] = v

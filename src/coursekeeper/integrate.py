@@ -9,7 +9,7 @@ from __future__ import annotations
 from typing import Any, Callable, Sequence
 
 
-def rk4_step(f: Callable[[list, Any, Any], list], x: Sequence[Any], h: float, u: Any = None,
+def rk4_step(f: Callable[[Any, Any, Any], list], x: Sequence[Any], h: float, u: Any = None,
              w: Any = None) -> list:
     """One RK4 step of ``x' = f(x, u, w)`` over ``h`` (s), the inputs ``u`` and ``w`` (e.g.
     the rudder order and the environment) held over the step.  Returns the new state list.

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 import zlib
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -65,7 +65,7 @@ def normals(seeds, name: str, n: int) -> np.ndarray:
     return out
 
 
-def normal_source(seeds: int | Sequence[int], name: str) -> Callable[[], object]:
+def normal_source(seeds: int | Sequence[int], name: str) -> Callable[[], Any]:
     """An endless source of standard normal draws of source ``name``: each call returns the
     next draw, a float for one integer seed, an array over runs for a sequence of seeds.
 

@@ -125,7 +125,10 @@ def _ship(spec: Spec, cfg: ScenarioFile | None) -> ShipModel:
     ship = spec.ship if spec.ship is not None else (cfg.ship if cfg else None)
     if ship is None:
         raise ConfigError(f"{spec.label('ship')} is required (or [ship] in the scenario file)")
-    return get_ship(ship) if isinstance(ship, str) else ship
+    if isinstance(ship, str):
+        return get_ship(ship)
+    assert isinstance(ship, ShipModel)
+    return ship
 
 
 def _scenario_kw(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel) -> dict:
@@ -223,7 +226,8 @@ def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: An
     if name == "none":
         return _open_loop(spec, opts, table or [(0.0, 0.0)], scenario, warnings)
     if table:
-        raise ConfigError(f"a rudder table is open-loop: it cannot be combined with autopilot {name}")
+        raise ConfigError(f"a rudder table is open-loop: it cannot be combined with autopilot "
+                          f"{name}")
     if name not in AUTOPILOTS:
         where = (spec.label("autopilot") if spec.autopilot is not None
                  else f"{spec.config}: [autopilot] name =")
@@ -274,8 +278,7 @@ def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]
         warnings.append(f"the course change to {p / DEG:g} deg at t = {t:g} s is at or after "
                         f"the end of the run ({spec.label('duration')} {sc.duration:g} s): "
                         "it never happens")
-    changes = {p for _, p in sc.course_changes}
-    if ap.name == "none" and len(changes) > 1:
+    if ap.name == "none" and any(p != sc.psi0 for _, p in sc.course_changes):
         warnings.append("autopilot none (an open-loop rudder) does not steer to the set "
                         "course: the course change only moves the reference of the metrics")
 

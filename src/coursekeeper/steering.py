@@ -1,9 +1,10 @@
 """Steering gear (van Amerongen 1982; Fossen 2021 §9.4; MSS): position and rate limits.
 
 ``delta' = sat((sat(delta_c, delta_max) - delta) / T_delta, delta_rate_max)``, with an
-optional dead band on the servo error: :meth:`SteeringGear.rate`, the one rudder law of the
-library (the engine, the SIL ship of the helm and the knowledge-base tables all use it).  **Sign convention:** a positive rudder angle gives a
-positive (starboard) yaw rate, for every ship of the library.
+optional dead band on the servo error: :meth:`SteeringGear.servo`, the one rudder law of the
+library (the engine, the SIL ship of the helm and the knowledge-base tables all use it).
+**Sign convention:** a positive rudder angle gives a positive (starboard) yaw rate, for every
+ship of the library.
 """
 from __future__ import annotations
 

@@ -28,7 +28,6 @@ import numpy as np
 
 from .config import F, check_table, read_toml
 from .errors import ConfigError
-from .guidance import one_course_change
 from .units import DEG
 
 #: per-run metrics kept by a sweep and summarised per cell
@@ -78,10 +77,11 @@ class SweepSpec:
                                                      self.headings_deg)]
 
     def tasks(self):
-        """``(cell, seeds)`` pairs: each cell's seeds cut into batches of ``runs_per_task``."""
-        seeds = list(range(self.seed_base, self.seed_base + self.seeds))
-        return [(c, seeds[i:i + self.runs_per_task]) for c in self.cells()
-                for i in range(0, len(seeds), self.runs_per_task)]
+        """``(cell, seeds)`` pairs: each cell's seeds cut into batches of ``runs_per_task``
+        (``range`` objects: a sweep of 10^8 seeds holds no list of them)."""
+        end = self.seed_base + self.seeds
+        return [(c, range(a, min(a + self.runs_per_task, end))) for c in self.cells()
+                for a in range(self.seed_base, end, self.runs_per_task)]
 
     def as_dict(self) -> dict:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
@@ -120,15 +120,24 @@ def read_sweep(path) -> SweepSpec:
     return spec
 
 
-def seaway_for(ship, sea_state: int, course_changes):
-    """The waves of a sweep cell: a JONSWAP sea of WMO code ``sea_state`` coming **from north**
-    (so the cell's heading is the heading relative to the waves: 0 deg head seas, 180 deg
-    following seas), first-order wave yaw at the encounter frequency; no wind or current."""
-    from .environment.seaway import Seaway
-    from .environment.waves import sea_state as hs_tp
+def cell_scenario(spec: dict, cell: dict):
+    """The ship, autopilot and :class:`~coursekeeper.engine.Scenario` of a sweep cell, from
+    the scenario builder (:func:`coursekeeper.scenario.build`).  The waves of a cell are a
+    JONSWAP sea of WMO code ``sea_state`` coming **from north** (so the cell's heading is the
+    heading relative to the waves: 0 deg head seas, 180 deg following seas), first-order wave
+    yaw at the encounter frequency; no wind or current."""
+    from .scenario import build
 
-    Hs, Tp = hs_tp(sea_state)
-    return Seaway.from_spec(ship, {"Hs": Hs, "Tp": Tp, "wave_dir": 0.0}, course=course_changes)
+    b = build(ship=cell["ship"], autopilot=cell["autopilot"],
+              options={"dt": spec["autopilot_dt_s"]}, duration=spec["duration_s"],
+              dt=spec["dt_s"], psi0=cell["heading_deg"] * DEG,
+              course_change=spec["course_change_deg"] * DEG,
+              course_change_at=spec["course_change_t_s"],
+              heading_sigma=spec["heading_sigma_deg"] * DEG,
+              rate_sigma=spec["rate_sigma_deg_s"] * DEG,
+              sea_state=cell["sea_state"] or None,
+              wave_dir=0.0 if cell["sea_state"] else None)
+    return b.ship, b.autopilot, b.scenario
 
 
 def cell_key(cell: dict) -> str:
@@ -142,29 +151,19 @@ def run_task(spec: dict, cell: dict, seeds: list) -> dict:
     A plain top-level function of plain data, so Dask can ship it to any worker.  Returns the
     per-run metrics (arrays over ``seeds``) and the task's wall time.
     """
-    from .autopilots.registry import make_autopilot
-    from .engine import Scenario, simulate, simulate_batch
+    from .engine import simulate, simulate_batch
     from .metrics import compute_metrics
-    from .models import get_ship
-    from .sensors import heading_sensor, rate_sensor
 
     t0 = time.perf_counter()
-    ship = get_ship(cell["ship"])
-    ap = make_autopilot(cell["autopilot"], ship, {"dt": spec["autopilot_dt_s"]})
-    psi0 = cell["heading_deg"] * DEG
-    changes = one_course_change(psi0, spec["course_change_deg"] * DEG, spec["course_change_t_s"])
-    dist = seaway_for(ship, cell["sea_state"], changes) if cell["sea_state"] > 0 else None
-    sc = Scenario(duration=spec["duration_s"], dt=spec["dt_s"], psi0=psi0, course_changes=changes,
-                  heading_sensor=heading_sensor(spec["heading_sigma_deg"]),
-                  rate_sensor=rate_sensor(spec["rate_sigma_deg_s"]), disturbance=dist)
+    ship, ap, sc = cell_scenario(spec, cell)
     band = spec["band_deg"] * DEG
     if ap.vectorized:
         m = simulate_batch(ship, ap, sc, seeds=seeds, metrics_only=True, band=band)
-        out = {k: np.asarray(m[k], dtype=float) for k in METRICS}
+        out: dict = {k: np.asarray(m[k], dtype=float) for k in METRICS}
     else:  # e.g. the knowledge-base autopilots: run by run, same seeds
         rows = [compute_metrics(simulate(ship, ap, sc, seed=s), band=band) for s in seeds]
         out = {k: np.array([r[k] for r in rows], dtype=float) for k in METRICS}
-    out["seeds"] = np.asarray(seeds)
+    out["seeds"] = np.asarray(list(seeds))
     out["wall_s"] = time.perf_counter() - t0
     out["run_steps"] = len(seeds) * sc.n_steps
     return out
@@ -204,39 +203,17 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 2, scheduler: str | Non
     t0 = time.perf_counter()
     sd = spec.as_dict()
     bar = _Progress(len(tasks), len(done_files), enabled=progress)
-    if todo:
-        if workers == 0 and scheduler is None:
+    try:
+        if todo and workers == 0 and scheduler is None:
             for cell, seeds, f in todo:
                 r = run_task(sd, cell, seeds)
                 _save_task(f, r)
                 res.run_steps += int(r["run_steps"])
                 bar.tick()
-        else:
-            from distributed import Client, LocalCluster, as_completed
-
-            cluster = None
-            if scheduler is None:
-                cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                       dashboard_address=None, silence_logs=40)
-                client = Client(cluster)
-            else:
-                try:
-                    client = Client(scheduler, timeout="10s")
-                except (OSError, TimeoutError) as e:
-                    raise ConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
-            try:
-                futs = {client.submit(run_task, sd, cell, seeds, pure=False, retries=2): f
-                        for cell, seeds, f in todo}
-                for fut in as_completed(futs):
-                    r = fut.result()
-                    _save_task(futs[fut], r)  # at once: a later failure cannot lose it
-                    res.run_steps += int(r["run_steps"])
-                    bar.tick()
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
-    bar.close()
+        elif todo:
+            _run_on_dask(sd, todo, res, bar, workers, scheduler)
+    finally:
+        bar.close()
     res.wall_s = time.perf_counter() - t0
     res.tasks_run = len(todo)
     # gather every task file of this sweep (fresh and reused) per cell
@@ -254,6 +231,50 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 2, scheduler: str | Non
     return res
 
 
+def _run_on_dask(sd: dict, todo: list, res: "SweepResult", bar: "_Progress", workers: int,
+                 scheduler: str | None) -> None:
+    """The tasks on a Dask cluster, at most a few per worker in flight (a sweep of 10^5
+    tasks does not build 10^5 futures at once); each result is saved as it comes."""
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler is None:
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=40)
+        client = Client(cluster)
+    else:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as e:
+            raise ConfigError(f"--scheduler {scheduler}: cannot connect ({e})") from None
+    try:
+        window = 4 * max(1, workers if scheduler is None else
+                         len(client.scheduler_info().get("workers", {})) or 1)
+        pending = iter(todo)
+        futs = {}
+
+        def submit_next(ac=None) -> None:
+            for cell, seeds, f in itertools.islice(pending, 1):
+                fut = client.submit(run_task, sd, cell, seeds, pure=False, retries=2)
+                futs[fut] = f
+                if ac is not None:
+                    ac.add(fut)
+
+        for _ in range(window):
+            submit_next()
+        ac = as_completed(list(futs))
+        for fut in ac:
+            r = fut.result()
+            _save_task(futs.pop(fut), r)  # at once: a later failure cannot lose it
+            res.run_steps += int(r["run_steps"])
+            bar.tick()
+            submit_next(ac)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
 def _valid_task_file(f: Path, seeds) -> bool:
     if not f.exists():
         return False
@@ -266,13 +287,14 @@ def _valid_task_file(f: Path, seeds) -> bool:
 
 def _save_task(f: Path, r: dict) -> None:
     tmp = f.with_name(f.name + ".part.npz")
-    np.savez(tmp, **{k: np.asarray(v) for k, v in r.items()})
+    np.savez(tmp, **{k: np.asarray(v) for k, v in r.items()})  # type: ignore[arg-type]
     tmp.replace(f)  # atomic: a half-written file is never taken for a finished task
 
 
 class _Progress:
     def __init__(self, total, done, enabled=True):
         self.total, self.done, self.enabled = total, done, enabled and total > 0
+        self.closed = False
         self.t0 = time.perf_counter()
         self._show()
 
@@ -289,8 +311,10 @@ class _Progress:
         sys.stderr.flush()
 
     def close(self):
-        if self.enabled:
+        if self.enabled and not self.closed:
             sys.stderr.write("\n")
+            sys.stderr.flush()
+        self.closed = True
 
 
 def cell_stats(values: np.ndarray) -> dict:

@@ -8,12 +8,12 @@ to the output folder.
 """
 from __future__ import annotations
 
-from ..autopilots.registry import available, make_autopilot
-from ..engine import Scenario, simulate
+from ..autopilots.registry import available
+from ..engine import simulate
 from ..errors import ConfigError
 from ..metrics import compute_metrics
 from ..models import get_ship
-from ..sensors import heading_sensor, rate_sensor
+from ..scenario import Spec, build
 from ..units import DEG
 from .common import out_dir, write_json
 
@@ -49,37 +49,35 @@ SEA_PILOTS = ("pid", "lqg", ("lqg", {"wave_filter": True}, "lqg+wave filter"))
 
 
 def _case(ship_name, pilots, change_deg, duration, seed, d, tag, sea=None):
-    ship = get_ship(ship_name)
-    changes = ((0.0, 0.0), (10.0, change_deg * DEG)) if change_deg else ((0.0, 0.0),)
-    dist = None
-    if sea is not None:
-        from ..environment.seaway import Seaway
-        from ..environment.waves import sea_state
-        Hs, Tp = sea_state(sea[0])
-        dist = Seaway.from_spec(ship, {"Hs": Hs, "Tp": Tp, "wave_dir": sea[1] * DEG}, changes)
     # in the seaway a good gyro (0.05 deg), so that the wave yaw, not the sensor, is what the
     # rudder would answer
     h_sig, r_sig = (0.5, 0.05) if sea is None else (0.05, 0.005)
-    sc = Scenario(duration=duration, dt=0.1, course_changes=changes, disturbance=dist,
-                  heading_sensor=heading_sensor(h_sig), rate_sensor=rate_sensor(r_sig))
+    case = Spec(ship=ship_name, duration=duration, dt=0.1, seed=seed,
+                course_change=change_deg * DEG if change_deg else None,
+                course_change_at=10.0 if change_deg else None,
+                heading_sigma=h_sig * DEG, rate_sigma=r_sig * DEG,
+                sea_state=None if sea is None else sea[0],
+                wave_dir=None if sea is None else sea[1] * DEG)
     ok = set(available())
     runs, table = {}, {}
+    ship = None
     for spec in pilots:
         name, opts, label = (spec, {}, spec) if isinstance(spec, str) else (spec + (spec[0],))[:3]
         if name not in ok:
             continue
         opts = dict(opts)
-        if opts.get("wave_filter") and dist is not None:
-            opts.update(dist.wave_filter_options())  # tuned to the (known) sea state
+        wave_filter = bool(opts.pop("wave_filter", False))  # tuned to the (known) sea state
         try:
-            ap = make_autopilot(name, ship, opts)
+            b = build(case, autopilot=name, options=opts, wave_filter=wave_filter)
         except ConfigError as e:
             print(f"  ({name} skipped on {ship_name}: {e})")
             continue
-        res = simulate(ship, ap, sc, seed=seed)
+        ship = b.ship
+        res = simulate(b.ship, b.autopilot, b.scenario, seed=b.seed)
         runs[label] = res
         table[label] = compute_metrics(res)
     from ..plots import plot_runs, plot_tracks
+    ship = ship or get_ship(ship_name)
     noise = f"noise {h_sig:g}° / {r_sig:g}°/s"
     title = (f"{ship.name}: {change_deg:g}° course change at t = 10 s, {noise}"
              if change_deg else f"{ship.name}: course keeping, {noise}")

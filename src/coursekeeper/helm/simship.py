@@ -1,6 +1,7 @@
 """A simulated ship on the wire: the engine's plant (ship, steering gear, RK4, disturbance) and
-sensors with their seeded random streams, sending heading (HDT, and HDG from a simulated magnetic compass),
-rate of turn (ROT), rudder angle (RSA) and speed (VHW) and obeying rudder orders (ROR).
+sensors with their seeded random streams, sending heading (HDT, and HDG from a simulated
+magnetic compass), rate of turn (ROT), rudder angle (RSA) and speed (VHW) and obeying rudder
+orders (ROR).
 
 :class:`SimShip` is pure (no clock): :meth:`SimShip.advance_to` integrates to a ship time,
 :meth:`SimShip.sentences` gives what the sensors send now.  :func:`serve` runs it in real time,
@@ -16,6 +17,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass
+from typing import Callable
 
 from ..errors import ConfigError
 from ..models.base import CALM, Env
@@ -122,7 +124,7 @@ class SimShip:
         rs = rate_sensor if rate_sensor is not None else Sensor(rate_sigma)
         self.heading_sensor, self.rate_sensor = hs, rs
         self.readout = Readout(hs, rs, seed, SCALAR, waves=disturbance is not None)
-        self._compass_noise = normal_source(seed, "compass")
+        self._compass_noise: Callable[[], float] = normal_source(seed, "compass")
         self._next_h = self._next_r = 0.0
         self._psi_m = self._r_m = 0.0
         self.variation, self.compass_error = variation, compass_error
@@ -131,7 +133,7 @@ class SimShip:
         self.talkers.update(talkers or {})
         self.send_compass = send_compass
         self.dist = disturbance
-        self._frozen = None
+        self._frozen: bytes | None = None
 
     @classmethod
     def from_scenario(cls, ship, scenario, seed: int = 0, **kw) -> "SimShip":
@@ -220,7 +222,7 @@ class SimShip:
         f = self._fault(t)
         if f is not None and f.kind == "rudder-stuck":
             f = None  # the sensors are fine
-        out = []
+        out: list[bytes] = []
         if f is None or f.kind not in ("cut", "cut-all"):
             if f is not None and f.kind == "freeze":
                 if self._frozen is None:
@@ -248,7 +250,7 @@ class SimShip:
             s = nmea.parse(line)
         except nmea.NMEAError:
             return False
-        if isinstance(s, nmea.RudderOrder) and s.valid:
+        if isinstance(s, nmea.RudderOrder) and s.valid and s.delta_c is not None:
             self.order(s.delta_c)
             return True
         return False
