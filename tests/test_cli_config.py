@@ -262,3 +262,14 @@ def test_a_sweep_of_1e8_seeds_plans_its_tasks_without_listing_the_seeds(tmp_path
     tasks = read_sweep(p).tasks()
     assert len(tasks) == 100 and all(isinstance(s, range) for _, s in tasks)
     assert tasks[0][1] == range(0, 1000000) and tasks[-1][1][-1] == 10 ** 8 - 1
+
+
+def test_progress_line_only_for_long_runs_and_ends_its_line(capsys):
+    from coursekeeper.cli.simulate import progress_line
+    assert progress_line("simulate", 1000) is None
+    p = progress_line("simulate", 10 ** 7)
+    for f in (0.0, 0.5, 0.5, 1.0):
+        p(f)
+    p.close()
+    err = capsys.readouterr().err
+    assert err == "\rsimulate:   0 %\rsimulate:  50 %\rsimulate: 100 %\n"

@@ -501,7 +501,7 @@ class _Log:
     in blocks of ``block`` samples to a metrics ``sink`` (then only the signals it reads)."""
 
     def __init__(self, ship: ShipModel, ap: Autopilot, sc: Scenario, sink: Any,
-                 N: int | None, block: int = 32):
+                 N: int | None, block: int | None = None):
         names = [k for k, _ in PLANT_SIGNALS]
         n_int = len(ap.internal_names)
         self.names = names + ["ap." + x for x in ap.internal_names]
@@ -515,6 +515,8 @@ class _Log:
         self.logged = (list(range(len(self.names))) if sink is None
                        else [self.names.index(nm) for nm in sink.signals])
         self.n_int_logged = sum(1 for j in self.logged if len(names) <= j < n_plain)
+        if block is None:   # samples per sink update: blocks of 32 x N for a batch
+            block = 32 if N is not None else 4096
         self.every, self.sink, self.N, self.block, self.h = sc.log_every, sink, N, block, sc.dt
         self.n_steps = sc.n_steps
         plain = sink is None and N is None

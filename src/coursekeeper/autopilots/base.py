@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import ConfigError
+from ..guidance import index_at
 from ..ops import SCALAR
 
 
@@ -124,9 +125,5 @@ class OpenLoop(Autopilot):
         self._i = -1
 
     def step(self, t, meas, psi_set):
-        ts = self.times
-        i = self._i
-        while i + 1 < len(ts) and t >= ts[i + 1] - 1e-9:
-            i += 1
-        self._i = i
+        self._i = i = index_at(self.times, t, self._i)
         return 0.0 if i < 0 else self.orders[i]

@@ -6,7 +6,7 @@ import sys
 from ..errors import ConfigError
 from ..units import DEG
 from .common import float_in, int_in
-from .simulate import speed_dir
+from .simulate import add_seaway_flags
 
 
 def _has_seaway() -> bool:
@@ -55,19 +55,8 @@ def register(sub):
                    help="fault: heading cut, freeze, invalid, jump:DEG, cut-all (all sentences), "
                         "rudder-stuck (orders ignored) from T0 for DUR ship seconds, e.g. "
                         "cut@30:5; repeatable")
-    if _has_seaway():
-        p.add_argument("--sea-state", type=int_in(0, 9, "--sea-state"), metavar="N",
-                       help="WMO sea state 0..9: wave yaw on the sensors (coursekeeper.environment)")
-        p.add_argument("--wave-dir", type=float_in(-360, 360, "--wave-dir"), metavar="DEG",
-                       help="direction the waves come from (deg, default 45 with --sea-state)")
-        p.add_argument("--wave-spectrum", choices=("jonswap", "pm"),
-                       help="wave spectrum (default jonswap)")
-        p.add_argument("--wave-method", choices=("sinusoids", "filter"),
-                       help="wave yaw as a sum of sinusoids (default) or a shaping filter")
-        p.add_argument("--wind", type=speed_dir("--wind"), metavar="KN,DEG",
-                       help="mean wind speed and the direction it comes from (gusts 10 %%)")
-        p.add_argument("--current", type=speed_dir("--current"), metavar="KN,DEG",
-                       help="current speed and the direction it flows towards")
+    if _has_seaway():  # wave yaw on the sensors (coursekeeper.environment)
+        add_seaway_flags(p, "deg, default 45 with --sea-state")
     p.add_argument("--wait-client", type=float_in(0.0, 3600, "--wait-client", lo_open=True),
                    metavar="S", help="start the ship's clock when the first client shows up "
                    "(give up after S wall seconds); default: start at once")

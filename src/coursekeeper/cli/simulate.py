@@ -59,23 +59,29 @@ def add_run_flags(p):
                    default=1.0, help="settling band of the metrics (default 1 deg)")
     p.add_argument("--config", metavar="scenario.toml", help="scenario file (README: Scenario files)")
     # the seaway and course-change modes (docs/seaway.md)
-    p.add_argument("--sea-state", type=int_in(0, 9, "--sea-state"), metavar="N",
-                   help="waves of WMO sea state N (0..9): mean Hs and modal period")
-    p.add_argument("--wave-dir", type=float_in(-360, 360, "--wave-dir"), metavar="DEG",
-                   help="direction the waves come from (compass; default from ahead)")
-    p.add_argument("--wave-spectrum", choices=("jonswap", "pm"), help="wave spectrum (default jonswap)")
-    p.add_argument("--wave-method", choices=("sinusoids", "filter"),
-                   help="wave yaw as a sum of sinusoids (default) or a shaping filter")
-    p.add_argument("--wind", type=speed_dir("--wind"), metavar="KN,DEG",
-                   help="mean wind speed and the direction it comes from (gusts 10 %%)")
-    p.add_argument("--current", type=speed_dir("--current"), metavar="KN,DEG",
-                   help="current speed and the direction it flows towards")
+    add_seaway_flags(p, "compass; default from ahead")
     p.add_argument("--wave-filter", action="store_true",
                    help="lqg: Kalman wave filter tuned to the sea (rudder ignores wave yaw)")
     p.add_argument("--turn-rate", type=float_in(0, 20, "--turn-rate", lo_open=True),
                    metavar="DEG_S", help="course changes at this preset rate of turn")
     p.add_argument("--turn-radius", type=float_in(0, 1e6, "--turn-radius", lo_open=True),
                    metavar="M", help="course changes on this turning radius (rate = U0/R)")
+
+
+def add_seaway_flags(p, wave_dir_default: str) -> None:
+    """The seaway's flags (``simulate`` and ``sim-server``; docs/seaway.md)."""
+    p.add_argument("--sea-state", type=int_in(0, 9, "--sea-state"), metavar="N",
+                   help="waves of WMO sea state N (0..9): mean Hs and modal period")
+    p.add_argument("--wave-dir", type=float_in(-360, 360, "--wave-dir"), metavar="DEG",
+                   help=f"direction the waves come from ({wave_dir_default})")
+    p.add_argument("--wave-spectrum", choices=("jonswap", "pm"),
+                   help="wave spectrum (default jonswap)")
+    p.add_argument("--wave-method", choices=("sinusoids", "filter"),
+                   help="wave yaw as a sum of sinusoids (default) or a shaping filter")
+    p.add_argument("--wind", type=speed_dir("--wind"), metavar="KN,DEG",
+                   help="mean wind speed and the direction it comes from (gusts 10 %%)")
+    p.add_argument("--current", type=speed_dir("--current"), metavar="KN,DEG",
+                   help="current speed and the direction it flows towards")
 
 
 def speed_dir(name):
