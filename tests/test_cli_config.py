@@ -107,6 +107,8 @@ def test_ships_json_contract(capsys):
     (["simulate", "--ship", "fuji", "--rudder", "5", "--autopilot", "pid"], "cannot be combined"),
     (["simulate", "--ship", "fuji", "--config", "/nonexistent.toml"], "no such file"),
     (["simulate", "--ship", "fuji", "--seed", "-3"], "--seed -3 out of range"),
+    (["simulate", "--ship", "fuji", "--duration", "1e7"],
+     "--duration 1e+07 s at --dt 0.1 s is 1e+08 steps: accepted at most 5e+07 steps"),
 ])
 def test_bad_cli_input_one_line_no_traceback(argv, match):
     p = subprocess.run([sys.executable, "-m", "coursekeeper", *argv], capture_output=True, text=True)

@@ -49,6 +49,9 @@ PLANT_SIGNALS = (("psi", "rad"), ("psi_set", "rad"), ("r", "rad/s"), ("delta", "
 #: Metrics-only runs keep no log and have no such limit.
 MAX_LOG_BYTES = 2.0e9
 
+#: the most plant steps a run may take (a bound on its time, not its memory: ~10 min here)
+MAX_STEPS = 5e7
+
 #: plant steps between two calls of a run's ``progress`` callback
 PROGRESS_STEPS = 100_000
 
@@ -112,9 +115,9 @@ class Scenario:
             raise ConfigError(f"scenario dt = {self.dt}: must be > 0 s")
         if not (self.duration >= self.dt):
             raise ConfigError(f"scenario duration = {self.duration}: must be >= dt = {self.dt} s")
-        if self.duration / self.dt > 5e7:
+        if self.duration / self.dt > MAX_STEPS:
             raise ConfigError(f"scenario duration/dt = {self.duration / self.dt:.3g} steps: "
-                              "accepted at most 5e7")
+                              f"accepted at most {MAX_STEPS:.0e}")
         if not self.course_changes:
             raise ConfigError("scenario course_changes: at least the initial set course")
         ts = [float(t) for t, _ in self.course_changes]

@@ -29,7 +29,7 @@ from typing import Any
 from .autopilots.base import Autopilot, OpenLoop
 from .autopilots.registry import AUTOPILOTS, make_autopilot
 from .config import ScenarioFile, read_scenario, steering_for
-from .engine import Scenario
+from .engine import MAX_STEPS, Scenario
 from .errors import ConfigError
 from .guidance import one_course_change
 from .models.base import CALM, ShipModel
@@ -109,6 +109,7 @@ def build(spec: Spec | None = None, **overrides: Any) -> Built:
     warnings: list[str] = []
     ship = _ship(spec, cfg)
     kw = _scenario_kw(spec, cfg, ship)
+    _check_steps(spec, kw)
     seaway = _seaway(spec, cfg, ship, kw, warnings)
     if seaway is not None:
         kw["disturbance"] = seaway  # it takes precedence over the constant kw["env"]
@@ -160,6 +161,17 @@ def _scenario_kw(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel) -> dict:
         elif name not in kw and default:
             kw[name] = Sensor(default)
     return kw
+
+
+def _check_steps(spec: Spec, kw: dict) -> None:
+    """The engine's bound on a run's steps (:data:`~coursekeeper.engine.MAX_STEPS`), said
+    with the names the user gave the duration and the step."""
+    dt = kw.get("dt", Scenario.dt)
+    if dt > 0 and kw["duration"] / dt > MAX_STEPS:
+        raise ConfigError(f"{spec.label('duration')} {kw['duration']:g} s at {spec.label('dt')} "
+                          f"{dt:g} s is {kw['duration'] / dt:.3g} steps: accepted at most "
+                          f"{MAX_STEPS:.0e} steps ({spec.label('duration')} <= "
+                          f"{MAX_STEPS * dt:g} s at this step)")
 
 
 #: spec fields of the waves, by the seaway key they set
