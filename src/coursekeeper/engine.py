@@ -257,7 +257,7 @@ def simulate(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenari
     >>> fuji = get_ship("fuji")
     >>> res = simulate(fuji, make_autopilot("pid", fuji), Scenario(duration=300.0,
     ...                course_changes=((0.0, 0.0), (10.0, 0.35))))
-    >>> abs(res["psi"][-1] - 0.35) < 0.01
+    >>> bool(abs(res["psi"][-1] - 0.35) < 0.01)
     True
     """
     sink = None

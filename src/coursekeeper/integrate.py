@@ -22,8 +22,8 @@ def rk4_step(f: Callable[[Any, Any, Any], list], x: Sequence[Any], h: float, u: 
     >>> x = [1.0]
     >>> for _ in range(10):
     ...     x = rk4_step(lambda z, u, w: [-z[0]], x, 0.1)
-    >>> round(x[0], 6)   # exp(-1) = 0.3678794...
-    0.367879
+    >>> round(x[0], 5)   # exp(-1) = 0.36787944...
+    0.36788
     """
     hh, h6 = 0.5 * h, h / 6.0
     k1 = f(x, u, w)

@@ -23,7 +23,7 @@ Override values are SI (radians, m/s); messages name them by ``labels`` (the CLI
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 from .autopilots.base import Autopilot, OpenLoop
@@ -181,21 +181,7 @@ _WAVE_FIELDS = (("wave_dir", "wave_dir"), ("wave_spectrum", "spectrum"), ("wave_
 def _seaway(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, kw: dict,
             warnings: list[str]) -> Any:
     """The seaway of the file's ``[environment]`` with the overrides, or None (calm)."""
-    from .environment.waves import sea_state
-
-    sw = dict(cfg.seaway) if cfg and cfg.seaway else {}
-    if spec.sea_state is not None:
-        sw["Hs"], sw["Tp"] = sea_state(spec.sea_state)
-    for name, key in _WAVE_FIELDS:
-        v = getattr(spec, name)
-        if v is not None:
-            sw[key] = v
-    given = [spec.label(n) for n, _ in _WAVE_FIELDS if getattr(spec, n) is not None]
-    if given and "Hs" not in sw:
-        raise ConfigError(f"{', '.join(given)} without waves: give a sea state "
-                          f"({spec.label('sea_state')}, or sea_state / Hs_m in [environment])")
-    if given and sw.get("Hs", 0.0) == 0.0:
-        warnings.append(f"{', '.join(given)} in calm water (sea state 0): there are no waves")
+    sw = _waves(spec, cfg, warnings)
     for name in ("wind", "current"):
         v = getattr(spec, name)
         if v is not None:
@@ -213,20 +199,31 @@ def _seaway(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, kw: dict,
     return Seaway.from_spec(ship, sw, kw.get("course_changes", ((0.0, kw.get("psi0", 0.0)),)))
 
 
+def _waves(spec: Spec, cfg: ScenarioFile | None, warnings: list[str]) -> dict:
+    """The file's seaway description (SI) with the overrides of the waves; wave options
+    without any wave height are an error, in calm water (sea state 0) a warning."""
+    from .environment.waves import sea_state
+
+    sw = dict(cfg.seaway) if cfg and cfg.seaway else {}
+    if spec.sea_state is not None:
+        sw["Hs"], sw["Tp"] = sea_state(spec.sea_state)
+    given = []
+    for name, key in _WAVE_FIELDS:
+        v = getattr(spec, name)
+        if v is not None:
+            sw[key] = v
+            given.append(spec.label(name))
+    if given and "Hs" not in sw:
+        raise ConfigError(f"{', '.join(given)} without waves: give a sea state "
+                          f"({spec.label('sea_state')}, or sea_state / Hs_m in [environment])")
+    if given and sw.get("Hs", 0.0) == 0.0:
+        warnings.append(f"{', '.join(given)} in calm water (sea state 0): there are no waves")
+    return sw
+
+
 def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: Any,
                scenario: Scenario, warnings: list[str]) -> Autopilot:
     name = spec.autopilot or (cfg.autopilot if cfg else None)
-    opts = dict(cfg.autopilot_opts) if cfg else {}
-    opts.update(spec.options)
-    if spec.wave_filter:
-        if name != "lqg":
-            raise ConfigError(f"{spec.label('wave_filter')} is an option of autopilot lqg, "
-                              f"not {name}")
-        opts["wave_filter"] = True
-    if seaway is not None and seaway.wave_filter is not None and name == "lqg" \
-            and opts.get("wave_filter") in (True, "true", "yes", "1"):
-        for k, v in seaway.wave_filter_options().items():  # tuned to this (known) sea
-            opts.setdefault(k, v)
     table = cfg.rudder_table if cfg else None
     if spec.rudder is not None:
         if name not in (None, "none"):
@@ -235,6 +232,7 @@ def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: An
         name, table = "none", [(0.0, spec.rudder)]
     if name is None:
         name = "none" if table else "pid"
+    opts = _options(spec, cfg, name, seaway)
     if name == "none":
         return _open_loop(spec, opts, table or [(0.0, 0.0)], scenario, warnings)
     if table:
@@ -251,6 +249,23 @@ def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: An
             raise ConfigError(f"{spec.config}: [autopilot] {e}") from None
         raise
     return _turn_mode(ap, ship, spec, cfg)
+
+
+def _options(spec: Spec, cfg: ScenarioFile | None, name: str, seaway: Any) -> dict:
+    """The autopilot's options: the file's, the overrides, and a wave filter (lqg only)
+    tuned to the known sea."""
+    opts = dict(cfg.autopilot_opts) if cfg else {}
+    opts.update(spec.options)
+    if spec.wave_filter:
+        if name != "lqg":
+            raise ConfigError(f"{spec.label('wave_filter')} is an option of autopilot lqg, "
+                              f"not {name}")
+        opts["wave_filter"] = True
+    if seaway is not None and seaway.wave_filter is not None and name == "lqg" \
+            and opts.get("wave_filter") in (True, "true", "yes", "1"):
+        for k, v in seaway.wave_filter_options().items():  # tuned to this (known) sea
+            opts.setdefault(k, v)
+    return opts
 
 
 def _open_loop(spec: Spec, opts: dict, table: list, scenario: Scenario,
@@ -294,7 +309,3 @@ def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]
         warnings.append("autopilot none (an open-loop rudder) does not steer to the set "
                         "course: the course change only moves the reference of the metrics")
 
-
-def spec_fields() -> tuple[str, ...]:
-    """The names of the :class:`Spec` fields (for the CLI's mapping of flags)."""
-    return tuple(f.name for f in fields(Spec))
