@@ -6,8 +6,7 @@ import pytest
 
 from coursekeeper.autopilots.lqr import LQGWaveFilter
 from coursekeeper.autopilots.registry import make_autopilot
-from coursekeeper.autopilots.turning import (RateTurn, TurnShaped, apply_turn_mode,
-                                             turn_rate_of)
+from coursekeeper.autopilots.turning import RateTurn, TurnShaped, turn_rate_of
 from coursekeeper.design.kalman import posterior_covariance, van_loan
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.environment.seaway import Seaway
@@ -133,7 +132,7 @@ def test_turn_radius_is_rate():
 def test_course_change_at_preset_rate(name, opts):
     ship = get_ship("fuji")
     r_set = 0.5 * DEG
-    ap = apply_turn_mode(make_autopilot(name, ship, dict(opts)), ship, r_set)
+    ap = make_autopilot(name, ship, dict(opts), turn_rate=r_set)
     res = simulate(ship, ap, Scenario(duration=400.0, dt=0.1,
                                       course_changes=((0.0, 0.0), (10.0, 60 * DEG))))
     psi, r = res["psi"], res["r"]
@@ -151,7 +150,7 @@ def test_course_change_at_preset_rate(name, opts):
 
 def test_course_change_at_preset_rate_batch_equals_single():
     ship = get_ship("fuji")
-    ap = apply_turn_mode(make_autopilot("lqg", ship, {}), ship, 0.5 * DEG)
+    ap = make_autopilot("lqg", ship, {}, turn_rate=0.5 * DEG)
     sc = Scenario(duration=120.0, dt=0.1, course_changes=((0.0, 0.0), (10.0, 30 * DEG)),
                   heading_sensor=Sensor(sigma=0.1 * DEG))
     a = simulate(ship, ap, sc, seed=3)
@@ -167,7 +166,7 @@ def test_course_change_on_a_preset_turning_radius():
     """``--turn-radius R``: the track in the steady part of the turn has radius R."""
     ship = get_ship("fuji")
     R = 1000.0
-    ap = apply_turn_mode(make_autopilot("lqg", ship, {}), ship, turn_rate_of(turn_radius=R, U0=ship.U0))
+    ap = make_autopilot("lqg", ship, {}, turn_rate=turn_rate_of(turn_radius=R, U0=ship.U0))
     res = simulate(ship, ap, Scenario(duration=400.0, dt=0.1,
                                       course_changes=((0.0, 0.0), (10.0, 90 * DEG))))
     hold = (res["psi"] > 25 * DEG) & (res["psi"] < 65 * DEG)

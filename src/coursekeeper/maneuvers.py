@@ -26,11 +26,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .autopilots.base import Autopilot, OpenLoop
+from .autopilots.base import OpenLoop, ZigZagPilot
 from .engine import Scenario, simulate
 from .errors import ConfigError
 from .results import SimResult
-from .units import DEG, wrap_pi
+from .units import DEG
 
 #: longest manoeuvre simulated (s): durations double from a first guess up to this
 T_MAX = 8000.0
@@ -251,47 +251,6 @@ def turning_circle(ship, rudder: float | None = None, dt: float = 0.1, side: int
 
 
 # ---- zig-zag --------------------------------------------------------------------------------
-class ZigZagPilot(Autopilot):
-    """Zig-zag rudder program as an autopilot: order ``first * rudder`` from t = 0, reversed each
-    time the heading deviation from the initial heading passes ``±heading``.
-
-    Vectorised over runs (arrays of headings); the switch is decided at each sample ``dt``.
-    """
-
-    name = "zigzag"
-    vectorized = True
-    internal_names = ("sign", "e")
-    internal_units = ("-", "rad")
-
-    def __init__(self, rudder: float, heading: float, first: int = 1, dt: float = 0.1):
-        super().__init__(dt)
-        if first not in (1, -1):
-            raise ConfigError(f"zig-zag first = {first!r}: accepted +1 (starboard), -1 (port)")
-        self.rudder, self.heading, self.first = float(rudder), float(heading), first
-
-    def reset(self, ops=None, n_runs=None, meas0=None, psi_set0=0.0):
-        from .ops import SCALAR
-        super().reset(ops or SCALAR, n_runs, meas0, psi_set0)
-        self.psi_prev = self._zeros() + (0.0 if meas0 is None else meas0.psi)
-        self.e = self._zeros()
-        self.sign = self._zeros() + self.first
-
-    def step(self, t, meas, psi_set):
-        ops = self.ops
-        # heading deviation from the initial heading, continuous (not wrapped): a ship that
-        # spins round does not trigger a reversal at +-180 deg
-        e = self.e = self.e + wrap_pi(meas.psi - self.psi_prev)
-        self.psi_prev = meas.psi
-        s = self.sign
-        s = ops.where((s > 0) & (e >= self.heading), -1.0, s)
-        s = ops.where((s < 0) & (e <= -self.heading), 1.0, s)
-        self.sign = s
-        return s * self.rudder
-
-    def internal_values(self):
-        return (self.sign, self.e)
-
-
 @dataclass
 class ZigZag:
     """Zig-zag metrics (SI).

@@ -2,15 +2,19 @@
 
 Model, steering-gear and autopilot code is written once, with ordinary arithmetic and the few
 functions below, and runs either on Python floats (one run: ~13x faster than 1-element numpy
-arrays, see style.md) or on numpy arrays of shape ``(n_runs,)`` (batch / Monte-Carlo mode).
+arrays; docs/architecture.md, "Floats or arrays") or on numpy arrays of shape ``(n_runs,)`` (batch / Monte-Carlo mode).
 The engine hands the right set to every block as the argument ``ops``.
 """
 from __future__ import annotations
 
 import math
 from types import SimpleNamespace
+from typing import TypeAlias
 
 import numpy as np
+
+#: the type of :data:`SCALAR` and :data:`ARRAY` (a namespace of elementary operations)
+Ops: TypeAlias = SimpleNamespace
 
 
 def _clip_scalar(x, lo, hi):

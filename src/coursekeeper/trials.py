@@ -24,11 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .autopilots.base import Autopilot
+from .autopilots.base import OpenLoop, ZigZagPilot
 from .errors import ConfigError, DataError
-from .ops import SCALAR
 from .rng import stream
-from .units import DEG, KNOT, wrap_pi
+from .units import DEG, KNOT
 
 SUMMARY_FIELDS = ("trial", "kind", "delta_rms_deg", "u0_kn", "u_kn", "log_m", "duration_s")
 KINDS = ("spiral", "zigzag")
@@ -298,43 +297,6 @@ def fit_files(paths) -> SpeedLossFit:
 
 # ---- synthetic trials from a ship model ----------------------------------------------------
 
-class _Hold(Autopilot):
-    """Constant rudder order per run (spiral points), vectorised over runs."""
-
-    name = "hold"
-
-    def __init__(self, orders, dt):
-        super().__init__(dt)
-        self.orders = np.asarray(orders, float)
-
-    def step(self, t, meas, psi_set):
-        return self.orders if self.n_runs is not None else float(self.orders)
-
-
-class _ZigZag(Autopilot):
-    """Z-manoeuvre ``amp/amp``: rudder ``+amp`` until the heading change reaches ``+amp``, then
-    ``-amp`` until it reaches ``-amp``, and so on (vectorised over runs)."""
-
-    name = "zigzag"
-
-    def __init__(self, amp, dt):
-        super().__init__(dt)
-        self.amp = np.asarray(amp, float)
-
-    def reset(self, ops=SCALAR, n_runs=None, meas0=None, psi_set0=0.0):
-        super().reset(ops, n_runs, meas0, psi_set0)
-        self.sign = np.ones(n_runs) if n_runs is not None else 1.0
-        self.psi0 = meas0.psi
-
-    def step(self, t, meas, psi_set):
-        e = wrap_pi(meas.psi - self.psi0)
-        a = self.amp
-        s = self.sign
-        s = np.where((s > 0) & (e >= a), -1.0, np.where((s < 0) & (e <= -a), 1.0, s))
-        self.sign = s if self.n_runs is not None else float(s)
-        return self.sign * a
-
-
 def simulate_trials(ship, spiral_deg=(5, 10, 15, 20, 25), zigzag_deg=(10, 20),
                     duration: float | None = None, dt: float = 0.5):
     """Simulate spiral points and Z-manoeuvres of ``ship`` (no noise).
@@ -348,9 +310,11 @@ def simulate_trials(ship, spiral_deg=(5, 10, 15, 20, 25), zigzag_deg=(10, 20),
     T0 = getattr(getattr(ship, "speed_loss", None), "T0", 100.0)
     duration = 10.0 * T0 if duration is None else float(duration)
     sc = Scenario(duration=duration, dt=dt)
-    sp = simulate_batch(ship, _Hold(np.asarray(spiral_deg, float) * DEG, dt), sc,
+    sp = simulate_batch(ship, OpenLoop.constant(np.asarray(spiral_deg, float) * DEG, dt), sc,
                         seeds=range(len(spiral_deg))) if len(spiral_deg) else None
-    zz = simulate_batch(ship, _ZigZag(np.asarray(zigzag_deg, float) * DEG, dt), sc,
+    # Z-manoeuvres a/a (rudder = heading change), one amplitude per run
+    amp = np.asarray(zigzag_deg, float) * DEG
+    zz = simulate_batch(ship, ZigZagPilot(amp, amp, 1, dt), sc,
                         seeds=range(len(zigzag_deg))) if len(zigzag_deg) else None
     return sp, zz
 

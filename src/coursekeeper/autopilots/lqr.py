@@ -17,7 +17,10 @@ a set-course change is followed through Fossen's 3rd-order reference model
 becomes ``delta_c = delta_ff - W (X - X_d) [- W_I xi]`` with ``X_d = (0, r_d, x3_d)`` in error
 coordinates about the desired heading ``psi_d`` and the feed-forward
 ``delta_ff = g_r r_d + (T/K) a_d`` (``g_r``, ``x3_d/r_d`` from the design model's steady
-turn).  A preset turning radius ``R`` is the rate ``r_max = U0/R``.
+turn).  A preset turning radius ``R`` is the rate ``r_max = U0/R``.  The turn mode of
+:mod:`coursekeeper.autopilots.turning` (``turn=`` of every constructor, a
+:class:`~coursekeeper.autopilots.turning.TurnMode`) uses its trapezoidal-rate reference instead,
+with ``g_r = 1/K`` from the ship's steady turn.
 
 All three run at the sample period ``dt`` with a zero-order-hold (exact) discretisation of the
 observer, and are vectorised over runs (observer states are arrays of shape ``(p, n_runs)`` in
@@ -26,6 +29,8 @@ neglected); ``xi`` is clamped so that ``|W_I xi|`` stays within the rudder limit
 """
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, TypeVar
+
 import numpy as np
 
 from ..design.kalman import kalman_discrete, zoh
@@ -33,9 +38,12 @@ from ..design.lqr import DEFAULT_Q_INT, LQRDesign, design_model, rho_of_ship, tr
 from ..design.observers import functional_observer, luenberger
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
-from ..ops import SCALAR, dot, matvec
+from ..ops import SCALAR, Ops, dot, matvec
 from ..units import DEG, wrap_pi
-from .base import Autopilot, Measurement
+from .base import Autopilot, Measurement, Value
+
+if TYPE_CHECKING:
+    from .turning import TurnMode
 
 #: observer poles (1/s) used when none are given, by order.  Lee's (-0.9, -0.1) is impossible
 #: for FUJI (-0.1 = -1/T1 is an eigenvalue of A).  Faster poles amplify gyro noise into the
@@ -48,17 +56,22 @@ DEFAULT_POLES = {1: (-0.5,), 2: (-0.5, -0.3), 3: (-0.7, -0.5, -0.3)}
 class _LQRBase(Autopilot):
     """Common part: the gain, the integral state with anti-windup, internals."""
 
-    def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG):
+    #: turn mode (preset rate of turn): None, or set by :meth:`set_turn_rate`
+    ref: Any = None
+
+    def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
+                 turn: TurnMode | None = None) -> None:
         super().__init__(dt)
         self.design = design
         self.W = np.asarray(design.W, float)
         self.W_I = design.W_I
         self.delta_max = float(delta_max)
+        if turn is not None:
+            self.set_turn_rate(turn.r_max, K=turn.K, T=turn.T, ref=turn.ref)
+            self.g_r = 1.0 / turn.K   # the steady rudder of the ship's own model
 
-    #: turn mode (preset rate of turn): None, or set by :meth:`set_turn_rate`
-    ref = None
-
-    def reset(self, ops=SCALAR, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         super().reset(ops, n_runs, meas0, psi_set0)
         self.e = self._zeros()
         self.xi = self._zeros()
@@ -70,7 +83,7 @@ class _LQRBase(Autopilot):
             self.psi_d, self.r_d, self.a_d = self.ref.psi_d, self.ref.r_d, self.ref.a_d
 
     def set_turn_rate(self, r_max: float, omega: float | None = None, K: float | None = None,
-                      T: float | None = None, ref=None):
+                      T: float | None = None, ref: Any = None) -> "_LQRBase":
         """Follow set-course changes at the preset rate of turn ``r_max`` (rad/s).
 
         ``omega`` (rad/s): natural frequency of the reference model (default: 0.7 times the
@@ -149,17 +162,21 @@ class LQRFullState(_LQRBase):
         Rudder limit (anti-windup of the integral).
     x_index : sequence of int
         Indices in the simulator's true state of the states after ``r`` (``x3``).
+    turn : TurnMode or None
+        Course changes at a preset rate of turn.
     """
 
     name = "lqr"
+    needs_true_state = True
     internal_names = ("e", "xi")
     internal_units = ("rad", "rad s")
 
-    def __init__(self, design, dt=0.1, delta_max=35 * DEG, x_index=(2,)):
-        super().__init__(design, dt, delta_max)
+    def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
+                 x_index: tuple[int, ...] = (2,), turn: TurnMode | None = None) -> None:
+        super().__init__(design, dt, delta_max, turn)
         self.x_index = tuple(x_index)[: len(self.W) - 2]
 
-    def step(self, t, meas: Measurement, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         if self.ref is not None:
             psi_set, ff, dW = self._reference(psi_set)
         e = wrap_pi(meas.psi - psi_set)
@@ -176,7 +193,7 @@ class LQRFullState(_LQRBase):
         self.e = e
         return self._integral(u, e)
 
-    def internal_values(self):
+    def internal_values(self) -> tuple:
         return (self.e, self.xi)
 
 
@@ -209,8 +226,10 @@ class LQRObserver(_LQRBase):
     internal_names = ("e", "xi", "omega")
     internal_units = ("rad", "rad s", "rad")
 
-    def __init__(self, design, D, E, F, P0, V, T, dt=0.1, delta_max=35 * DEG, z0="measured"):
-        super().__init__(design, dt, delta_max)
+    def __init__(self, design: LQRDesign, D: Any, E: Any, F: Any, P0: Any, V: Any, T: Any,
+                 dt: float = 0.1, delta_max: float = 35 * DEG, z0: str = "measured",
+                 turn: TurnMode | None = None) -> None:
+        super().__init__(design, dt, delta_max, turn)
         if z0 not in ("measured", "zero"):
             raise ConfigError(f"lqr-observer z0 = {z0!r}: accepted 'measured' or 'zero'")
         self.z0 = z0
@@ -221,7 +240,8 @@ class LQRObserver(_LQRBase):
         self.Phi, G = zoh(self.D, EF, self.dt)
         self.gE, self.gF = G[:, 0].copy(), G[:, 1].copy()
 
-    def reset(self, ops=SCALAR, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         super().reset(ops, n_runs, meas0, psi_set0)
         if self.ref is not None:
             psi_set0 = self.psi_d
@@ -235,7 +255,7 @@ class LQRObserver(_LQRBase):
         self.omega = self._zeros()
         self.psi_set = psi_set0
 
-    def step(self, t, meas, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         psi_set, ff, dW, jump = self._set_course(psi_set)
         if jump is not None:
             # the error state jumps by -(d psi_set, 0, 0): move the estimate T X with it
@@ -248,7 +268,7 @@ class LQRObserver(_LQRBase):
         self.e, self.omega = y, omega
         return u
 
-    def internal_values(self):
+    def internal_values(self) -> tuple:
         return (self.e, self.xi, self.omega)
 
 
@@ -268,15 +288,17 @@ class LQG(_LQRBase):
     internal_names = ("e", "xi", "omega")
     internal_units = ("rad", "rad s", "rad")
 
-    def __init__(self, design, dt=0.1, delta_max=35 * DEG, sigma_w=1.0 * DEG,
-                 sigma_psi=0.1 * DEG):
-        super().__init__(design, dt, delta_max)
+    def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
+                 sigma_w: float = 1.0 * DEG, sigma_psi: float = 0.1 * DEG,
+                 turn: TurnMode | None = None) -> None:
+        super().__init__(design, dt, delta_max, turn)
         self.kf = kalman_discrete(design.A, design.B, design.C, self.dt, sigma_w, sigma_psi)
         self.L = self.kf.L[:, 0].copy()
         self.c = design.C[0].copy()
         self.Wx = self.W    # gain on the filter's state
 
-    def reset(self, ops=SCALAR, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         super().reset(ops, n_runs, meas0, psi_set0)
         if self.ref is not None:
             psi_set0 = self.psi_d
@@ -288,7 +310,7 @@ class LQG(_LQRBase):
         self.omega = self._zeros()
         self.psi_set = psi_set0
 
-    def step(self, t, meas, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         psi_set, ff, dW, jump = self._set_course(psi_set)
         if jump is not None:  # the error state jumps with the set course
             self.x = self.x.copy()
@@ -302,7 +324,7 @@ class LQG(_LQRBase):
         self.e, self.omega = y, omega
         return u
 
-    def internal_values(self):
+    def internal_values(self) -> tuple:
         return (self.e, self.xi, self.omega)
 
 
@@ -334,9 +356,11 @@ class LQGWaveFilter(LQG):
     internal_names = ("e", "xi", "omega", "psi_w_hat", "b_hat")
     internal_units = ("rad", "rad s", "rad", "rad", "rad")
 
-    def __init__(self, design, w0, lam, K_w, dt=0.1, delta_max=35 * DEG, sigma_w=0.1 * DEG,
-                 sigma_psi=0.1 * DEG, sigma_b=0.01 * DEG):
-        _LQRBase.__init__(self, design, dt, delta_max)
+    def __init__(self, design: LQRDesign, w0: float, lam: float, K_w: float, dt: float = 0.1,
+                 delta_max: float = 35 * DEG, sigma_w: float = 0.1 * DEG,
+                 sigma_psi: float = 0.1 * DEG, sigma_b: float = 0.01 * DEG,
+                 turn: TurnMode | None = None) -> None:
+        _LQRBase.__init__(self, design, dt, delta_max, turn)
         from ..design.kalman import kalman_discrete_qr, wave_filter_model
         if not (w0 > 0 and lam > 0 and K_w > 0 and sigma_w > 0 and sigma_psi > 0 and sigma_b > 0):
             raise ConfigError(f"lqg wave filter: w0={w0}, lam={lam}, K_w={K_w}, sigma_w={sigma_w}, "
@@ -353,7 +377,7 @@ class LQGWaveFilter(LQG):
         self.i_psi_w, self.i_b = n + 1, n + 2
         self.w0, self.lam, self.K_w = float(w0), float(lam), float(K_w)
 
-    def internal_values(self):
+    def internal_values(self) -> tuple:
         x = self.x
         return (self.e, self.xi, self.omega, x[self.i_psi_w], x[self.i_b])
 
@@ -368,21 +392,15 @@ def _bool(name, v):
     raise ConfigError(f"autopilot option {name} = {v!r}: must be true or false")
 
 
-def _design(ship, opts, who):
-    """Pop ``dt, rho, trials, integral, q_int`` and make the LQR design."""
+def _design(ship: Any, opts: dict, who: str) -> tuple[LQRDesign, float]:
+    """Pop ``dt, rho, integral, q_int`` and make the LQR design.  (The option ``trials`` - trial
+    files giving ``rho`` - is turned into ``rho`` by
+    :func:`~coursekeeper.autopilots.registry.make_autopilot`.)"""
     dt = float(opts.pop("dt", 0.1))
     q_int = float(opts.pop("q_int", DEFAULT_Q_INT))
     rho = opts.pop("rho", None)
-    trials = opts.pop("trials", None)
     integral = _bool("integral", opts.pop("integral", False))
-    if rho is not None and trials is not None:
-        raise ConfigError(f"{who}: give rho or trials, not both")
-    if trials is not None:
-        from ..trials import fit_files
-        files = [trials] if isinstance(trials, (str, bytes)) or hasattr(trials, "__fspath__") \
-            else list(trials)
-        rho = fit_files(files).rho
-    elif rho is None:
+    if rho is None:
         rho = rho_of_ship(ship)
     A, B, C = design_model(ship)
     return travel_time_lqr(A, B, C, rho, integral, q_int), dt
@@ -397,16 +415,24 @@ def _delta_max(ship):
     return ship.steering.delta_max
 
 
-def _pop_turn(opts):
-    """Pop the turn-mode options ``r_max`` (rad/s) and ``ref_omega`` (rad/s)."""
+def _pop_turn(opts: dict) -> tuple[float | None, float | None, TurnMode | None]:
+    """Pop the turn options: ``r_max`` (rad/s) and ``ref_omega`` (rad/s) of the reference-model
+    turn, or ``turn`` (a :class:`~coursekeeper.autopilots.turning.TurnMode`)."""
     r_max = opts.pop("r_max", None)
     omega = opts.pop("ref_omega", None)
-    return (None if r_max is None else float(r_max)), (None if omega is None else float(omega))
+    turn = opts.pop("turn", None)
+    if turn is not None and (r_max is not None or omega is not None):
+        raise ConfigError("give r_max (reference-model turn) or a preset turn mode "
+                          "(turn rate / turning radius), not both")
+    return (None if r_max is None else float(r_max)), (None if omega is None else float(omega)), \
+        turn
 
 
-def _with_turn(ap, ship, turn):
-    """Switch on the preset-rate-of-turn mode if ``r_max`` was given."""
-    r_max, omega = turn
+_L = TypeVar("_L", bound=_LQRBase)
+
+
+def _with_turn(ap: _L, ship: Any, r_max: float | None, omega: float | None) -> _L:
+    """Switch on the reference-model turn if ``r_max`` was given."""
     if r_max is not None:
         K, T = (float(np.mean(v)) for v in ship.nomoto1())
         ap.set_turn_rate(r_max, omega, K, T)
@@ -415,12 +441,12 @@ def _with_turn(ap, ship, turn):
     return ap
 
 
-def make_lqr(ship, opts: dict) -> LQRFullState:
+def make_lqr(ship: Any, opts: dict) -> LQRFullState:
     """``lqr``: options ``dt`` (s), ``rho`` or ``trials`` (file(s)), ``integral`` (bool),
     ``q_int`` (weight of (mu/U)^2, 1/s^2; default 0.01, eq 27 has 1), ``r_max`` (rad/s, preset
-    rate of turn) and ``ref_omega`` (rad/s, its reference model)."""
+    rate of turn) and ``ref_omega`` (rad/s, its reference model), or ``turn`` (a TurnMode)."""
     d, dt = _design(ship, opts, "lqr")
-    turn = _pop_turn(opts)
+    r_max, omega, turn = _pop_turn(opts)
     _check_empty("lqr", opts)
     n = len(d.W)
     x_index = ()
@@ -431,10 +457,10 @@ def make_lqr(ship, opts: dict) -> LQRFullState:
                               "design state x3 is not a state of this ship model; use "
                               "lqr-observer or lqg")
         x_index = (names.index("x3"),)
-    return _with_turn(LQRFullState(d, dt, _delta_max(ship), x_index), ship, turn)
+    return _with_turn(LQRFullState(d, dt, _delta_max(ship), x_index, turn), ship, r_max, omega)
 
 
-def observer_for(design: LQRDesign, poles, z0_T=None):
+def observer_for(design: LQRDesign, poles: Any) -> tuple:
     """Observer matrices ``(D, E, F, P0, V, T)`` for ``design``: functional observer (eqs
     20-24) for ``len(poles) < n``, full-order Luenberger for ``len(poles) == n``."""
     n = len(design.W)
@@ -446,12 +472,12 @@ def observer_for(design: LQRDesign, poles, z0_T=None):
     return o.D, o.E, o.F, o.P0, o.V, o.T
 
 
-def make_lqr_observer(ship, opts: dict) -> LQRObserver:
+def make_lqr_observer(ship: Any, opts: dict) -> LQRObserver:
     """``lqr-observer``: options ``dt, rho | trials, integral, q_int`` and ``poles`` (1/s, list),
     ``order`` (int, the number of poles; ``n`` = full order), ``z0`` ('measured' | 'zero'),
-    ``r_max``, ``ref_omega`` (preset rate of turn, as ``lqr``)."""
+    ``r_max``, ``ref_omega`` or ``turn`` (preset rate of turn, as ``lqr``)."""
     d, dt = _design(ship, opts, "lqr-observer")
-    turn = _pop_turn(opts)
+    r_max, omega, turn = _pop_turn(opts)
     n = len(d.W)
     poles = opts.pop("poles", None)
     order = opts.pop("order", None)
@@ -468,13 +494,14 @@ def make_lqr_observer(ship, opts: dict) -> LQRObserver:
     if order is not None and order != len(poles):
         raise ConfigError(f"lqr-observer: order = {order} but {len(poles)} poles given")
     D, E, F, P0, V, T = observer_for(d, poles)
-    return _with_turn(LQRObserver(d, D, E, F, P0, V, T, dt, _delta_max(ship), z0), ship, turn)
+    return _with_turn(LQRObserver(d, D, E, F, P0, V, T, dt, _delta_max(ship), z0, turn), ship,
+                      r_max, omega)
 
 
-def make_lqg(ship, opts: dict) -> LQG:
+def make_lqg(ship: Any, opts: dict) -> LQG:
     """``lqg``: options ``dt, rho | trials, integral, q_int``, ``sigma_w_deg`` (process noise, equivalent
     rudder, default 1; 0.1 with the wave filter), ``sigma_psi_deg`` (heading noise, default 0.1),
-    ``r_max``, ``ref_omega`` (preset rate of turn, as ``lqr``), and the wave filter:
+    ``r_max``, ``ref_omega`` or ``turn`` (preset rate of turn, as ``lqr``), and the wave filter:
     ``wave_filter`` (bool), ``wave_omega`` (rad/s, peak encounter frequency of the wave yaw,
     default 0.8), ``wave_lambda`` (damping, default 0.1), ``wave_sigma_deg`` (wave-yaw standard
     deviation, default 0.2), ``sigma_b_deg`` (bias random walk, deg/sqrt(s), default 0.05).
@@ -483,7 +510,7 @@ def make_lqg(ship, opts: dict) -> LQG:
     wave = _bool("wave_filter", opts.pop("wave_filter", False))
     sw = float(opts.pop("sigma_w_deg", 0.1 if wave else 1.0))
     sp = float(opts.pop("sigma_psi_deg", 0.1))
-    turn = _pop_turn(opts)
+    r_max, omega, turn = _pop_turn(opts)
     if wave:
         w0 = float(opts.pop("wave_omega", 0.8))
         lam = float(opts.pop("wave_lambda", 0.1))
@@ -494,11 +521,12 @@ def make_lqg(ship, opts: dict) -> LQG:
             raise ConfigError(f"lqg wave filter: wave_omega = {w0}, wave_lambda = {lam}, "
                               f"wave_sigma_deg = {sig / DEG}: must be > 0")
         K_w = float(np.sqrt(4.0 * lam * w0)) * sig
-        ap = LQGWaveFilter(d, w0, lam, K_w, dt, _delta_max(ship), sw * DEG, sp * DEG, sb)
+        ap: LQG = LQGWaveFilter(d, w0, lam, K_w, dt, _delta_max(ship), sw * DEG, sp * DEG, sb,
+                                turn)
     else:
         for k in ("wave_omega", "wave_lambda", "wave_sigma_deg", "sigma_b_deg"):
             if k in opts:
                 raise ConfigError(f"lqg option {k} needs wave_filter = true")
         _check_empty("lqg", opts)
-        ap = LQG(d, dt, _delta_max(ship), sw * DEG, sp * DEG)
-    return _with_turn(ap, ship, turn)
+        ap = LQG(d, dt, _delta_max(ship), sw * DEG, sp * DEG, turn)
+    return _with_turn(ap, ship, r_max, omega)

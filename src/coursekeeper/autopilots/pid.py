@@ -12,15 +12,25 @@ into the limit (conditional integration anti-windup).
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
-from ..ops import SCALAR
+from ..ops import SCALAR, Ops
 from ..units import DEG, wrap_pi
-from .base import Autopilot
+from .base import Autopilot, Measurement, Value
+
+if TYPE_CHECKING:
+    from .turning import TurnMode
+
+#: Fossen's integral gain rule ``Ki = wn Kp / KI_DIVISOR``
+KI_DIVISOR = 10.0
+#: the reference model's preset rate of turn: this fraction of the ship's steady turn rate at
+#: full rudder (and at most 1 deg/s), so that the reference never asks for a turn the ship
+#: cannot make
+R_MAX_FRACTION = 0.7
 
 
 class PID(Autopilot):
@@ -39,6 +49,9 @@ class PID(Autopilot):
         If given, course changes follow the reference model with feed-forward.
     dt : s
         Sample period.
+    turn : TurnMode or None
+        Course changes at a preset rate of turn (:func:`~coursekeeper.autopilots.turning.
+        turn_mode`): its reference and feed-forward gain replace ``ref``, ``K`` and ``T``.
     Tf : s
         Time constant of a first-order low-pass filter on the measured rate of turn in the
         derivative term (0: none).  It keeps gyro noise and first-order wave yaw rate out of
@@ -49,9 +62,12 @@ class PID(Autopilot):
     internal_names = ("e", "integral", "psi_d", "r_d")
     internal_units = ("rad", "rad s", "rad", "rad/s")
 
-    def __init__(self, Kp, Kd, Ki=0.0, delta_max=35 * DEG, K=None, T=None,
-                 ref: ReferenceModel3 | None = None, dt=0.1, Tf: float = 0.0):
+    def __init__(self, Kp: float, Kd: float, Ki: float = 0.0, delta_max: float = 35 * DEG,
+                 K: float | None = None, T: float | None = None, ref: Any = None,
+                 dt: float = 0.1, Tf: float = 0.0, turn: TurnMode | None = None) -> None:
         super().__init__(dt)
+        if turn is not None:
+            K, T, ref = turn.K, turn.T, turn.ref
         if Kp < 0 or Kd < 0 or Ki < 0:
             raise ConfigError(f"PID gains Kp={Kp}, Kd={Kd}, Ki={Ki}: must be >= 0")
         if not (Tf >= 0):
@@ -67,15 +83,16 @@ class PID(Autopilot):
         self.ref = ref
 
     @classmethod
-    def for_ship(cls, ship, wn: float | None = None, zeta: float = 1.0, ref: bool = True,
-                 dt: float = 0.1, r_max: float | None = None, Tf: float = 0.0) -> "PID":
+    def for_ship(cls, ship: Any, wn: float | None = None, zeta: float = 1.0, ref: bool = True,
+                 dt: float = 0.1, r_max: float | None = None, Tf: float = 0.0,
+                 turn: TurnMode | None = None) -> "PID":
         """Gains by pole placement on the ship's Nomoto-1 parameters (Fossen's rule).
 
         Defaults: ``wn = clip(4/|T|, 0.03, 0.1)`` rad/s, raised if needed so that ``Kd >= 0``;
         reference model with ``omega = wn``, ``zeta = 1`` and a preset rate of turn
         ``r_max = min(0.7 r_ss(delta_max), 1 deg/s)``, where ``r_ss`` is the ship's steady
         turn rate (:meth:`ShipModel.steady_turn_rate`): the reference never asks for a turn
-        the ship cannot make.
+        the ship cannot make.  ``turn``: see :class:`PID`.
         """
         K, T = ship.nomoto1()
         if wn is None:
@@ -90,16 +107,17 @@ class PID(Autopilot):
             # course-unstable (T < 0): place the poles of K/(s(Ts+1)) directly
             Kp = abs(T) * wn * wn / abs(K)
             Kd = (2.0 * zeta * wn * abs(T) + 1.0) / abs(K)
-        Ki = wn * Kp / 10.0
+        Ki = wn * Kp / KI_DIVISOR
         dmax = ship.steering.delta_max
         rm = None
-        if ref:
-            r_lim = r_max if r_max is not None else min(0.7 * abs(ship.steady_turn_rate(dmax)),
-                                                        1.0 * DEG)
+        if ref and turn is None:
+            r_lim = r_max if r_max is not None else min(
+                R_MAX_FRACTION * abs(ship.steady_turn_rate(dmax)), 1.0 * DEG)
             rm = ReferenceModel3(omega=wn, zeta=1.0, r_max=r_lim, a_max=r_lim * wn)
-        return cls(Kp, Kd, Ki, dmax, K if ref else None, T if ref else None, rm, dt, Tf)
+        return cls(Kp, Kd, Ki, dmax, K if ref else None, T if ref else None, rm, dt, Tf, turn)
 
-    def reset(self, ops=SCALAR, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         super().reset(ops, n_runs, meas0, psi_set0)
         self.z = self._zeros()
         self.e = self._zeros()
@@ -112,7 +130,7 @@ class PID(Autopilot):
         self.r_d = 0.0
         self.r_f = r0 if self.n_runs is None or np.ndim(r0) else np.full(self.n_runs, float(r0))
 
-    def step(self, t, meas, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         ops = self.ops
         a_d = 0.0
         if self.ref is not None:
@@ -137,5 +155,5 @@ class PID(Autopilot):
         self.e, self.psi_d, self.r_d = e, psi_d, r_d
         return us
 
-    def internal_values(self):
+    def internal_values(self) -> tuple:
         return (self.e, self.z, self.psi_d, self.r_d)

@@ -4,12 +4,18 @@ Each entry maps a name to ``"module:function"``; the function has the signature
 ``factory(ship, opts: dict) -> Autopilot`` and reads what it needs from ``opts`` (the CLI and
 scenario files fill it: ``dt``, ``rho``, ``integral``, ``W``, ...), rejecting what it does not
 accept with a :class:`~coursekeeper.errors.ConfigError`.  Modules are imported lazily.
+
+This module is the assembly point of the autopilots (docs/architecture.md, "Layers"): it
+names laws of every package (:mod:`coursekeeper.kb` too), turns trial files into Lee's weight
+``rho`` for the LQR family, and builds the preset-rate-of-turn mode.
 """
 from __future__ import annotations
 
 import importlib
+from typing import Any, Callable
 
 from ..errors import ConfigError
+from .base import Autopilot
 
 AUTOPILOTS: dict[str, str] = {
     "none": "coursekeeper.autopilots.registry:_none",
@@ -24,6 +30,12 @@ AUTOPILOTS: dict[str, str] = {
     "fl-adaptive": "coursekeeper.kb.autopilots:make_fl_adaptive",
     "kb-hybrid": "coursekeeper.kb.autopilots:make_kb_hybrid",
 }
+
+#: autopilots whose design weighs rudder against travel time with Lee's rho (option ``trials``)
+RHO_FAMILY = ("lqr", "lqr-observer", "lqg")
+#: autopilots that take a turn mode as a constructor argument (feed-forward of the turn);
+#: the others are steered to the turn's heading reference (set-point shaping)
+TURN_FEED_FORWARD = ("pid", "lqr", "lqr-observer", "lqg")
 
 DESCRIPTIONS = {
     "none": "open loop: constant rudder order (--rudder), 0 by default",
@@ -50,7 +62,7 @@ def available() -> list[str]:
     return out
 
 
-def _resolve(name):
+def _resolve(name: str) -> Callable[[Any, dict], Autopilot]:
     try:
         spec = AUTOPILOTS[name]
     except KeyError:
@@ -62,22 +74,84 @@ def _resolve(name):
         raise ConfigError(f"autopilot {name!r} is not available in this version") from None
 
 
-def make_autopilot(name: str, ship, opts: dict | None = None):
-    """Build autopilot ``name`` for ``ship`` with options ``opts``."""
-    return _resolve(name)(ship, dict(opts or {}))
+def make_autopilot(name: str, ship: Any, opts: dict | None = None, *,
+                   turn_rate: float | None = None, turn_a_max: float | None = None) -> Autopilot:
+    """Build autopilot ``name`` for ``ship`` with options ``opts``.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`AUTOPILOTS` (``pid``, ``lqr``, ``kb-hybrid``, ...).
+    ship : ShipModel
+        The ship the autopilot is designed for.
+    opts : dict, optional
+        The autopilot's options in SI (``dt`` s, ``rho``, ``integral``, ...; see each
+        factory).  The LQR family also takes ``trials``: trial file(s) whose speed-loss fit
+        gives ``rho`` (Lee eqs 7-10).  Not modified.
+    turn_rate : rad/s, optional
+        Course changes at this preset rate of turn (MSC.64(67) Annex 3, 3.2):
+        :data:`TURN_FEED_FORWARD` autopilots feed the turn forward, the others follow its
+        heading reference (:class:`~coursekeeper.autopilots.turning.TurnShaped`).
+    turn_a_max : rad/s^2, optional
+        Yaw acceleration of the turn's reference (default
+        :func:`~coursekeeper.autopilots.turning.default_a_max`).
+
+    Returns
+    -------
+    Autopilot
+        Ready for :func:`coursekeeper.engine.simulate` or the helm.
+
+    Raises
+    ------
+    ConfigError
+        Unknown name, an option the autopilot does not take, or a value out of range.
+
+    Examples
+    --------
+    >>> from coursekeeper.models import get_ship
+    >>> ap = make_autopilot("pid", get_ship("fuji"), {"dt": 0.2})
+    >>> ap.name, ap.dt, ap.vectorized, ap.needs_true_state
+    ('pid', 0.2, True, False)
+    >>> make_autopilot("lqr", get_ship("fuji")).needs_true_state
+    True
+    >>> make_autopilot("pid", get_ship("fuji"), {"gain": 1})
+    Traceback (most recent call last):
+    ...
+    coursekeeper.errors.ConfigError: autopilot 'pid' does not take option(s) gain
+    """
+    factory = _resolve(name)
+    o = dict(opts or {})
+    if "trials" in o and name in RHO_FAMILY:
+        trials = o.pop("trials")
+        if o.get("rho") is not None:
+            raise ConfigError(f"{name}: give rho or trials, not both")
+        from ..trials import fit_files
+        files = [trials] if isinstance(trials, (str, bytes)) or hasattr(trials, "__fspath__") \
+            else list(trials)
+        o["rho"] = fit_files(files).rho
+    if turn_rate is None:
+        if turn_a_max is not None:
+            raise ConfigError("a turn acceleration needs a preset rate of turn")
+        return factory(ship, o)
+    from .turning import RateTurn, TurnShaped, default_a_max, turn_mode
+    if name in TURN_FEED_FORWARD:
+        o["turn"] = turn_mode(ship, turn_rate, turn_a_max)
+        return factory(ship, o)
+    a_max = default_a_max(ship, turn_rate) if turn_a_max is None else turn_a_max
+    return TurnShaped(factory(ship, o), RateTurn(turn_rate, a_max))
 
 
-def _take(opts, key, default):
+def _take(opts: dict, key: str, default: Any) -> Any:
     return opts.pop(key, default)
 
 
-def _check_empty(name, opts):
+def _check_empty(name: str, opts: dict) -> None:
     opts.pop("dt", None)
     if opts:
         raise ConfigError(f"autopilot {name!r} does not take option(s) {', '.join(sorted(opts))}")
 
 
-def _none(ship, opts):
+def _none(ship: Any, opts: dict) -> Autopilot:
     from .base import OpenLoop
     d = _take(opts, "rudder", 0.0)
     dt = _take(opts, "dt", 0.1)
@@ -85,16 +159,16 @@ def _none(ship, opts):
     return OpenLoop.constant(d, dt)
 
 
-def _pid(ship, opts):
+def _pid(ship: Any, opts: dict) -> Autopilot:
     from .pid import PID
     dt = _take(opts, "dt", 0.1)
-    kw = {k: opts.pop(k) for k in ("wn", "zeta", "r_max", "Tf") if k in opts}
+    kw = {k: opts.pop(k) for k in ("wn", "zeta", "r_max", "Tf", "turn") if k in opts}
     ref = _take(opts, "ref", True)
     _check_empty("pid", opts)
     return PID.for_ship(ship, ref=ref, dt=dt, **kw)
 
 
-def _state_feedback(ship, opts):
+def _state_feedback(ship: Any, opts: dict) -> Autopilot:
     from .statefeedback import StateFeedback
     dt = _take(opts, "dt", 0.1)
     W = _take(opts, "W", None)

@@ -6,12 +6,14 @@ since no sensor measures them (an observer - Lee eqs 20-24 - replaces that on a 
 """
 from __future__ import annotations
 
+from typing import Any, Sequence
+
 import numpy as np
 
 from ..errors import ConfigError
-from ..ops import SCALAR
+from ..ops import SCALAR, Ops
 from ..units import wrap_pi
-from .base import Autopilot
+from .base import Autopilot, Measurement, Value
 
 
 class StateFeedback(Autopilot):
@@ -28,10 +30,12 @@ class StateFeedback(Autopilot):
     """
 
     name = "state-feedback"
+    needs_true_state = True
     internal_names = ("e",)
     internal_units = ("rad",)
 
-    def __init__(self, W, extra_states=None, dt=0.1):
+    def __init__(self, W: Any, extra_states: Sequence[int] | None = None,
+                 dt: float = 0.1) -> None:
         super().__init__(dt)
         W = [float(w) for w in np.ravel(W)]
         if len(W) < 2:
@@ -46,7 +50,7 @@ class StateFeedback(Autopilot):
         self.W = W
         self.extra = tuple(int(i) for i in extra_states)
 
-    def step(self, t, meas, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         e = wrap_pi(meas.psi - psi_set)
         W = self.W
         u = W[0] * e + W[1] * meas.r
@@ -60,9 +64,10 @@ class StateFeedback(Autopilot):
         self.e = e
         return -u
 
-    def reset(self, ops=SCALAR, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         super().reset(ops, n_runs, meas0, psi_set0)
         self.e = self._zeros()
 
-    def internal_values(self):
+    def internal_values(self) -> tuple:
         return (self.e,)

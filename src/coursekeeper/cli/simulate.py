@@ -184,28 +184,28 @@ def build(args):
             raise ConfigError(f"a rudder table is open-loop: it cannot be combined with autopilot {name}")
         if name not in AUTOPILOTS:
             raise ConfigError(f"--autopilot {name!r}: accepted {', '.join(AUTOPILOTS)}")
+        turn_rate = _turn_rate(ship, args, cfg)
         try:
-            ap = make_autopilot(name, ship, opts)
+            ap = make_autopilot(name, ship, opts, turn_rate=turn_rate)
         except ConfigError as e:
             if args.config:
                 raise ConfigError(f"{args.config}: [autopilot] {e}") from None
             raise
-        ap = _turn_mode(ap, ship, args, cfg)
     seed = args.seed if args.seed is not None else (cfg.seed if cfg and cfg.seed is not None else 0)
     return ship, ap, scenario, seed
 
 
-def _turn_mode(ap, ship, args, cfg):
-    """Apply ``--turn-rate`` / ``--turn-radius`` (or the file's ``[autopilot]`` turn fields)."""
-    from ..autopilots.turning import apply_turn_mode, turn_rate_of
+def _turn_rate(ship, args, cfg):
+    """The preset rate of turn (rad/s) of ``--turn-rate`` / ``--turn-radius`` (or the file's
+    ``[autopilot]`` turn fields), None if none."""
+    from ..autopilots.turning import turn_rate_of
     rate = getattr(args, "turn_rate", None)
     radius = getattr(args, "turn_radius", None)
     if rate is None and radius is None and cfg is not None:
         rate_rad, radius = getattr(cfg, "turn", (None, None))
     else:
         rate_rad = None if rate is None else rate * DEG
-    r_max = turn_rate_of(rate_rad, radius, ship.U0)
-    return ap if r_max is None else apply_turn_mode(ap, ship, r_max)
+    return turn_rate_of(rate_rad, radius, ship.U0)
 
 
 def _options(args) -> dict:

@@ -21,7 +21,8 @@ from ..errors import ConfigError
 from ..guidance import ReferenceModel3
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
-from ..autopilots.base import Autopilot, OpenLoop
+from ..autopilots.base import Autopilot, Measurement, OpenLoop, Value
+from ..ops import SCALAR, Ops
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
 from .model import RBFYaw, WindowRLS, fit_rbf, yaw_model_of
@@ -76,10 +77,9 @@ class HeadingObserver:
 
 def _single_run_reset(ap, ops, n_runs, meas0, psi_set0):
     """Common start of a run of the (single-run) KB/FL autopilots: FL law at the ship's state."""
-    from ..ops import SCALAR
     if n_runs is not None:
         raise ConfigError(f"autopilot {ap.name!r} runs one ship at a time (not vectorised)")
-    Autopilot.reset(ap, ops or SCALAR, n_runs, meas0, psi_set0)
+    Autopilot.reset(ap, ops, n_runs, meas0, psi_set0)
     ap.law.reset(psi_set0 if meas0 is None else meas0.psi, 0.0 if meas0 is None else meas0.r)
 
 
@@ -103,7 +103,8 @@ class FLAutopilot(Autopilot):
             raise ConfigError(f"FL law step {law.h} s != autopilot dt {self.dt} s")
         self.law = law
 
-    def reset(self, ops=None, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         _single_run_reset(self, ops, n_runs, meas0, psi_set0)
         self._set = psi_set0
 
@@ -193,7 +194,8 @@ class KBHybrid(Autopilot):
         self.adapt_fl_in_kb = bool(adapt_fl_in_kb)
         self.clock = clock
 
-    def reset(self, ops=None, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         _single_run_reset(self, ops, n_runs, meas0, psi_set0)
         self.ctl.set_kb(self.kb0)
         self.switch.reset()

@@ -3,18 +3,28 @@
 A ship model is a pure function ``rhs(x, delta, env, ops) -> xdot`` plus parameters.  The state
 ``x`` is a list of per-state values, each a float (one run) or a numpy array of shape
 ``(n_runs,)`` (batch); ``ops`` is :data:`coursekeeper.ops.SCALAR` or
-:data:`coursekeeper.ops.ARRAY` so that one body of code serves both (style.md §1, §13).
+:data:`coursekeeper.ops.ARRAY` so that one body of code serves both (docs/architecture.md,
+"Floats or arrays").
+
+Three interfaces live here: :class:`ShipModel` (the plant), :class:`Env` (what the
+environment hands the plant over one step) and :class:`Disturbance` (a time-varying
+environment, e.g. the seaway of :mod:`coursekeeper.environment`).
 """
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, Protocol, Sequence, Union, runtime_checkable
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..ops import Ops
 from ..units import DEG
+
+#: a value of one run (float) or of a batch (numpy array of shape ``(n_runs,)``)
+Value = Union[float, np.ndarray]
 
 
 class Env(NamedTuple):
@@ -51,6 +61,32 @@ class Env(NamedTuple):
 CALM = Env()
 
 
+@runtime_checkable
+class Disturbance(Protocol):
+    """A time-varying environment (``Scenario.disturbance`` of the engine).
+
+    The engine calls ``reset(seeds, dt, n_steps)`` once before a run (``seeds`` an int for one
+    run, a sequence of ints for a batch; ``dt`` the plant step, s), then at every plant step
+    ``k`` (time ``t = k dt``) ``env(k, t)``, or ``env(k, t, x)`` with the plant state list
+    ``x`` if ``uses_state`` is True (e.g. the apparent wind on the ship's actual heading).  The
+    returned :class:`Env` is held over the step; its fields may be arrays over runs.  Every
+    random number comes from streams of the given seeds (:mod:`coursekeeper.rng`).
+
+    Example: :class:`coursekeeper.environment.seaway.Seaway`.
+    """
+
+    #: ``env`` wants the plant state ``x``
+    uses_state: bool
+
+    def reset(self, seeds: Any, dt: float, n_steps: int) -> None:
+        """Start a run (one seed) or a batch (a sequence of seeds) of ``n_steps`` steps."""
+        ...
+
+    def env(self, k: int, t: float, x: Sequence[Value] | None = None) -> Env:
+        """The environment at plant step ``k`` (time ``t``, s), in the plant state ``x``."""
+        ...
+
+
 @dataclass(frozen=True)
 class SteeringLimits:
     """Steering-gear data that comes with a ship (``sat((sat(dc, dmax) - d)/T_delta, rate)``).
@@ -66,6 +102,17 @@ class SteeringLimits:
     delta_max: float
     delta_rate_max: float
     T_delta: float = 1.0
+
+    def check(self, who: str) -> None:
+        """Raise :class:`ConfigError` naming ``who`` (e.g. ``ship 'fuji'``) if a value is out
+        of range: ``0 < delta_max <= 90 deg``, ``delta_rate_max > 0``, ``T_delta > 0``."""
+        if not (0 < self.delta_max <= math.pi / 2):
+            raise ConfigError(f"{who}: delta_max = {self.delta_max / DEG:g} deg: "
+                              "accepted 0 < delta_max <= 90 deg")
+        if not (self.delta_rate_max > 0):
+            raise ConfigError(f"{who}: delta_rate_max must be > 0 deg/s")
+        if not (self.T_delta > 0):
+            raise ConfigError(f"{who}: T_delta must be > 0 s")
 
 
 @dataclass(frozen=True)
@@ -86,20 +133,20 @@ class SpeedLoss:
     K1: float = 0.0
     K2: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not (self.T0 > 0):
             raise ConfigError(f"speed_loss.T0 = {self.T0}: must be > 0 s")
         if self.K1 < 0 or self.K2 < 0:
             raise ConfigError(f"speed_loss K1={self.K1}, K2={self.K2}: must be >= 0")
 
 
-def param(v):
+def param(v: Any) -> Value:
     """A model parameter: a float, or a float array over runs (batch parameter variation)."""
     a = np.asarray(v, dtype=float)
     return float(a) if a.ndim == 0 else a
 
 
-def all_true(cond) -> bool:
+def all_true(cond: Any) -> bool:
     """A parameter check that holds for a float and for every element of an array."""
     return bool(np.all(cond))
 
@@ -141,18 +188,19 @@ class OneDofTail:
         return du, dx, dy, -(s * r), c * r
 
 
-def with_disturbance(delta, env):
+def with_disturbance(delta: Value, env: Env) -> Value:
     """``delta + env.delta_w`` (rad), skipping the addition when there is no disturbance."""
     w = env.delta_w
     return delta if (w.__class__ is float and w == 0.0) else delta + w
 
 
-class ShipModel:
+class ShipModel(ABC):
     """Base class of every ship model.
 
     Subclasses set the class attributes ``model`` (a short kind name) and ``state_names``, the
     indices ``i_psi, i_r, i_u, i_x, i_y`` of heading, yaw rate, surge speed and position in
-    the state, and implement :meth:`rhs` and :meth:`nomoto2`.
+    the state, and implement :meth:`rhs` and :meth:`nomoto2` (docs/architecture.md, "Adding a
+    ship"; :func:`coursekeeper.checks.check_ship_model` tests a new one).
 
     Parameters common to every ship (instance attributes)
     ------------------------------------------------------
@@ -168,21 +216,19 @@ class ShipModel:
 
     model: str = "abstract"
     state_names: tuple[str, ...] = ()
-    i_psi = i_r = i_u = i_x = i_y = -1
+    i_psi: int = -1
+    i_r: int = -1
+    i_u: int = -1
+    i_x: int = -1
+    i_y: int = -1
 
     def __init__(self, name: str, L_m: float, U0: float, steering: SteeringLimits,
-                 source: str, description: str = ""):
+                 source: str, description: str = "") -> None:
         if not (L_m > 0):
             raise ConfigError(f"ship {name!r}: L_m = {L_m}: must be > 0 m")
         if not (U0 > 0):
             raise ConfigError(f"ship {name!r}: U0 = {U0}: must be > 0 m/s")
-        if not (0 < steering.delta_max <= math.pi / 2):
-            raise ConfigError(f"ship {name!r}: delta_max = {steering.delta_max / DEG:g} deg: "
-                              "accepted 0 < delta_max <= 90 deg")
-        if not (steering.delta_rate_max > 0):
-            raise ConfigError(f"ship {name!r}: delta_rate_max must be > 0 deg/s")
-        if not (steering.T_delta > 0):
-            raise ConfigError(f"ship {name!r}: T_delta must be > 0 s")
+        steering.check(f"ship {name!r}")
         self.name = name
         self.L_m = float(L_m)
         self.U0 = float(U0)
@@ -194,9 +240,10 @@ class ShipModel:
     def n_states(self) -> int:
         return len(self.state_names)
 
-    def rhs(self, x, delta, env, ops):
-        """State derivative ``xdot`` for state ``x``, rudder angle ``delta`` (rad), ``env``."""
-        raise NotImplementedError
+    @abstractmethod
+    def rhs(self, x: Sequence[Value], delta: Value, env: Env, ops: Ops) -> list:
+        """State derivative ``xdot`` (a list, one entry per state) for state ``x``, rudder
+        angle ``delta`` (rad) and environment ``env``, with the operations ``ops``."""
 
     def initial_state(self, psi: float = 0.0, r: float = 0.0, u: float | None = None,
                       x: float = 0.0, y: float = 0.0) -> list:
@@ -212,7 +259,7 @@ class ShipModel:
             s[self.state_names.index("s")] = math.sin(psi)
         return s
 
-    def speed(self, x, ops):
+    def speed(self, x: Sequence[Value], ops: Ops) -> Value:
         """Total speed over water (m/s) in state ``x``; 1-DOF models: the surge speed."""
         return x[self.i_u]
 
@@ -228,7 +275,8 @@ class ShipModel:
             duration = 10.0 * (abs(T1) + abs(T2)) + 200.0
         return float(self.coast(delta, duration)[self.i_r])
 
-    def coast(self, delta: float, duration: float, h: float = 0.5, x0=None) -> list:
+    def coast(self, delta: float, duration: float, h: float = 0.5,
+              x0: Sequence[float] | None = None) -> list:
         """State after ``duration`` s under a constant rudder angle ``delta`` (rad) in calm
         water, from ``x0`` (default a straight course at U0), RK4 at step ``h`` (no gear)."""
         from ..ops import SCALAR
@@ -243,11 +291,12 @@ class ShipModel:
             x = [a + h / 6 * (b + 2 * (c + d) + e) for a, b, c, d, e in zip(x, k1, k2, k3, k4)]
         return x
 
-    def nomoto2(self) -> tuple[float, float, float, float]:
-        """Linear design model ``(K [1/s], T1, T2, T3 [s])`` of ``r/delta`` (Nomoto 2nd order)."""
-        raise NotImplementedError
+    @abstractmethod
+    def nomoto2(self) -> tuple[Any, Any, Any, Any]:
+        """Linear design model ``(K [1/s], T1, T2, T3 [s])`` of ``r/delta`` (Nomoto 2nd order;
+        floats, or arrays over runs for a batch parameter variation)."""
 
-    def nomoto1(self) -> tuple[float, float]:
+    def nomoto1(self) -> tuple[Any, Any]:
         """First-order Nomoto approximation ``(K, T)`` with ``T = T1 + T2 - T3``."""
         K, T1, T2, T3 = self.nomoto2()
         return K, T1 + T2 - T3
