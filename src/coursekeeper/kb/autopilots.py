@@ -421,9 +421,11 @@ def _make_hybrid(ship, opts, name, rule, identify):
     law = _pop_law(ship, opts, gear, dt)
     kb, prior = _pop_kb(ship, opts, gear, law)
     ctl = _pop_ctl(opts)
-    sw = Switch(int(opts.pop("n_pr_lf", 5)), int(opts.pop("n_lf_pr", 5)),
-                int(opts.pop("k_close", 1)), opts.pop("rule", rule),
-                fl_progress=opts.pop("fl_progress", "predicted"))
+    # the switch's own defaults (the paper's counters) unless an option is given
+    sw_kw = {k: int(opts.pop(k)) for k in ("n_pr_lf", "n_lf_pr", "k_close") if k in opts}
+    if "fl_progress" in opts:
+        sw_kw["fl_progress"] = opts.pop("fl_progress")
+    sw = Switch(rule=opts.pop("rule", rule), **sw_kw)
     ident = bool(opts.pop("identify", identify))
     tol = float(opts.pop("rebuild_tol", 0.1))
     adapt = bool(opts.pop("adapt_fl_in_kb", False))

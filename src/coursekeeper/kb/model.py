@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError, DataError
+from ..models.norrbin import norrbin_H
 from ..units import DEG
 
 
@@ -57,7 +58,8 @@ class YawModel:
 
 @dataclass
 class NorrbinYaw(YawModel):
-    """Norrbin yaw model ``T r' + n3 r^3 + n1 r = K delta`` as ``f(r) + b delta``.
+    """Norrbin yaw model ``T r' + n3 r^3 + n1 r = K delta`` as ``f(r) + b delta``, with
+    ``f(r) = -H(r)/T`` from :func:`coursekeeper.models.norrbin.norrbin_H`.
 
     Parameters
     ----------
@@ -78,7 +80,7 @@ class NorrbinYaw(YawModel):
         self.b = self.K / self.T
 
     def f(self, r):
-        return -(self.n3 * r * r * r + self.n1 * r) / self.T
+        return -norrbin_H(r, self.n1, self.n3) / self.T
 
 
 def rbf_centres(r_span: float = 1.0 * DEG, m: int = 11) -> np.ndarray:

@@ -24,6 +24,10 @@ from .region import INF
 
 KB, FL = "KB", "FL"
 
+#: the paper's switching counters, n_pr-LF = n_LF-pr = 5 (Borkowski §2.4): the one default,
+#: used by :class:`Switch` and so by the ``kb`` and ``kb-hybrid`` factories
+N_SWITCH = 5
+
 
 class Switch:
     """Mode logic with the counters of the paper (n_pr-LF = n_LF-pr = 5).
@@ -42,8 +46,8 @@ class Switch:
         Reading of "decisions lead to a reduction of the index" while FL steers.
     """
 
-    def __init__(self, n_pr_lf: int = 5, n_lf_pr: int = 5, k_close: int = 1, rule: str = "paper",
-                 start: str = FL, fl_progress: str = "predicted"):
+    def __init__(self, n_pr_lf: int = N_SWITCH, n_lf_pr: int = N_SWITCH, k_close: int = 1,
+                 rule: str = "paper", start: str = FL, fl_progress: str = "predicted") -> None:
         if n_pr_lf < 1 or n_lf_pr < 1 or k_close < 0:
             raise ConfigError(f"switch counters n_pr_lf={n_pr_lf}, n_lf_pr={n_lf_pr} must be >= 1, "
                               f"k_close={k_close} >= 0")
@@ -57,7 +61,7 @@ class Switch:
         self.rule, self.start, self.fl_progress = rule, start, fl_progress
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self.mode = self.start
         self.k_prev = int(INF)
         self.bad = 0     # KB periods without progress

@@ -9,13 +9,27 @@ Nomoto models.
 """
 from __future__ import annotations
 
+from typing import Any, Sequence
+
 import numpy as np
 
 from ..errors import ConfigError
-from .base import OneDofTail, all_true, param, with_disturbance, ShipModel, SpeedLoss
+from ..ops import Ops
+from .base import Env, OneDofTail, ShipModel, SpeedLoss, SteeringLimits, Value, all_true, param, \
+    with_disturbance
 
 #: van Amerongen (1982) frigate: columns U [m/s], K [1/s], T [s], n3 [s^2]
 FRIGATE_TABLE = np.array([[6.0, 0.08, 20.0, 0.4], [9.0, 0.18, 27.0, 0.6], [12.0, 0.23, 21.0, 0.3]])
+
+
+def norrbin_H(r: Any, n1: Any, n3: Any) -> Any:
+    """Norrbin's yaw nonlinearity ``H(r) = n3 r^3 + n1 r`` (the steady turn: ``H(r) = K delta``).
+
+    The one home of the Norrbin form: the simulated ship (:class:`Norrbin`) and the knowledge
+    base's internal model (:class:`coursekeeper.kb.model.NorrbinYaw`) both use it.  Floats or
+    arrays.
+    """
+    return (n3 * r * r + n1) * r
 
 
 def frigate_parameters(U: float) -> tuple[float, float, float]:
@@ -49,8 +63,9 @@ class Norrbin(OneDofTail, ShipModel):
     state_names = ("psi", "r") + OneDofTail.tail_names
     i_psi, i_r, i_u, i_x, i_y = 0, 1, 2, 3, 4
 
-    def __init__(self, name, K, T, n1, n3, L_m, U0, steering, speed_loss=SpeedLoss(),
-                 source="", description=""):
+    def __init__(self, name: str, K: Any, T: Any, n1: Any, n3: Any, L_m: float, U0: float,
+                 steering: SteeringLimits, speed_loss: SpeedLoss = SpeedLoss(),
+                 source: str = "", description: str = "") -> None:
         super().__init__(name, L_m, U0, steering, source, description)
         if not all_true(np.asarray(K) > 0):
             raise ConfigError(f"ship {name!r}: K = {K}: must be > 0 1/s")
@@ -62,25 +77,25 @@ class Norrbin(OneDofTail, ShipModel):
         self.K, self.T, self.n1, self.n3 = param(K), param(T), param(n1), param(n3)
         self._tail_init(self.U0, speed_loss)
 
-    def H(self, r):
-        """Norrbin's yaw nonlinearity ``H(r) = n3 r^3 + n1 r`` (steady state: ``H(r) = K delta``)."""
-        return self.n3 * r * r * r + self.n1 * r
+    def H(self, r: Any) -> Any:
+        """Norrbin's yaw nonlinearity :func:`norrbin_H` of this ship."""
+        return norrbin_H(r, self.n1, self.n3)
 
-    def rhs(self, x, delta, env, ops):
+    def rhs(self, x: Sequence[Value], delta: Value, env: Env, ops: Ops) -> list:
         r = x[1]
         d = with_disturbance(delta, env)
-        return [r, (self.K * d - (self.n3 * r * r + self.n1) * r) / self.T,
+        return [r, (self.K * d - norrbin_H(r, self.n1, self.n3)) / self.T,
                 *self._tail(r, d, x[2], x[5], x[6], env)]
 
-    def nomoto2(self):
+    def nomoto2(self) -> tuple[Any, Any, Any, Any]:
         """Linearisation about ``r = 0``: ``K/n1``, ``T/n1`` (negative T if course-unstable)."""
         return self.K / self.n1, self.T / self.n1, 0.0, 0.0
 
-    def nomoto1(self):
+    def nomoto1(self) -> tuple[Any, Any]:
         K, T, _, _ = self.nomoto2()
         return K, T
 
-    def info(self):
+    def info(self) -> dict:
         d = super().info()
         d.update(K=self.K, T=self.T, n1=self.n1, n3=self.n3)
         return d
