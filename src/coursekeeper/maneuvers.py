@@ -11,7 +11,10 @@
 Everything inside is SI and radians, the ship starts on heading 0 (north, ``x``) and a
 positive rudder turns to starboard (``y`` grows).  ``as_dict()`` of every result gives the
 people's units (``_m``, ``_s``, ``_deg``) and an ``imo`` object with, for each criterion,
-``value``, ``limit`` and ``pass``.  Works for every ship model (1-DOF models move with
+``value``, ``limit`` and ``pass``.  Every manoeuvre takes the steering gear to use
+(``steering``, a :class:`~coursekeeper.steering.SteeringGear`; default the ship's own) and the
+side of its first rudder order (``side`` +1 starboard, -1 port; the pull-out turns both
+ways).  Works for every ship model (1-DOF models move with
 ``x' = u cos psi``, ``y' = u sin psi``: their drift angle is neglected).
 
 IMO Resolution MSC.137(76), Standards for ship manoeuvrability (2002), §5.3: advance
@@ -26,10 +29,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from typing import Any
+
 from .autopilots.base import OpenLoop, ZigZagPilot
 from .engine import Scenario, simulate
 from .errors import ConfigError
 from .results import SimResult
+from .steering import SteeringGear
 from .units import DEG
 
 #: longest manoeuvre simulated (s): durations double from a first guess up to this
@@ -80,6 +86,20 @@ def _imo_dict(imo: dict) -> dict:
 
 
 # ---- helpers --------------------------------------------------------------------------------
+#: the side names of ``side`` = +1 / -1
+SIDES = {1: "starboard", -1: "port"}
+
+
+def _check_side(side: int, what: str) -> None:
+    if side not in SIDES:
+        raise ConfigError(f"{what} side = {side!r}: accepted +1 (starboard), -1 (port)")
+
+
+def _delta_max(ship: Any, steering: SteeringGear | None) -> float:
+    """The rudder limit (rad) of the gear in use."""
+    return (steering or ship.steering).delta_max
+
+
 def _check_angle(value, lo, hi, what):
     if not (lo < value <= hi):
         raise ConfigError(f"{what} = {value / DEG:g} deg: accepted {lo / DEG:g} < {what} <= "
@@ -185,9 +205,11 @@ class TurningCircle:
     result: SimResult = field(repr=False)
     result_initial: SimResult = field(repr=False)
     imo: dict = field(default_factory=dict)
+    side: int = 1
 
     def as_dict(self) -> dict:
         return {"maneuver": "turning-circle", "ship": self.result.meta["ship"],
+                "side": SIDES[self.side],
                 "rudder_deg": self.rudder / DEG, "advance_m": self.advance,
                 "transfer_m": self.transfer, "tactical_diameter_m": self.tactical_diameter,
                 "steady_radius_m": self.steady_radius, "steady_r_deg_s": self.steady_r / DEG,
@@ -202,40 +224,41 @@ def _heading_change(res, side):
     return side * (res["psi"] - res["psi"][0])
 
 
-def initial_turning(ship, dt: float = 0.1, side: int = 1):
+def initial_turning(ship, dt: float = 0.1, side: int = 1,
+                    steering: SteeringGear | None = None):
     """IMO initial turning: distance travelled (m) with 10 deg rudder until the heading has
     changed by 10 deg; returns ``(distance, result)``."""
     ap = OpenLoop.constant(side * 10 * DEG, dt=dt)
     res = _simulate_until(ship, ap, lambda r: _heading_change(r, side).max() >= 10 * DEG,
-                          200.0, dt)
+                          200.0, dt, steering=steering)
     _, fi = _first_crossing(res.t, _heading_change(res, side), 10 * DEG)
     return _at(_path_length(res), fi), res
 
 
 def turning_circle(ship, rudder: float | None = None, dt: float = 0.1, side: int = 1,
-                   turns: float = 1.5) -> TurningCircle:
+                   turns: float = 1.5, steering: SteeringGear | None = None) -> TurningCircle:
     """Turning circle at ``rudder`` (rad; default the IMO 35 deg or the ship's maximum).
 
     The rudder is ordered at t = 0 on a straight course at the ship's nominal speed; the
     simulation runs until the heading has changed by ``turns`` x 360 deg and the turn is
     steady (yaw rate and speed settled to 0.2 %), at most :data:`T_MAX`.  ``side`` = +1
-    starboard, -1 port.
+    starboard, -1 port: distances across the approach course (transfer, tactical diameter)
+    are counted positive towards that side.
     """
-    if side not in (1, -1):
-        raise ConfigError(f"turning circle side = {side!r}: accepted +1 (starboard), -1 (port)")
-    dmax = ship.steering.delta_max
+    _check_side(side, "turning circle")
+    dmax = _delta_max(ship, steering)
     rudder = min(35 * DEG, dmax) if rudder is None else float(rudder)
     _check_angle(rudder, 0.0, dmax, "rudder")
     ap = OpenLoop.constant(side * rudder, dt=dt)
     res = _simulate_until(ship, ap, lambda r: (_heading_change(r, side).max()
                                                 >= turns * 2 * math.pi and _steady(r)[0]),
-                          600.0, dt)
+                          600.0, dt, steering=steering)
     t, x, y = res.t, res["x"], res["y"]
     dpsi = _heading_change(res, side)
     t90, f90 = _first_crossing(t, dpsi, math.pi / 2)
     t180, f180 = _first_crossing(t, dpsi, math.pi)
     steady, r2, U2 = _steady(res)
-    d_init, res_init = initial_turning(ship, dt, side)
+    d_init, res_init = initial_turning(ship, dt, side, steering)
     L = ship.L_m
     tc = TurningCircle(
         rudder=rudder, advance=_at(x, f90), transfer=side * _at(y, f90),
@@ -243,7 +266,7 @@ def turning_circle(ship, rudder: float | None = None, dt: float = 0.1, side: int
         steady_radius=U2 / abs(r2) if steady else math.nan,
         steady_r=side * r2 if steady else math.nan,
         speed_loss=1.0 - U2 / ship.U0 if steady else math.nan, t90=t90, t180=t180,
-        initial_turning=d_init, L=L, result=res, result_initial=res_init)
+        initial_turning=d_init, L=L, result=res, result_initial=res_init, side=side)
     tc.imo = {"advance": Criterion(tc.advance, 4.5 * L, "m"),
               "tactical_diameter": Criterion(tc.tactical_diameter, 5.0 * L, "m"),
               "initial_turning": Criterion(tc.initial_turning, 2.5 * L, "m")}
@@ -280,9 +303,11 @@ class ZigZag:
     switch_times: list
     result: SimResult = field(repr=False)
     imo: dict = field(default_factory=dict)
+    side: int = 1
 
     def as_dict(self) -> dict:
         return {"maneuver": "zigzag", "ship": self.result.meta["ship"],
+                "side": SIDES[self.side],
                 "rudder_deg": self.rudder / DEG, "heading_deg": self.heading / DEG,
                 "overshoot1_deg": self.overshoot1 / DEG, "overshoot2_deg": self.overshoot2 / DEG,
                 "t_execute_s": self.t_execute, "t_overshoot1_s": self.t_overshoot1,
@@ -319,18 +344,21 @@ def zigzag_metrics(t, e, switch_idx, heading, first=1):
 
 
 def zigzag(ship, rudder: float = 10 * DEG, heading: float | None = None, dt: float = 0.1,
-           first: int = 1) -> ZigZag:
+           first: int = 1, steering: SteeringGear | None = None) -> ZigZag:
     """Zig-zag ``rudder``/``heading`` test (rad; ``heading`` defaults to ``rudder``), first
-    rudder to starboard (``first`` = +1) at t = 0, run until the 3rd reversal."""
+    rudder to starboard (``first`` = +1) or to port (-1) at t = 0, run until the 3rd reversal.
+    Overshoots are counted positive beyond the heading change, on either side."""
+    _check_side(first, "zig-zag")
     heading = rudder if heading is None else float(heading)
-    _check_angle(rudder, 0.0, ship.steering.delta_max, "rudder")
+    _check_angle(rudder, 0.0, _delta_max(ship, steering), "rudder")
     _check_angle(heading, 0.0, math.pi / 2, "heading")
     ap = ZigZagPilot(rudder, heading, first, dt)
-    res = _simulate_until(ship, ap, lambda r: len(_switches(r)) >= 3, 400.0, dt)
+    res = _simulate_until(ship, ap, lambda r: len(_switches(r)) >= 3, 400.0, dt,
+                          steering=steering)
     sw = _switches(res)
     m = zigzag_metrics(res.t, res["psi"] - res["psi"][0], sw, heading, first)
     zz = ZigZag(rudder=rudder, heading=heading, switch_times=[float(res.t[i]) for i in sw],
-                result=res, **m)
+                result=res, side=first, **m)
     lim = zigzag_limits(ship.L_m, ship.U0, rudder) if abs(heading - rudder) < 1e-9 else {}
     zz.imo = {f"{k}_{rudder / DEG:g}_{heading / DEG:g}": Criterion(getattr(zz, k), v, "rad")
               for k, v in lim.items()}
@@ -349,10 +377,11 @@ class Spiral:
     Attributes
     ----------
     delta_down, r_down : rad, rad/s
-        Steady yaw rate at each rudder angle of the downward sweep (starboard to port).
+        Steady yaw rate at each rudder angle of the first sweep (starboard to port; from port
+        to starboard if ``side`` = -1).
     delta_up, r_up : rad, rad/s
-        The same for the upward sweep (port to starboard), on the same grid as the downward
-        one (``delta_up == delta_down``).
+        The same for the sweep back, on the same grid as the first one
+        (``delta_up == delta_down``).
     converged_down, converged_up : bool arrays
         Whether the rate had settled at the end of each hold (nan rates otherwise).
     hysteresis : bool or None
@@ -376,9 +405,11 @@ class Spiral:
     loop_width: float
     hold: float
     result: SimResult = field(repr=False)
+    side: int = 1
 
     def as_dict(self) -> dict:
         return {"maneuver": "spiral", "ship": self.result.meta["ship"],
+                "side": SIDES[self.side],
                 "delta_down_deg": self.delta_down / DEG, "r_down_deg_s": self.r_down / DEG,
                 "delta_up_deg": self.delta_up / DEG, "r_up_deg_s": self.r_up / DEG,
                 "converged_down": self.converged_down.tolist(),
@@ -388,7 +419,8 @@ class Spiral:
 
 
 def spiral(ship, rudders=None, hold: float | None = None, dt: float = 0.2,
-           tol: float | None = None) -> Spiral:
+           tol: float | None = None, side: int = 1,
+           steering: SteeringGear | None = None) -> Spiral:
     """Dieudonné spiral: hold each rudder angle of ``rudders`` (rad, from starboard to port;
     default :data:`SPIRAL_GRID_DEG` mirrored, clipped to the ship's maximum) for ``hold`` s
     (default ``max(150, 18 |T|)``, so that a point settles to ~1e-7 of its step and the cubic
@@ -396,9 +428,11 @@ def spiral(ship, rudders=None, hold: float | None = None, dt: float = 0.2,
     then back up, in one run.
 
     ``tol`` (rad/s): branches further apart than this count as hysteresis (default 2 % of the
-    largest steady rate, at least 0.01 deg/s).
+    largest steady rate, at least 0.01 deg/s).  ``side`` = -1 mirrors the program: the sweep
+    starts with the rudder to port (``-rudders``).
     """
-    dmax = ship.steering.delta_max
+    _check_side(side, "spiral")
+    dmax = _delta_max(ship, steering)
     if rudders is None:
         g = [d * DEG for d in SPIRAL_GRID_DEG if d * DEG <= dmax + 1e-12]
         rudders = g + [-d for d in reversed(g[:-1])]
@@ -416,8 +450,8 @@ def spiral(ship, rudders=None, hold: float | None = None, dt: float = 0.2,
     orders = np.concatenate([down, up])
     # the first angle is held twice as long: the run starts from a straight course
     times = np.concatenate([[0.0], hold * (np.arange(1, orders.size) + 1.0)])
-    res = simulate(ship, OpenLoop(times, orders, dt=dt),
-                   Scenario(duration=float(times[-1] + hold), dt=dt))
+    res = simulate(ship, OpenLoop(times, side * orders, dt=dt),
+                   Scenario(duration=float(times[-1] + hold), dt=dt, steering=steering))
     t, r = res.t, res["r"]
     ab = np.array([[_steady_mean(t, r, t0 + f0 * hold, t0 + f1 * hold)
                     for f0, f1 in ((0.8, 0.9), (0.9, 1.0))]
@@ -441,9 +475,9 @@ def spiral(ship, rudders=None, hold: float | None = None, dt: float = 0.2,
     width = float(down[differ].max() - down[differ].min()) if differ.any() else 0.0
     # undecided (None) if fewer than 3 rudder angles settled on both sweeps
     hyst = bool(differ.any()) if both.sum() >= 3 else None
-    return Spiral(delta_down=down, r_down=r_down, delta_up=down.copy(), r_up=r_up,
+    return Spiral(delta_down=side * down, r_down=r_down, delta_up=side * down, r_up=r_up,
                   converged_down=conv[:n], converged_up=conv[2 * n - 2 - j],
-                  hysteresis=hyst, loop_width=width, hold=hold, result=res)
+                  hysteresis=hyst, loop_width=width, hold=hold, result=res, side=side)
 
 
 # ---- pull-out -------------------------------------------------------------------------------
@@ -473,7 +507,7 @@ class PullOut:
     result_port: SimResult = field(repr=False)
 
     def as_dict(self) -> dict:
-        return {"maneuver": "pull-out", "ship": self.result_stbd.meta["ship"],
+        return {"maneuver": "pull-out", "ship": self.result_stbd.meta["ship"], "side": "both",
                 "rudder_deg": self.rudder / DEG, "t_release_s": self.t_release,
                 "r_turn_stbd_deg_s": self.r_turn_stbd / DEG,
                 "r_turn_port_deg_s": self.r_turn_port / DEG,
@@ -483,14 +517,15 @@ class PullOut:
 
 
 def pull_out(ship, rudder: float | None = None, dt: float = 0.1, hold: float | None = None,
-             after: float | None = None, tol: float | None = None) -> PullOut:
+             after: float | None = None, tol: float | None = None,
+             steering: SteeringGear | None = None) -> PullOut:
     """Pull-out: ``rudder`` (rad; default as the turning circle) for ``hold`` s to starboard
     and to port, then midships for ``after`` s (defaults ``max(300, 6|T|)``, ``max(300, 8|T|)``).
 
     ``tol`` (rad/s): residual rates closer than this are the same equilibrium (default 5 % of
-    the steady turn rate).
+    the steady turn rate).  It turns to both sides by definition (no ``side``).
     """
-    dmax = ship.steering.delta_max
+    dmax = _delta_max(ship, steering)
     rudder = min(35 * DEG, dmax) if rudder is None else float(rudder)
     _check_angle(rudder, 0.0, dmax, "rudder")
     T = _time_scale(ship)
@@ -498,7 +533,7 @@ def pull_out(ship, rudder: float | None = None, dt: float = 0.1, hold: float | N
     after = max(300.0, 8.0 * T) if after is None else float(after)
     if not (hold > 0 and after > 0):
         raise ConfigError("pull-out hold and after must be > 0 s")
-    sc = Scenario(duration=hold + after, dt=dt)
+    sc = Scenario(duration=hold + after, dt=dt, steering=steering)
     out = []
     for side in (1, -1):
         res = simulate(ship, OpenLoop((0.0, hold), (side * rudder, 0.0), dt=dt), sc)
@@ -513,11 +548,12 @@ def pull_out(ship, rudder: float | None = None, dt: float = 0.1, hold: float | N
 
 
 # ---- all IMO criteria of a ship ----------------------------------------------------------------
-def imo_assessment(ship, dt: float = 0.1) -> dict:
+def imo_assessment(ship, dt: float = 0.1, side: int = 1,
+                   steering: SteeringGear | None = None) -> dict:
     """Every MSC.137(76) criterion of ``ship``: turning circle (35 deg or the maximum rudder),
-    initial turning, 10/10 and 20/20 zig-zag.  Returns ``{name: Criterion}``."""
-    out = dict(turning_circle(ship, dt=dt).imo)
+    initial turning, 10/10 and 20/20 zig-zag, to ``side``.  Returns ``{name: Criterion}``."""
+    out = dict(turning_circle(ship, dt=dt, side=side, steering=steering).imo)
     for a in (10 * DEG, 20 * DEG):
-        if a <= ship.steering.delta_max:
-            out.update(zigzag(ship, a, dt=dt).imo)
+        if a <= _delta_max(ship, steering):
+            out.update(zigzag(ship, a, dt=dt, first=side, steering=steering).imo)
     return out

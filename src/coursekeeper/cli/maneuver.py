@@ -2,7 +2,9 @@
 
 Runs an IMO standard manoeuvre, prints its metrics (``--json``: the JSON object) with the
 MSC.137(76) criteria (``imo``: value, limit, pass), and with ``--out DIR`` writes the
-figure(s), ``trajectory.csv`` and ``result.json``.
+figure(s), ``trajectory.csv`` and ``result.json``.  ``--side port`` turns (or starts the
+zig-zag, the spiral) to port; ``--config FILE`` sets the steering gear from the file's
+``[steering]`` section (the fields of a scenario file's ``[steering]``).
 """
 from __future__ import annotations
 
@@ -13,6 +15,25 @@ from ..units import DEG
 from .common import emit_json, float_in, out_dir, to_json, write_json
 
 KINDS = ("turning-circle", "zigzag", "spiral", "pull-out", "imo")
+SIDE_NAMES = ("starboard", "port")
+#: sections a manoeuvre's --config file may have
+CONFIG_SECTIONS = ("steering",)
+
+
+def read_gear(path, ship):
+    """The steering gear of ``ship`` with the ``[steering]`` overrides of a TOML file."""
+    from ..config import STEERING, check_table, read_toml, steering_for
+
+    d = read_toml(path)
+    unknown = sorted(set(d) - set(CONFIG_SECTIONS))
+    if unknown:
+        raise ConfigError(f"{path}: unknown section(s) {', '.join(unknown)}; accepted: "
+                          f"[{'], ['.join(CONFIG_SECTIONS)}]")
+    o = check_table(str(path), "steering", d.get("steering", {}), STEERING)
+    try:
+        return steering_for(ship, o)
+    except ConfigError as e:            # a combination out of range (e.g. the dead band)
+        raise ConfigError(f"{path}: [steering] {e}") from None
 
 
 def register(sub):
@@ -30,46 +51,62 @@ def register(sub):
                    "(default = --rudder)")
     p.add_argument("--dt", type=float_in(0.0, 1.0, "--dt", lo_open=True), default=None,
                    metavar="S", help="integration step (default 0.1 s; spiral 0.2 s)")
+    p.add_argument("--side", choices=SIDE_NAMES, default=None,
+                   help="side of the first rudder order (default starboard; the pull-out "
+                        "turns both ways)")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="TOML file with a [steering] section: delta_max_deg, "
+                        "delta_rate_max_deg_s, T_delta_s, dead_band_deg (default: the ship's "
+                        "gear)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.add_argument("--out", default=None, metavar="DIR",
                    help="write the figure(s), trajectory.csv and result.json here")
     p.set_defaults(func=run)
 
 
-def _compute(args, ship):
+def _side(args) -> int:
+    return -1 if args.side == "port" else 1
+
+
+def _compute(args, ship, gear=None):
     from .. import maneuvers as M
 
     kind = args.kind
     if args.angle is not None and kind != "zigzag":
         raise ConfigError(f"--angle applies to zigzag only, not to {kind}")
+    if args.side is not None and kind == "pull-out":
+        raise ConfigError("--side does not apply to pull-out (it turns to both sides)")
     rudder = None if args.rudder is None else args.rudder * DEG
-    kw = {} if args.dt is None else {"dt": args.dt}
+    kw: dict = {"steering": gear} if args.dt is None else {"dt": args.dt, "steering": gear}
+    side = _side(args)
+    dmax = (gear or ship.steering).delta_max
     if kind == "turning-circle":
-        return M.turning_circle(ship, rudder, **kw)
+        return M.turning_circle(ship, rudder, side=side, **kw)
     if kind == "zigzag":
         rudder = 10 * DEG if rudder is None else rudder
         heading = None if args.angle is None else args.angle * DEG
-        return M.zigzag(ship, rudder, heading, **kw)
+        return M.zigzag(ship, rudder, heading, first=side, **kw)
     if kind == "spiral":
         rudders = None
         if rudder is not None:
-            if rudder > ship.steering.delta_max + 1e-12:
+            if rudder > dmax + 1e-12:
                 raise ConfigError(f"--rudder {args.rudder:g}: beyond the rudder limit of ship "
-                                  f"{ship.name!r} ({ship.steering.delta_max / DEG:g} deg)")
+                                  f"{ship.name!r} ({dmax / DEG:g} deg)")
             g = sorted({d * DEG for d in M.SPIRAL_GRID_DEG if d * DEG < rudder} | {rudder},
                        reverse=True)
             rudders = g + [-d for d in reversed(g[:-1])]
-        return M.spiral(ship, rudders, **kw)
+        return M.spiral(ship, rudders, side=side, **kw)
     if kind == "pull-out":
         return M.pull_out(ship, rudder, **kw)
     if rudder is not None:
         raise ConfigError("--rudder does not apply to imo (it runs the IMO angles)")
-    return M.imo_assessment(ship, **kw)
+    return M.imo_assessment(ship, side=side, **kw)
 
 
-def _people(kind, res, ship) -> dict:
+def _people(kind, res, ship, side="starboard") -> dict:
     if kind == "imo":
-        return {"maneuver": "imo", "ship": ship.name, "L_m": ship.L_m, "U_m_s": ship.U0,
+        return {"maneuver": "imo", "ship": ship.name, "side": side, "L_m": ship.L_m,
+                "U_m_s": ship.U0,
                 "L_over_V_s": ship.L_m / ship.U0,
                 "imo": {k: c.as_dict() for k, c in res.items()},
                 "pass": all(c.passed for c in res.values())}
@@ -127,9 +164,10 @@ def run(args):
     from ..models import get_ship
 
     ship = get_ship(args.ship)
-    res = _compute(args, ship)
-    doc = _people(args.kind, res, ship)
-    default = 10 * DEG if args.kind == "zigzag" else ship.steering.delta_max
+    gear = None if args.config is None else read_gear(args.config, ship)
+    res = _compute(args, ship, gear)
+    doc = _people(args.kind, res, ship, SIDE_NAMES[0] if _side(args) > 0 else SIDE_NAMES[1])
+    default = 10 * DEG if args.kind == "zigzag" else (gear or ship.steering).delta_max
     w = validity_warnings(ship, args.rudder * DEG if args.rudder is not None else default)
     if w:
         doc["warnings"] = w

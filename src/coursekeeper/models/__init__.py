@@ -1,11 +1,12 @@
 """Ship models and the built-in catalogue.
 
 ``get_ship(name)`` returns a fresh model; ``catalogue()`` lists every built-in ship;
-``load_ship(path)`` reads a user ship from TOML (see :mod:`coursekeeper.config`).
+``load_ship(path)`` reads a user ship from TOML: a parametric model with its coefficients (see
+:func:`coursekeeper.config.ship_from_dict`), or a built-in ship with its own steering gear.
 """
 from __future__ import annotations
 
-from typing import Callable
+from typing import Any, Callable
 
 from ..errors import ConfigError
 from ..units import DEG, KNOT
@@ -88,10 +89,63 @@ def _load_optional():
     from . import mariner  # noqa: F401
 
 
+#: models a ship file describes by its coefficients (:func:`coursekeeper.config.ship_from_dict`)
+PARAMETRIC_MODELS = ("nomoto1", "nomoto2", "norrbin")
+#: fields of a ship file that takes a built-in ship (``model = "mariner"``, any built-in name)
+BUILTIN_FILE_FIELDS = ("name", "model", "source", "description", "delta_max_deg",
+                       "delta_rate_max_deg_s", "T_delta_s")
+
+
+def load_ship(path: Any) -> ShipModel:
+    """A user ship from a TOML file.
+
+    ``model`` is a parametric model (``nomoto1``, ``nomoto2``, ``norrbin``, with its
+    coefficients), or the name of a built-in ship (``mariner``, ``tanker``, ``fuji``, ...; see
+    ``coursekeeper ships``) whose equations and coefficients are taken as they are; such a file
+    may set ``name``, ``source``, ``description`` and the steering gear ``delta_max_deg``,
+    ``delta_rate_max_deg_s``, ``T_delta_s`` (default: the built-in ship's).
+    """
+    from ..config import read_toml, ship_from_dict
+
+    d = read_toml(path)
+    src = str(path)
+    model = d.get("model")
+    _load_optional()
+    if isinstance(model, str) and model not in PARAMETRIC_MODELS:
+        if model not in BUILTIN:
+            raise ConfigError(f"{src}: model = {model!r}: accepted {', '.join(PARAMETRIC_MODELS)} "
+                              f"(with coefficients) or a built-in ship "
+                              f"{', '.join(sorted(BUILTIN))}")
+        return _builtin_from_dict(d, src)
+    return ship_from_dict(d, src)
+
+
+def _builtin_from_dict(d: dict, src: str) -> ShipModel:
+    """A built-in ship (``d["model"]``) with the file's name and steering gear."""
+    from ..config import SHIP_SCHEMA, check_table
+
+    extra = sorted(k for k in d if k not in BUILTIN_FILE_FIELDS)
+    if extra:
+        raise ConfigError(f"{src}: field(s) {', '.join(extra)} do not apply to the built-in ship "
+                          f"{d['model']!r} (it takes {', '.join(BUILTIN_FILE_FIELDS)})")
+    d = check_table(src, "", d, {k: SHIP_SCHEMA[k] for k in BUILTIN_FILE_FIELDS})
+    ship = BUILTIN[d["model"]]()
+    st = ship.steering
+    steering = SteeringLimits(d.get("delta_max_deg", st.delta_max / DEG) * DEG,
+                              d.get("delta_rate_max_deg_s", st.delta_rate_max / DEG) * DEG,
+                              d.get("T_delta_s", st.T_delta))
+    name = d.get("name", ship.name)
+    steering.check(f"{src}: ship {name!r}")
+    ship.name = name
+    ship.steering = steering
+    ship.source = d.get("source", f"{ship.source}; steering gear from {src}")
+    ship.description = d.get("description", ship.description)
+    return ship
+
+
 def get_ship(name: str) -> ShipModel:
-    """A fresh built-in ship by name, or a user ship from a ``.toml`` path."""
+    """A fresh built-in ship by name, or a user ship from a ``.toml`` path (:func:`load_ship`)."""
     if str(name).endswith(".toml"):
-        from ..config import load_ship
         return load_ship(name)
     _load_optional()
     try:
@@ -109,4 +163,4 @@ def catalogue() -> list[dict]:
 
 __all__ = ["CALM", "Env", "ShipModel", "SpeedLoss", "SteeringLimits", "Nomoto1", "Nomoto2",
            "Norrbin", "lee_state_space", "frigate_parameters", "get_ship", "catalogue",
-           "register", "BUILTIN"]
+           "register", "BUILTIN", "load_ship", "PARAMETRIC_MODELS"]
