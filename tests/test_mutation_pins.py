@@ -105,7 +105,8 @@ def test_zigzag_program_does_not_reverse_falsely_past_180_deg():
     for n_runs in (None, 2):
         ap = ZigZagPilot(20 * DEG, 20 * DEG, first=1, dt=1.0)
         ops = ARRAY if n_runs else None
-        one = (lambda v: np.full(n_runs, v)) if n_runs else (lambda v: v)
+        def one(v, n=n_runs):
+            return np.full(n, v) if n else v
         kw = {"ops": ops} if ops else {}
         ap.reset(n_runs=n_runs, meas0=Measurement(one(0.0), 0.0, 0.0, 5.0), **kw)
         signs = []

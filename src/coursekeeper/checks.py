@@ -15,7 +15,8 @@ from .models.base import CALM, ShipModel
 from .ops import ARRAY, SCALAR
 from .units import DEG
 
-CATALOGUE_KEYS = ("name", "model", "L_m", "U_m_s", "delta_max_deg", "delta_rate_max_deg_s", "source")
+CATALOGUE_KEYS = ("name", "model", "L_m", "U_m_s", "delta_max_deg", "delta_rate_max_deg_s",
+                  "source")
 
 
 class CheckError(CourseKeeperError, AssertionError):
@@ -39,7 +40,8 @@ def check_ship_model(ship: ShipModel) -> None:
     x0 = ship.initial_state(psi=0.3, r=0.001)
     if len(x0) != len(names):
         _fail(w, f"initial_state has {len(x0)} entries, state_names {len(names)}")
-    if x0[ship.i_psi] != 0.3 or x0[ship.i_r] != 0.001 or abs(x0[ship.i_u] - ship.U0) > 1e-12 * ship.U0 + 1e-12:
+    if (x0[ship.i_psi] != 0.3 or x0[ship.i_r] != 0.001
+            or abs(x0[ship.i_u] - ship.U0) > 1e-12 * ship.U0 + 1e-12):
         _fail(w, "initial_state does not put psi, r, u where i_psi, i_r, i_u say")
     d = 5 * DEG
     xd = ship.rhs(list(x0), d, CALM, SCALAR)
@@ -97,7 +99,8 @@ def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
             out.append(ap.step(k * ap.dt, meas, 0.0))
             vals = ap.internal_values()
             if len(vals) != len(ap.internal_names):
-                _fail(w, f"internal_values() gives {len(vals)} values for {len(ap.internal_names)} names")
+                _fail(w, f"internal_values() gives {len(vals)} values for "
+                         f"{len(ap.internal_names)} names")
         return out
 
     a = run(SCALAR)

@@ -26,10 +26,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
-
-from typing import Any
 
 from .autopilots.base import OpenLoop, ZigZagPilot
 from .engine import Scenario, simulate
@@ -401,7 +400,7 @@ class Spiral:
     r_up: np.ndarray
     converged_down: np.ndarray
     converged_up: np.ndarray
-    hysteresis: bool
+    hysteresis: bool | None
     loop_width: float
     hold: float
     result: SimResult = field(repr=False)

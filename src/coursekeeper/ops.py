@@ -2,7 +2,8 @@
 
 Model, steering-gear and autopilot code is written once, with ordinary arithmetic and the few
 functions below, and runs either on Python floats (one run: ~13x faster than 1-element numpy
-arrays; docs/architecture.md, "Floats or arrays") or on numpy arrays of shape ``(n_runs,)`` (batch / Monte-Carlo mode).
+arrays; docs/architecture.md, "Floats or arrays") or on numpy arrays of shape ``(n_runs,)``
+(batch / Monte-Carlo mode).
 The engine hands the right set to every block as the argument ``ops``.
 """
 from __future__ import annotations

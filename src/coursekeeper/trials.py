@@ -255,7 +255,7 @@ def read_log(path) -> TrialPoint:
         lines.append(i)
         if len(t) > 1 and not t[-1] > t[-2]:
             raise DataError(f"{path}:{i}: field t_s = {t[-1]:g} does not increase")
-    t, d, s = np.array(t), np.array(d), np.array(s)
+    t, d, s = np.array(t), np.array(d), np.array(s)  # type: ignore[assignment]
     m = np.ones(len(t), bool) if t_start is None else t >= t_start
     if m.sum() < 2:
         raise DataError(f"{path}: fewer than 2 samples in the window "
@@ -335,8 +335,10 @@ def synthetic_trials(ship, spiral_deg=(5, 10, 15, 20, 25), zigzag_deg=(10, 20),
     window_start : s
         Start of the evaluated window (default ``6 T0``, when the surge transient has died)
     sims : (spiral, zigzag) from :func:`simulate_trials`, optional
-        Re-use simulations made with the same angles (e.g. to draw several noise seeds).: the spiral speed is the window mean of
-        a steady speed, the Z-manoeuvre mean speed is the log distance over the window (eq 9).
+        Re-use simulations made with the same angles (e.g. to draw several noise seeds).
+
+    The spiral speed is the window mean of a steady speed, the Z-manoeuvre mean speed is the
+    log distance over the window (eq 9).
     """
     T0 = getattr(getattr(ship, "speed_loss", None), "T0", 100.0)
     sp, zz = sims if sims is not None else simulate_trials(ship, spiral_deg, zigzag_deg, duration)

@@ -129,8 +129,8 @@ class OpenLoop(Autopilot):
 
     name = "none"
 
-    def __init__(self, times: Sequence[float] = (0.0,), orders: Sequence[Any] = (0.0,),
-                 dt: float = 0.1):
+    def __init__(self, times: Sequence[float] | np.ndarray = (0.0,),
+                 orders: Sequence[Any] | np.ndarray = (0.0,), dt: float = 0.1):
         super().__init__(dt)
         times = [float(t) for t in times]
         orders_ = [_order(o) for o in orders]

@@ -264,7 +264,8 @@ class LQRObserver(_LQRBase):
         omega = dot(self.P0, self.z) + self.V * y
         u = self._integral(-omega if self.ref is None else ff + dW - omega, y)
         d = np.clip(u, -self.delta_max, self.delta_max)
-        self.z = matvec(self.Phi, self.z) + np.multiply.outer(self.gE, y) + np.multiply.outer(self.gF, d)
+        self.z = (matvec(self.Phi, self.z) + np.multiply.outer(self.gE, y)
+                  + np.multiply.outer(self.gF, d))
         self.e, self.omega = y, omega
         return u
 
@@ -285,8 +286,8 @@ class LQG(_LQRBase):
     """
 
     name = "lqg"
-    internal_names = ("e", "xi", "omega")
-    internal_units = ("rad", "rad s", "rad")
+    internal_names: tuple[str, ...] = ("e", "xi", "omega")
+    internal_units: tuple[str, ...] = ("rad", "rad s", "rad")
 
     def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
                  sigma_w: float = 1.0 * DEG, sigma_psi: float = 0.1 * DEG,
@@ -449,7 +450,7 @@ def make_lqr(ship: Any, opts: dict) -> LQRFullState:
     r_max, omega, turn = _pop_turn(opts)
     _check_empty("lqr", opts)
     n = len(d.W)
-    x_index = ()
+    x_index: tuple[int, ...] = ()
     if n > 2:
         names = tuple(getattr(ship, "state_names", ()))
         if "x3" not in names:
@@ -499,8 +500,9 @@ def make_lqr_observer(ship: Any, opts: dict) -> LQRObserver:
 
 
 def make_lqg(ship: Any, opts: dict) -> LQG:
-    """``lqg``: options ``dt, rho | trials, integral, q_int``, ``sigma_w_deg`` (process noise, equivalent
-    rudder, default 1; 0.1 with the wave filter), ``sigma_psi_deg`` (heading noise, default 0.1),
+    """``lqg``: options ``dt, rho | trials, integral, q_int``, ``sigma_w_deg`` (process noise,
+    equivalent rudder, default 1; 0.1 with the wave filter), ``sigma_psi_deg`` (heading noise,
+    default 0.1),
     ``r_max``, ``ref_omega`` or ``turn`` (preset rate of turn, as ``lqr``), and the wave filter:
     ``wave_filter`` (bool), ``wave_omega`` (rad/s, peak encounter frequency of the wave yaw,
     default 0.8), ``wave_lambda`` (damping, default 0.1), ``wave_sigma_deg`` (wave-yaw standard

@@ -61,6 +61,10 @@ class PID(Autopilot):
     name = "pid"
     internal_names = ("e", "integral", "psi_d", "r_d")
     internal_units = ("rad", "rad s", "rad", "rad/s")
+    #: Nomoto-1 values of the feed-forward (None without a reference)
+    K: Any
+    T: Any
+    r_f: Value
 
     def __init__(self, Kp: float, Kd: float, Ki: float = 0.0, delta_max: float = 35 * DEG,
                  K: float | None = None, T: float | None = None, ref: Any = None,
@@ -139,7 +143,7 @@ class PID(Autopilot):
             psi_d, r_d = psi_set, 0.0
         e = wrap_pi(meas.psi - psi_d)
         ff = 0.0 if self.ref is None else (self.T * a_d + r_d) / self.K
-        r = meas.r
+        r: Value = meas.r
         if self._a_f != 1.0:
             self.r_f = r = self.r_f + self._a_f * (r - self.r_f)
         u = ff - (self.Kp * e + self.Kd * (r - r_d) + self.Ki * self.z)

@@ -42,7 +42,8 @@ DESCRIPTIONS = {
     "pid": "PID with yaw-rate damping, anti-windup, 3rd-order reference model (Fossen)",
     "state-feedback": "delta = -W X with given gains (default: FUJI W = 0.5, 0.586, 12.35)",
     "lqr": "travel-time LQR, full state (Lee eqs 14-19)",
-    "lqr-observer": "travel-time LQR through the functional observer from heading only (Lee eqs 20-24)",
+    "lqr-observer": "travel-time LQR through the functional observer from heading only "
+                    "(Lee eqs 20-24)",
     "lqg": "LQR with a steady-state Kalman filter",
     "kb": "knowledge-base controller (Borkowski §2.3), FL fallback off-grid",
     "fl-adaptive": "feedback-linearising adaptive autopilot with RBF approximator",
@@ -66,7 +67,8 @@ def _resolve(name: str) -> Callable[[Any, dict], Autopilot]:
     try:
         spec = AUTOPILOTS[name]
     except KeyError:
-        raise ConfigError(f"unknown autopilot {name!r}; accepted: {', '.join(AUTOPILOTS)}") from None
+        raise ConfigError(f"unknown autopilot {name!r}; accepted: "
+                          f"{', '.join(AUTOPILOTS)}") from None
     mod, fn = spec.split(":")
     try:
         return getattr(importlib.import_module(mod), fn)

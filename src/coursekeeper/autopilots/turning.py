@@ -50,8 +50,10 @@ class RateTurn:
         if not (r_max > 0 and a_max > 0 and math.isfinite(r_max) and math.isfinite(a_max)):
             raise ConfigError(f"turn r_max = {r_max} rad/s, a_max = {a_max} rad/s^2: must be > 0")
         self.r_max, self.a_max = float(r_max), float(a_max)
-        self.ops = SCALAR
-        self.psi_d = self.r_d = self.a_d = 0.0
+        self.ops: Ops = SCALAR
+        self.psi_d: Value = 0.0
+        self.r_d: Value = 0.0
+        self.a_d: Value = 0.0
 
     def reset(self, psi: Value, r: Value = 0.0, a: Value = 0.0, ops: Ops = SCALAR) -> None:
         """Start at the ship's heading and rate (bumpless)."""
@@ -104,7 +106,8 @@ def default_a_max(ship: Any, r_max: float) -> float:
 
 
 class TurnShaped(Autopilot):
-    """Any autopilot steered to the :class:`RateTurn` heading ``psi_d`` instead of the set course."""
+    """Any autopilot steered to the :class:`RateTurn` heading ``psi_d`` instead of the set
+    course."""
 
     def __init__(self, inner: Autopilot, ref: RateTurn) -> None:
         super().__init__(inner.dt)

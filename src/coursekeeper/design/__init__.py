@@ -7,10 +7,24 @@
 * :mod:`.kalman` - steady-state Kalman filter (LQG baseline).
 """
 from .kalman import KalmanDesign, kalman_continuous, kalman_discrete, zoh
-from .lqr import (LQRDesign, design_model, lqr, lqr_for_ship, quadratic_cost, rho_of_ship,
-                  travel_time_increase, travel_time_lqr)
-from .observers import (FunctionalObserver, LuenbergerObserver, companion, functional_observer,
-                        inoue_coefficients, luenberger)
+from .lqr import (
+                  LQRDesign,
+                  design_model,
+                  lqr,
+                  lqr_for_ship,
+                  quadratic_cost,
+                  rho_of_ship,
+                  travel_time_increase,
+                  travel_time_lqr,
+)
+from .observers import (
+                  FunctionalObserver,
+                  LuenbergerObserver,
+                  companion,
+                  functional_observer,
+                  inoue_coefficients,
+                  luenberger,
+)
 
 __all__ = ["KalmanDesign", "kalman_continuous", "kalman_discrete", "zoh", "LQRDesign",
            "design_model", "lqr", "lqr_for_ship", "quadratic_cost", "rho_of_ship",

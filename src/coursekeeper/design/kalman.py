@@ -140,7 +140,8 @@ def kalman_discrete_qr(A, B, G, C, dt: float, Qc, Rd) -> KalmanDesign:
     C = np.atleast_2d(np.asarray(C, float))
     Rd = np.atleast_2d(np.asarray(Rd, float))
     if Rd.shape != (C.shape[0],) * 2 or np.linalg.eigvalsh(0.5 * (Rd + Rd.T)).min() <= 0:
-        raise DesignError(f"Kalman: Rd must be a positive definite {C.shape[0]}x{C.shape[0]} matrix")
+        raise DesignError(f"Kalman: Rd must be a positive definite {C.shape[0]}x{C.shape[0]} "
+                          "matrix")
     Phi, Qd = van_loan(A, G, Qc, dt)
     _, Gam = zoh(A, B, dt)
     try:

@@ -204,7 +204,8 @@ def functional_observer(A, B, C, W, poles, E=None, cond_max: float = COND_MAX,
     kc = sylvester_cond(A, D)
     if not kc <= cond_max:
         raise DesignError(f"observer poles {_fmt(p_poles)}: the Sylvester equation "
-                          f"T A - D T = E C is ill-conditioned (condition {kc:.3g} > {cond_max:g}); "
+                          f"T A - D T = E C is ill-conditioned (condition {kc:.3g} > "
+                          f"{cond_max:g}); "
                           "move the poles away from the eigenvalues of A "
                           f"{_fmt(np.linalg.eigvals(A))}")
     T = sla.solve_sylvester(-D, A, E @ C)          # -D T + T A = E C
@@ -212,7 +213,7 @@ def functional_observer(A, B, C, W, poles, E=None, cond_max: float = COND_MAX,
     M = np.vstack([T, C])                          # [P0 V] M = W
     sol, *_ = np.linalg.lstsq(M.T, W.T, rcond=None)
     G = sol.T
-    res = np.linalg.norm(G @ M - W) / max(np.linalg.norm(W), 1e-300)
+    res = float(np.linalg.norm(G @ M - W)) / max(float(np.linalg.norm(W)), 1e-300)
     if res > 1e-8:
         raise DesignError(f"no order-{p} functional observer of W X with poles {_fmt(p_poles)}: "
                           f"W is not in the row space of [T; C] (residual {res:.2g}; Inoue's "
@@ -248,11 +249,11 @@ def inoue_coefficients(A, C, W, lambdas) -> tuple[np.ndarray, np.ndarray]:
     rows = np.vstack([C[0] @ np.linalg.matrix_power(A, i) for i in range(p + 1)])
     rhs = W @ FA
     v, *_ = np.linalg.lstsq(rows.T, rhs, rcond=None)
-    if np.linalg.norm(v @ rows - rhs) > 1e-8 * max(np.linalg.norm(rhs), 1e-300):
+    if np.linalg.norm(v @ rows - rhs) > 1e-8 * max(float(np.linalg.norm(rhs)), 1e-300):
         raise DesignError(f"eq 24 has no solution for order {p}: W F(A) is not a combination "
                           "of C, C A, ..., C A^p")
     Vp = v[p]
-    P = []
+    P: list = []
     for k in range(1, p + 1):
         P.append(v[p - k] - lam[k - 1] * Vp - sum(lam[k - 1 - j] * P[j - 1] for j in range(1, k)))
     return np.array([P]), np.array([[Vp]])

@@ -1,4 +1,5 @@
-"""Autopilots of Borkowski's system and the registry factories ``kb``, ``fl-adaptive``, ``kb-hybrid``.
+"""Autopilots of Borkowski's system and the registry factories ``kb``, ``fl-adaptive``,
+``kb-hybrid``.
 
 * :class:`FLAutopilot` — the feedback-linearising adaptive autopilot alone (:mod:`.fl`);
 * :class:`KBHybrid` — knowledge base (:mod:`.controller`) + FL + switch (:mod:`.switching`),
@@ -17,12 +18,12 @@ import time
 
 import numpy as np
 
+from ..autopilots.base import Autopilot, Measurement, OpenLoop, Value
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
+from ..ops import SCALAR, Ops
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
-from ..autopilots.base import Autopilot, Measurement, OpenLoop, Value
-from ..ops import SCALAR, Ops
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
 from .model import RBFYaw, WindowRLS, fit_rbf, yaw_model_of
@@ -171,7 +172,8 @@ class KBHybrid(Autopilot):
         g = kb.grid
         q = g.dt / self.dt
         if abs(q - round(q)) > 1e-9 or round(q) < 1:
-            raise ConfigError(f"kb decision period {g.dt} s must be a whole multiple of dt {self.dt} s")
+            raise ConfigError(f"kb decision period {g.dt} s must be a whole multiple of dt "
+                              f"{self.dt} s")
         if abs(law.h - self.dt) > 1e-12:
             raise ConfigError(f"FL law step {law.h} s != autopilot dt {self.dt} s")
         if identify and prior is None:
@@ -206,10 +208,11 @@ class KBHybrid(Autopilot):
         self.k_now = int(INF)
         self.kmin = int(INF)
         self.rebuilds = 0
-        self.rebuild_s = []
-        self.switch_log = []          # (t, new mode, order before, order after)
+        self.rebuild_s: list[float] = []
+        self.switch_log: list[tuple] = []   # (t, new mode, order before, order after)
         self._last_rebuild_t = -math.inf
         if self.identify:
+            assert self.prior is not None, "identification starts from a prior model"
             self.idf = WindowRLS(self.prior, self.dt, window_s=self.kb0.grid.dt, p0=self.id_p0)
             self._built_from = self.prior.params().copy()
             self._kb_model = self.prior.copy()
@@ -226,7 +229,8 @@ class KBHybrid(Autopilot):
         if max(th_rel, b_rel) > self.rebuild_tol and t - self._last_rebuild_t >= self.rebuild_min_s:
             # validate on fresh data: the identified model must predict better than the KB's
             if len(self.idf._rows) < 10 or not (
-                    self.idf.residual(self.idf.model) < self.rebuild_gain * self.idf.residual(self._kb_model)):
+                    self.idf.residual(self.idf.model)
+                    < self.rebuild_gain * self.idf.residual(self._kb_model)):
                 return
             t0 = self.clock()
             g = self.kb0.grid

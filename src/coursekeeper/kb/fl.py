@@ -147,7 +147,8 @@ class FLAdaptive:
         self.psi_d, self.r_d, self.a_d = psi, r, a
         self._fresh = True
 
-    def command(self, psi: float, r: float, delta: float, psi_set: float, adapt: bool = True) -> float:
+    def command(self, psi: float, r: float, delta: float, psi_set: float,
+                adapt: bool = True) -> float:
         """One sample: reference step, law, adaptation.  Returns ``delta_c`` (rad).
 
         Parameters
@@ -173,7 +174,8 @@ class FLAdaptive:
         f_hat = float(xi @ self.theta)
         v = a_d - self.k1 * edot - self.k0 * e
         dc = (v - f_hat) / self.b_hat
-        dc = -self.delta_max if dc < -self.delta_max else (self.delta_max if dc > self.delta_max else dc)
+        dmax = self.delta_max
+        dc = -dmax if dc < -dmax else (dmax if dc > dmax else dc)
         s = self.p12 * e + self.p22 * edot
         if adapt:
             self.theta = self.theta + self.h * g.gamma * (xi * s - g.sigma_mod * self.theta)

@@ -152,7 +152,8 @@ class RBFYaw(YawModel):
             eps = 0.05 * (self.centres[1] - self.centres[0])
             s_hi = (self._core(hi) - self._core(hi - eps)) / eps
             s_lo = (self._core(lo + eps) - self._core(lo)) / eps
-            out = out + np.where(r > hi, s_hi * (r - hi), 0.0) + np.where(r < lo, s_lo * (r - lo), 0.0)
+            out = (out + np.where(r > hi, s_hi * (r - hi), 0.0)
+                   + np.where(r < lo, s_lo * (r - lo), 0.0))
         return out
 
     def params(self) -> np.ndarray:
@@ -206,7 +207,8 @@ def window_regressors(r, delta, h: float, n_win: int, centres, sigma):
     xi = rbf_features(r, centres, sigma)
     # trapezoidal mean over each window via cumulative sums
     def wmean(a):
-        c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(0.5 * (a[1:] + a[:-1]), axis=0)])
+        c = np.concatenate([np.zeros((1,) + a.shape[1:]),
+                            np.cumsum(0.5 * (a[1:] + a[:-1]), axis=0)])
         return (c[n_win:] - c[:-n_win]) / n_win
     X = np.column_stack([wmean(xi), wmean(delta)])
     y = (r[n_win:] - r[:-n_win]) / (n_win * h)

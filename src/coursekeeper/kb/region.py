@@ -245,7 +245,8 @@ class KnowledgeBase:
         """Region index of the nearest node of ``(r, e, delta)``; INF off the grid."""
         j, k, l, on = self.index(r, e, delta)
         g = self.grid
-        v = self.region[np.clip(j, 0, g.n_r - 1), np.clip(k, 0, g.n_e - 1), np.clip(l, 0, g.n_d - 1)]
+        v = self.region[np.clip(j, 0, g.n_r - 1), np.clip(k, 0, g.n_e - 1),
+                        np.clip(l, 0, g.n_d - 1)]
         return np.where(on, v, INF)
 
     def summary(self) -> dict:

@@ -1,4 +1,5 @@
-"""Switching between the knowledge base ("pr") and the FL adaptive autopilot ("LF") (Borkowski §2.4).
+"""Switching between the knowledge base ("pr") and the FL adaptive autopilot ("LF")
+(Borkowski §2.4).
 
 The paper's rule, evaluated once per KB decision period with the Region index ``k`` of the
 measured state (design note §4):
@@ -74,7 +75,7 @@ class Switch:
         period."""
         k, kmin = int(k), int(kmin)
         has_decision = kmin < INF
-        progress = k < self.k_prev and k < INF
+        progress = bool(k < self.k_prev and k < INF)
         close = k <= self.k_close
         old = self.mode
         if self.rule == "simple":
@@ -90,7 +91,7 @@ class Switch:
         else:
             self.bad = 0
             if self.fl_progress == "predicted":
-                progress = kmin < k
+                progress = bool(kmin < k)
             self.good = self.good + 1 if (has_decision and (progress or close)) else 0
             if self.good >= self.n_lf_pr:
                 self.mode = KB

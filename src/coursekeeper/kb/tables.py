@@ -78,8 +78,8 @@ class Grid:
         for name, step in (("r_max", "dr"), ("e_max", "de"), ("delta_max", "ddelta")):
             q = getattr(self, name) / getattr(self, step)
             if abs(q - round(q)) > 1e-6 or round(q) < 1:
-                raise ConfigError(f"kb grid {name}/{step} = {q:.6g}: must be a whole number >= 1 so "
-                                  "that zero is a grid node (paper §2.1)")
+                raise ConfigError(f"kb grid {name}/{step} = {q:.6g}: must be a whole number "
+                                  ">= 1 so that zero is a grid node (paper §2.1)")
         if self.ddelta_dec is not None and not (self.ddelta_dec > 0):
             raise ConfigError(f"kb grid ddelta_dec = {self.ddelta_dec}: must be > 0")
         if len(self.m) < 1 or 0 not in self.m or len(set(self.m)) != len(self.m):
@@ -147,7 +147,8 @@ class Grid:
         w = []
         if self.step_dec * max(abs(x) for x in self.m) > gear.delta_rate_max * self.dt + 1e-12:
             w.append(f"largest decision {max(abs(x) for x in self.m) * self.step_dec / DEG:g} deg "
-                     f"exceeds what the gear reaches in dt ({gear.delta_rate_max * self.dt / DEG:g} deg)")
+                     "exceeds what the gear reaches in dt "
+                     f"({gear.delta_rate_max * self.dt / DEG:g} deg)")
         if self.delta_max > gear.delta_max + 1e-12:
             w.append("rudder grid wider than the steering gear's limit")
         if self.e0 < 2 * self.de - 1e-12 or self.r0 < 2 * self.dr - 1e-12:
@@ -232,6 +233,8 @@ class Tables:
     Delta: np.ndarray
     valid: np.ndarray
     source: str = ""
+    #: samples of a recorded log behind each entry (:func:`tables_from_log`), else None
+    log_count: np.ndarray | None = None
 
     def __post_init__(self):
         g = self.grid
@@ -320,9 +323,9 @@ def build_tables(model, grid: Grid = Grid(), gear: SteeringGear = SteeringGear()
     return Tables(grid, R, P, D, valid, source)
 
 
-def tables_from_log(t, psi, r, delta, order, grid: Grid = Grid(), gear: SteeringGear = SteeringGear(),
-                    fill_model=None, min_count: int = 1, snap_tol: float = 0.5,
-                    source: str = "log") -> Tables:
+def tables_from_log(t, psi, r, delta, order, grid: Grid = Grid(),
+                    gear: SteeringGear = SteeringGear(), fill_model=None, min_count: int = 1,
+                    snap_tol: float = 0.5, source: str = "log") -> Tables:
     """Tables from recorded signals (design note §2.3b; Borkowski 2017's inference engine).
 
     For every window ``[t, t + dt]`` of the log during which the order was constant, the start
@@ -354,7 +357,8 @@ def tables_from_log(t, psi, r, delta, order, grid: Grid = Grid(), gear: Steering
         raise DataError("log time stamps must be uniformly spaced")
     n = int(round(grid.dt / h))
     if abs(n * h - grid.dt) > 1e-6 * grid.dt or n < 1:
-        raise DataError(f"log sample period {h:g} s does not divide the decision period {grid.dt:g} s")
+        raise DataError(f"log sample period {h:g} s does not divide the decision period "
+                        f"{grid.dt:g} s")
     psi, r, delta, order = (np.asarray(a, float) for a in (psi, r, delta, order))
     N = t.size - n
     # order constant over the window: no change in order within [s, s + n)
@@ -369,7 +373,8 @@ def tables_from_log(t, psi, r, delta, order, grid: Grid = Grid(), gear: Steering
     m = np.asarray(grid.m)
     i = np.argmin(np.abs(rel[:, None] - m[None, :]), axis=1)
     ok = (np.abs(rel - m[i]) <= 0.5) & (np.abs(xj - j) <= snap_tol + 1e-9)
-    ok &= (np.abs(xl - l) <= snap_tol + 1e-9) & (j >= 0) & (j < grid.n_r) & (l >= 0) & (l < grid.n_d)
+    ok &= ((np.abs(xl - l) <= snap_tol + 1e-9) & (j >= 0) & (j < grid.n_r) & (l >= 0)
+           & (l < grid.n_d))
     s, j, l, i = s[ok], j[ok], l[ok], i[ok]
     shp = (grid.n_r, grid.n_d, grid.n_dec)
     flat = np.ravel_multi_index((j, l, i), shp)

@@ -67,7 +67,8 @@ def frigate_unstable(U: float = 9.0, loop_half_width_deg: float = 3.0) -> Norrbi
         steering=s.steering,
         source="frigate K, T (van Amerongen 1982) with n1 = -1 and n3 set for a +-3 deg "
                "spiral loop: an invented course-unstable variant [E]",
-        description=f"Frigate, course-unstable variant (n1 = -1, loop +-{loop_half_width_deg:g} deg)")
+        description=f"Frigate, course-unstable variant (n1 = -1, loop "
+                    f"+-{loop_half_width_deg:g} deg)")
 
 
 #: name -> factory of the built-in ships

@@ -117,7 +117,8 @@ class SteeringLimits:
 
 @dataclass(frozen=True)
 class SpeedLoss:
-    """Surge equation of the 1-DOF yaw models, Lee eq 6: ``T0 u' + u = u0 (1 - K1 r^2 - K2 delta^2)``.
+    """Surge equation of the 1-DOF yaw models, Lee eq 6:
+    ``T0 u' + u = u0 (1 - K1 r^2 - K2 delta^2)``.
 
     Attributes
     ----------

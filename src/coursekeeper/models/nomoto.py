@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import ConfigError
-from .base import OneDofTail, all_true, param, with_disturbance, ShipModel, SpeedLoss
+from .base import OneDofTail, ShipModel, SpeedLoss, all_true, param, with_disturbance
 
 
 class Nomoto1(OneDofTail, ShipModel):

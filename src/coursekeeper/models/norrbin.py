@@ -15,8 +15,17 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..ops import Ops
-from .base import Env, OneDofTail, ShipModel, SpeedLoss, SteeringLimits, Value, all_true, param, \
-    with_disturbance
+from .base import (
+    Env,
+    OneDofTail,
+    ShipModel,
+    SpeedLoss,
+    SteeringLimits,
+    Value,
+    all_true,
+    param,
+    with_disturbance,
+)
 
 #: van Amerongen (1982) frigate: columns U [m/s], K [1/s], T [s], n3 [s^2]
 FRIGATE_TABLE = np.array([[6.0, 0.08, 20.0, 0.4], [9.0, 0.18, 27.0, 0.6], [12.0, 0.23, 21.0, 0.3]])
