@@ -200,8 +200,8 @@ class ShipModel(ABC):
 
     Subclasses set the class attributes ``model`` (a short kind name) and ``state_names``, the
     indices ``i_psi, i_r, i_u, i_x, i_y`` of heading, yaw rate, surge speed and position in
-    the state, and implement :meth:`rhs` and :meth:`nomoto2` (docs/architecture.md, "Adding a
-    ship"; :func:`coursekeeper.checks.check_ship_model` tests a new one).
+    the state, and implement :meth:`rhs` and :meth:`nomoto2` (see docs/architecture.md,
+    "Adding a ship"; :func:`coursekeeper.checks.check_ship_model` tests a new one).
 
     Parameters common to every ship (instance attributes)
     ------------------------------------------------------
