@@ -77,7 +77,9 @@ def _yaw_rate_after(ship, delta, T):
 
 
 def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
-    """Interface, determinism after reset, float/array agreement, and the steering sense."""
+    """Interface, determinism after reset, float/array agreement, the steering sense, and that a
+    law which says it does not need the true state (``needs_true_state = False``) steers the
+    same without it (as at the helm)."""
     from .autopilots.base import Measurement
 
     w = f"autopilot {getattr(ap, 'name', ap)!r}"
@@ -87,9 +89,9 @@ def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
         _fail(w, "internal_units must match internal_names")
     x = ship.initial_state(psi=5 * DEG)  # 5 deg to starboard of a set course 0
 
-    def run(ops, n=None):
-        meas = Measurement(5 * DEG, 0.0, 0.0, ship.U0, list(x) if n is None else
-                           [np.full(n, float(v)) for v in x])
+    def run(ops, n=None, true_state=True):
+        meas = Measurement(5 * DEG, 0.0, 0.0, ship.U0, None if not true_state else
+                           list(x) if n is None else [np.full(n, float(v)) for v in x])
         if n is not None:
             meas = Measurement(np.full(n, meas.psi), np.zeros(n), np.zeros(n), np.full(n, ship.U0),
                                meas.state)
@@ -110,6 +112,8 @@ def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
         _fail(w, "two runs after reset() differ: the law keeps state across runs")
     if float(np.mean(a[-10:])) >= 0:
         _fail(w, "a ship 5 deg to starboard of its set course must get port (negative) rudder")
+    if not getattr(ap, "needs_true_state", False) and run(SCALAR, true_state=False) != a:
+        _fail(w, "needs_true_state is False but the orders change without the true state")
     if ap.vectorized:
         b = run(ARRAY, 3)
         for k, (u, v) in enumerate(zip(a, b)):
