@@ -1,8 +1,12 @@
 """Benchmark: Region cube build (bit-packed reverse BFS vs plain numpy value iteration on the
 same tables, checking they agree) for 3 grid sizes, and the time of one KB decision.
 
+Also the hybrid's on-line rebuild (tables + cube from an identified model, on the coarse grid
+of ``tests/test_kb_controller_fl.py``), against the same rebuild with the plain cube builder.
+
 Run: ``.venv/bin/python bench/kb.py``.  Goals (issue 4): default grid (81 x 241 x 29 nodes,
-5 decisions) <= 0.1 s with cost linear in nodes; one decision (K, J, K*) <= 100 us.
+5 decisions) <= 0.1 s with cost linear in nodes; one decision (K, J, K*) <= 100 us; one
+on-line rebuild on the coarse grid <= 0.5 s (a KB period is 2 s).
 """
 from __future__ import annotations
 
@@ -79,6 +83,44 @@ def main():
         print(f"one decision, J {mode:9s}: mean {1e6 * dt:6.1f} us over {n} random states "
               f"(rules {rules}); K* cases alone {1e6 * dks:6.1f} us")
 
+    rebuild()
+
+
+def rebuild():
+    """Time ``KBHybrid._maybe_rebuild`` as ``test_identifier_and_rebuild_under_excitation``
+    triggers it (window RLS after 3000 s of random rudder steps on a ship with a 1.5x stronger
+    rudder), against the same tables + the plain cube builder."""
+    from coursekeeper.kb.autopilots import make_kb_hybrid, ship_model
+    from coursekeeper.kb.model import WindowRLS
+    from coursekeeper.models import get_ship
+
+    true = NorrbinYaw(K=0.05 * 1.5, T=20.0, n1=1.0, n3=15000.0 * 1.5)
+    ship = get_ship("frigate")
+    grid = GRIDS["coarse (dr x2, de x2)"]
+    prior = ship_model(ship, GEAR)
+    prior.theta[:] = 0.0
+    prior.b = 0.5 * true.b
+    idf = WindowRLS(prior, 0.2, p0=10.0)
+    rng = np.random.default_rng(0)
+    h, r, d, order = 0.2, 0.0, 0.0, 0.0
+    for k in range(int(3000.0 / h)):
+        if k % 75 == 0:
+            order = rng.uniform(-20, 20) * DEG
+        d += h * np.clip(order - d, -2.5 * DEG, 2.5 * DEG)
+        r += h * true.rdot(r, d)
+        idf.update(r, d)
+    times = []
+    for _ in range(3):
+        ap = make_kb_hybrid(ship, {"gear": GEAR, "model": prior, "grid": grid, "ref": True})
+        ap.reset()
+        ap.idf = idf
+        ap._maybe_rebuild(100.0)
+        if ap.rebuilds != 1:
+            raise SystemExit("the rebuild did not happen")
+        times.append(ap.rebuild_s[0])
+    t_plain, _ = best_of(lambda: build_region_plain(build_tables(idf.model.copy(), grid, GEAR)), 1)
+    print(f"on-line rebuild, coarse grid {grid.shape}: best {1e3 * min(times):.0f} ms of 3 "
+          f"(goal <= 500 ms); the same tables + plain cube builder {1e3 * t_plain:.0f} ms")
 
 if __name__ == "__main__":
     main()

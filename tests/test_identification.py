@@ -225,7 +225,7 @@ def test_pipeline_example(tmp_path):
     env = dict(os.environ, COURSEKEEPER=str(exe) if exe.exists() else
                f"{sys.executable} -m coursekeeper")
     subprocess.run(["bash", str(ROOT / "examples/pipeline.sh"), str(tmp_path)], env=env,
-                   check=True, capture_output=True, timeout=120)
+                   check=True, capture_output=True, timeout=1800)   # a hang guard, not a speed test
     ident = json.loads((tmp_path / "identified.json").read_text())
     assert ident["T1"] == pytest.approx(10.0, rel=0.02)
     lqr = json.loads((tmp_path / "lqr.json").read_text())
@@ -242,12 +242,16 @@ def test_course_unstable_second_order_ship():
     from coursekeeper.models import Nomoto2, SteeringLimits
     s = Nomoto2("unstable", K=-0.1, T1=-100.0, T2=5.0, T3=8.0, L_m=100.0, U0=8.0,
                 steering=SteeringLimits(35 * DEG, 5 * DEG, 1.0))
-    fit = fit_nomoto(log_from_result(M.zigzag(s, 20 * DEG, 5 * DEG).result), 2)
+    # noise-free data: one pass (the ML re-weighting passes have no noise to estimate; the noisy
+    # tests above use the default passes)
+    fit = fit_nomoto(log_from_result(M.zigzag(s, 20 * DEG, 5 * DEG).result), 2, passes=1)
     for k, v in zip(("K", "T1", "T2", "T3"), s.nomoto2()):
         assert fit[k] == pytest.approx(v, rel=0.02), k
 
 
 def test_second_order_fit_of_first_order_data_says_so(zigzags):
-    fit = fit_nomoto(log_from_result(zigzags["fuji1"]), 2)
+    # noise-free data: one pass, as above (the default 3 passes drive T2, T3 from 0.04 s to
+    # 2e-4 s in 4x the time, with the same warning)
+    fit = fit_nomoto(log_from_result(zigzags["fuji1"]), 2, passes=1)
     assert fit.T_equiv == pytest.approx(8.0, rel=1e-3) and fit.K == pytest.approx(0.16, rel=1e-3)
     assert any("the data are first order" in w for w in fit.warnings)

@@ -115,7 +115,7 @@ def test_tables_from_log_match_model_tables():
     gs = Grid(**{**g.to_dict(), "m": g.m, "dt": h, "h": h})
     r, d, psi = 0.0, 0.0, 0.0
     T, P, Rr, D, O = [], [], [], [], []
-    for blk in range(3000):
+    for blk in range(1500):       # 1500 blocks of 2 s: 293 exact bins, fill error 0.015 deg
         # start each block on a node so that bins are exact
         r = g.r_nodes()[np.argmin(np.abs(g.r_nodes() - r))]
         d = g.d_nodes()[np.argmin(np.abs(g.d_nodes() - d))]

@@ -60,7 +60,7 @@ def test_turning_circle_geometry_of_a_constant_speed_nomoto1_ship():
 @pytest.mark.parametrize("name", [c["name"] for c in catalogue()])
 def test_every_catalogue_ship_turns_to_starboard_with_imo_checks(name):
     ship = get_ship(name)
-    tc = M.turning_circle(ship)
+    tc = M.turning_circle(ship, dt=0.5)      # signs, bounds and the IMO record: a coarse step
     assert tc.rudder == pytest.approx(min(35 * DEG, ship.steering.delta_max))
     assert tc.advance > 0 and tc.transfer > 0 and tc.tactical_diameter > 0
     assert 0 < tc.initial_turning < 10 * ship.L_m
@@ -169,7 +169,7 @@ def test_mariner_zigzags_and_imo():
 
 def test_zigzag_of_a_ship_that_cannot_check_its_yaw():
     """The linear course-unstable tanker never comes back: no 2nd overshoot, IMO fails."""
-    zz = M.zigzag(get_ship("tanker"), 10 * DEG)
+    zz = M.zigzag(get_ship("tanker"), 10 * DEG, dt=0.5)   # runs to T_MAX: a coarse step suffices
     assert math.isnan(zz.overshoot2) and not zz.imo["overshoot2_10_10"].passed
 
 

@@ -75,7 +75,8 @@ def _sea(ship, ss, seed_wind=20):
 def test_wave_filter_cuts_rudder_activity_at_comparable_heading_error():
     ship = get_ship("fuji")
     sw = _sea(ship, 5)
-    sc = Scenario(duration=900.0, dt=0.1, disturbance=sw,
+    # 600 s (was 900 s): the same ratios to 1 %: heading 0.89, travel 0.21 x LQG, 0.098 x PID
+    sc = Scenario(duration=600.0, dt=0.1, disturbance=sw,
                   heading_sensor=Sensor(sigma=0.05 * DEG))
     seeds = [1, 2, 3]
     out = {}

@@ -2,6 +2,8 @@
 from __future__ import annotations
 
 import importlib
+import sys
+import time
 
 from ..errors import ConfigError
 from .common import emit_json, out_dir
@@ -30,7 +32,13 @@ def run(args):
     except ModuleNotFoundError:
         raise ConfigError(f"reproduce {args.paper}: not available in this version") from None
     d = out_dir(args.out or f"out/reproduce-{args.paper}")
-    res = mod.run(d, quick=args.quick)
+    t0 = time.perf_counter()
+
+    def progress(line):          # one whole line per stage, on stderr (stdout may carry JSON)
+        print(f"reproduce {args.paper}: {line}", file=sys.stderr, flush=True)
+
+    res = mod.run(d, quick=args.quick, progress=progress)
+    progress(f"done in {time.perf_counter() - t0:.0f} s")
     if args.json:
         emit_json(res)
     else:

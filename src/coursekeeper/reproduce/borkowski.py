@@ -173,17 +173,39 @@ def _fig3(fl_res, hy_res, ap, path):
     plt.close(fig)
 
 
+def _stages(progress, n, clock):
+    """``stage(text)``: report the start of the next of ``n`` stages through ``progress``,
+    with the time since the previous stage started."""
+    state = {"i": 0, "t": clock()}
+
+    def stage(text):
+        state["i"] += 1
+        if progress is not None:
+            now = clock()
+            took = f" (previous stage {now - state['t']:.0f} s)" if state["i"] > 1 else ""
+            progress(f"[{state['i']}/{n}] {text}{took}")
+            state["t"] = now
+    return stage
+
+
 def _fmt(x, nd=1):
     return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
 
 
-def run(out_dir, quick: bool = False, clock=time.perf_counter) -> dict:
-    """Run the experiment; write ``report.md``, ``fig3.png``, ``results.json`` into ``out_dir``."""
+def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) -> dict:
+    """Run the experiment; write ``report.md``, ``fig3.png``, ``results.json`` into ``out_dir``.
+
+    ``progress``: optional callable taking one line of text, called as each stage starts
+    (the CLI prints these lines on stderr).
+    """
     from ..cli.common import write_json
+    n_stages = 3 if quick else 4
+    stage = _stages(progress, n_stages, clock)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ship = get_ship("mariner")
     gear = SteeringGear(35 * DEG, 2.5 * DEG, 1.0)
+    stage("identify the Mariner from a 1200 s random-step trial, build the knowledge base")
     t0 = clock()
     prior = identified_model(ship, gear, seed=0)
     grid = Grid(delta_max=gear.delta_max)
@@ -191,6 +213,7 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter) -> dict:
     prep_s = clock() - t0
     sc = _scenario(gear)
     fl_opts = {"ref": default_reference()}
+    stage("main experiment: FL and hybrid, 90° to starboard and back (1600 s each)")
     alts, summ, fl_res, hy_res, ap = _compare(ship, gear, kb, prior, fl_opts, {}, sc)
     _fig3(fl_res, hy_res, ap, out / "fig3.png")
 
@@ -202,11 +225,14 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter) -> dict:
         kb_v = kw.pop("kb", kb)
         prior_v = kw.pop("prior", prior)
         flo = kw.pop("fl_opts", fl_opts)
-        fl_res_v = kw.pop("fl_res", None)
+        # the FL run depends only on the scenario and the FL options: reuse the main one
+        fl_res_v = fl_res if (sc_v is sc and flo is fl_opts) else None
         a, s, fr, hr, apv = _compare(ship, gear, kb_v, prior_v, flo, kw, sc_v, fl_res_v)
         variants.append({"name": name, "alterations": a, "summary": s})
         return fr
 
+    stage("robustness and reading variants (" + ("6" if quick else "10") + " runs of the hybrid, "
+          "2 of the FL)")
     # robustness (always, also in quick mode)
     noisy = _scenario(gear, heading_sensor=Sensor(sigma=0.1 * DEG), rate_sensor=Sensor(sigma=0.01 * DEG))
     variant("sensor noise (gyro 0.1°, rate 0.01°/s rms)", sc=noisy)
@@ -233,7 +259,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter) -> dict:
             "coarse e 81x121x29 (de .5, e0 1°)": Grid(de=0.5 * DEG, e0=1.0 * DEG),
             "dt 1 s, dd 2.5 (m ±1)": Grid(dt=1.0, m=(-1, 0, 1)),
         }
-        fl_cache = {}
+        fl_cache = {0.06: fl_res}     # default_reference() is omega = 0.06
+        stage(f"sweep: 3 FL reference models x {len(grids)} grids")
         for wd in (0.04, 0.06, 0.08):
             for gname, g in grids.items():
                 t1 = clock()
