@@ -76,26 +76,50 @@ def test_design_lqr_errors(capsys):
 
 
 def test_reproduce_lee_quick(tmp_path):
-    from coursekeeper.reproduce.lee import run
+    from coursekeeper.design.observers import inoue_coefficients
+    from coursekeeper.reproduce.lee import PAPER, run
 
-    res = run(tmp_path, quick=True)
-    for f in ("report.md", "fig7a.png", "fig7b.png", "results.json"):
+    lines = []
+    res = run(tmp_path, quick=True, progress=lines.append)
+    # progress: one line per stage, numbered, no line breaks inside
+    assert [ln.split("]")[0] for ln in lines] == [f"[{i}/7" for i in range(1, 8)]
+    assert all("\n" not in ln for ln in lines)
+    for f in ("report.md", "fig2.png", "fig7a.png", "fig7b.png", "fig7b_heading.png",
+              "results.json"):
         assert (tmp_path / f).stat().st_size > 500
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["lqr"]["W"][0] == pytest.approx(0.5)
     rep = (tmp_path / "report.md").read_text()
-    for q in ("| W (eq 17)", "| F = T B", "| P0", "| V", "| E |", "observer poles", "ρ = 2 k_σ"):
+    for q in ("| W (eq 17)", "| F = T B", "| P0", "| V", "| E |", "observer poles", "ρ = 2 k_σ",
+              "| length over all | 125.0 m | 125 m |", "![Fig 2](fig2.png)", "fig7b_heading.png"):
         assert q in rep
     assert "coincides with the eigenvalue -0.1" in rep
+    assert "within 3 %" not in rep and "eq 22 coefficients λ₁ = 0.5, λ₂ = 0.02" in rep
+    # the printed-D observer by eqs 23-24 (Inoue), independently of the Sylvester route:
+    # D = [0, -l2; 1, -l1] -> lambdas (0.5, 0.02); P0, V against the printed values
+    W = np.array(res["lqr"]["W"])
+    P0, V = inoue_coefficients(A, C, W, [0.5, 0.02])
+    off = [abs(-p - q) / abs(q) for p, q in zip(np.ravel(P0), np.ravel(PAPER["P0"]))]
+    off_v = abs(-float(V[0, 0]) - PAPER["V"][0][0]) / abs(PAPER["V"][0][0])
+    assert off == pytest.approx([0.034, 0.055], abs=0.001)
+    assert off_v == pytest.approx(0.102, abs=0.001)
+    assert f"differs from the printed P0 by {100 * off[0]:.1f} % and {100 * off[1]:.1f} %" in rep
+    assert f"differs from the printed -0.58591 by {100 * off_v:.1f} %" in rep
+    # Fig 2: the simulated spiral of the linear model is r = K delta
+    assert res["fig2"]["slope_1_s"] == pytest.approx(0.16, rel=1e-4)
     # eq 30 on the linear plant: predicted and simulated Delta J agree (O(step) = 0.04 s)
     for law, m in res["ideal_linear"].items():
         if "dJ_predicted_eq30_s" in m:
             assert m["dJ_simulated_s"] == pytest.approx(m["dJ_predicted_eq30_s"], rel=0.03)
-    # Fig 7b reading: rate noise reaches only the full-state law
-    a, b = res["fig7a"], res["fig7b"]
+    # Fig 7b, literal reading: rate noise reaches only the full-state law
+    a, b, h = res["fig7a"], res["fig7b"], res["fig7b_heading"]
     assert a["LQR full state"]["J_s"] != b["LQR full state"]["J_s"]
     obs = [k for k in a if k.startswith("observer")]
     assert obs and all(a[k]["J_s"] == b[k]["J_s"] for k in obs)
+    # ... heading noise reaches every law; the fast observer (V = 6.4) passes it to the rudder
+    assert all(h[k]["J_s"] != a[k]["J_s"] for k in a)
+    fast = obs[0]
+    assert h[fast]["rudder_travel_deg"] > 5 * h["LQR full state"]["rudder_travel_deg"]
     # Delta T: small-angle eq 13 equals J with rho = 2 k_sigma up to k_sigma (fit) / 2
     lq = a["LQR full state"]
     assert lq["dT_eq13_small_angle_s"] == pytest.approx(lq["J_s"], rel=0.01)

@@ -27,6 +27,7 @@ from ..units import DEG, wrap_pi
 from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
 from ..kb.region import KnowledgeBase
 from ..kb.tables import Grid, build_tables
+from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
 PAPER_RANGE_PCT = (1.0, 28.0)
@@ -173,21 +174,6 @@ def _fig3(fl_res, hy_res, ap, path):
     plt.close(fig)
 
 
-def _stages(progress, n, clock):
-    """``stage(text)``: report the start of the next of ``n`` stages through ``progress``,
-    with the time since the previous stage started."""
-    state = {"i": 0, "t": clock()}
-
-    def stage(text):
-        state["i"] += 1
-        if progress is not None:
-            now = clock()
-            took = f" (previous stage {now - state['t']:.0f} s)" if state["i"] > 1 else ""
-            progress(f"[{state['i']}/{n}] {text}{took}")
-            state["t"] = now
-    return stage
-
-
 def _fmt(x, nd=1):
     return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
 
@@ -200,7 +186,7 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     """
     from ..cli.common import write_json
     n_stages = 3 if quick else 4
-    stage = _stages(progress, n_stages, clock)
+    stage = stages(progress, n_stages, clock)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ship = get_ship("mariner")
