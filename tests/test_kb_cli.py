@@ -36,8 +36,12 @@ def test_kb_build_errors_are_one_line(tmp_path, capsys):
     assert capsys.readouterr().err.startswith("error: --grid key 'bogus'")
 
 
-def test_reproduce_borkowski_quick(tmp_path):
+def test_reproduce_borkowski_quick(tmp_path, capsys):
     assert main(["reproduce", "borkowski", "--out", str(tmp_path), "--quick"]) == 0
+    err = capsys.readouterr().err.splitlines()     # progress: one whole line per stage
+    assert [ln.split("]")[0] for ln in err[:-1]] == [f"reproduce borkowski: [{i}/3"
+                                                      for i in (1, 2, 3)]
+    assert err[-1].startswith("reproduce borkowski: done in ")
     res = json.loads((tmp_path / "results.json").read_text())
     assert (tmp_path / "fig3.png").stat().st_size > 10000
     assert "Mariner" in (tmp_path / "report.md").read_text()

@@ -106,8 +106,10 @@ def test_grid_rejects_nodes_missing_zero():
     assert Grid.parse("de_deg=0.5").de == pytest.approx(0.5 * DEG)
 
 
-def test_tables_from_log_match_model_tables():
-    """Recorded random-decision log of the model -> binned tables agree with model tables."""
+def log_tables(n_blocks=1500):
+    """A recorded random-decision log of the model (blocks of one KB period, each started on a
+    node so that the bins are exact) -> ``(tables snapped, tables loose, model tables)``
+    (bench/full_cases.py runs it with 3000 blocks)."""
     g = SMALL
     rng = np.random.default_rng(3)
     h, n_per = 0.1, int(round(g.dt / 0.1))
@@ -115,8 +117,7 @@ def test_tables_from_log_match_model_tables():
     gs = Grid(**{**g.to_dict(), "m": g.m, "dt": h, "h": h})
     r, d, psi = 0.0, 0.0, 0.0
     T, P, Rr, D, O = [], [], [], [], []
-    for blk in range(1500):       # 1500 blocks of 2 s: 293 exact bins, fill error 0.015 deg
-        # start each block on a node so that bins are exact
+    for blk in range(n_blocks):
         r = g.r_nodes()[np.argmin(np.abs(g.r_nodes() - r))]
         d = g.d_nodes()[np.argmin(np.abs(g.d_nodes() - d))]
         i = rng.integers(len(g.m)) if abs(r) < 0.8 * g.r_max else (0 if r > 0 else len(g.m) - 1)
@@ -128,11 +129,24 @@ def test_tables_from_log_match_model_tables():
                                          np.array([order]))
                 r, psi, d = float(ra[0]), psi + float(pa[0]), float(da[0])
     fit = fit_rbf(np.array(Rr), np.array(D), h)
-    tb = tables_from_log(np.array(T), np.array(P), np.array(Rr), np.array(D), np.array(O), g, GEAR,
-                         fill_model=fit, snap_tol=1e-6)
-    loose = tables_from_log(np.array(T), np.array(P), np.array(Rr), np.array(D), np.array(O), g,
-                            GEAR, fill_model=fit)
-    ref = build_tables(MODEL, g, GEAR)
+    log = [np.array(a) for a in (T, P, Rr, D, O)]
+    tb = tables_from_log(*log, g, GEAR, fill_model=fit, snap_tol=1e-6)
+    loose = tables_from_log(*log, g, GEAR, fill_model=fit)
+    return tb, loose, build_tables(MODEL, g, GEAR)
+
+
+def inner_unvisited(tb):
+    """Bins the log did not visit, within the range it did (|r| < 0.4 deg/s, |delta| < 10 deg)."""
+    g = tb.grid
+    return ((tb.log_count == 0) & (np.abs(g.r_nodes())[:, None, None] < 0.4 * DEG)
+            & (np.abs(g.d_nodes())[None, :, None] < 10 * DEG))
+
+
+def test_tables_from_log_match_model_tables():
+    """Recorded random-decision log of the model -> binned tables agree with model tables."""
+    # 1500 blocks of 2 s (was 3000): 293 exact bins (was 387), fill error 0.015 deg (0.010)
+    tb, loose, ref = log_tables(1500)
+    g = SMALL
     have = tb.log_count > 0
     assert have.sum() > 50
     assert np.allclose(tb.R[have], ref.R[have], atol=1e-12)
@@ -140,5 +154,5 @@ def test_tables_from_log_match_model_tables():
     lh = loose.log_count > 0
     assert np.median(np.abs(loose.R[lh] - ref.R[lh])) < 0.5 * g.dr
     # filled bins come from the fitted model: close to the truth in the visited range
-    inner = (~have) & (np.abs(g.r_nodes())[:, None, None] < 0.4 * DEG) & (np.abs(g.d_nodes())[None, :, None] < 10 * DEG)
+    inner = inner_unvisited(tb)
     assert np.max(np.abs(tb.R[inner] - ref.R[inner])) < 0.02 * DEG

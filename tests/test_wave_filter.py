@@ -72,19 +72,25 @@ def _sea(ship, ss, seed_wind=20):
     return Seaway(ship, WaveField.from_sea_state(ss, dir_from=45 * DEG), Wind(seed_wind * KNOT, 60 * DEG))
 
 
-def test_wave_filter_cuts_rudder_activity_at_comparable_heading_error():
+def wave_filter_comparison(duration=600.0, seeds=(1, 2, 3)):
+    """Mean heading RMS and rudder travel of PID, LQG with integral action and the wave-filter
+    LQG in sea state 5 (bench/full_cases.py runs it at full size)."""
     ship = get_ship("fuji")
     sw = _sea(ship, 5)
-    # 600 s (was 900 s): the same ratios to 1 %: heading 0.89, travel 0.21 x LQG, 0.098 x PID
-    sc = Scenario(duration=600.0, dt=0.1, disturbance=sw,
+    sc = Scenario(duration=duration, dt=0.1, disturbance=sw,
                   heading_sensor=Sensor(sigma=0.05 * DEG))
-    seeds = [1, 2, 3]
     out = {}
     for label, name, opts in (("pid", "pid", {}), ("lqg", "lqg", {"integral": True}),
                               ("wf", "lqg", _wave_opts(sw))):
         ap = make_autopilot(name, ship, dict(opts))
-        m = simulate_batch(ship, ap, sc, seeds=seeds, metrics_only=True)
+        m = simulate_batch(ship, ap, sc, seeds=list(seeds), metrics_only=True)
         out[label] = {k: float(np.mean(m[k])) for k in ("heading_rms_deg", "rudder_travel_deg")}
+    return out
+
+
+def test_wave_filter_cuts_rudder_activity_at_comparable_heading_error():
+    # 600 s (was 900 s): the same ratios to 1 %: heading 0.89, travel 0.21 x LQG, 0.098 x PID
+    out = wave_filter_comparison(600.0, (1, 2, 3))
     wf, lqg, pid = out["wf"], out["lqg"], out["pid"]
     assert wf["heading_rms_deg"] < 1.5 * min(lqg["heading_rms_deg"], pid["heading_rms_deg"]), out
     assert wf["rudder_travel_deg"] < 0.3 * lqg["rudder_travel_deg"], out

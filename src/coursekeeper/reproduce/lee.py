@@ -325,7 +325,7 @@ def run(out_dir, quick: bool = False, progress=None) -> dict:
             f"Fig 7a (reproduced): FUJI, θ(0) = {PSI0_DEG:g}°, desired heading 0, no noise")
     _figure(runs_b, out / "fig7b.png",
             f"Fig 7b, literal reading: as 7a + Gaussian noise σ = {NOISE_DEG}°/s on the "
-            "rate-of-turn signal (the observer laws do not use it)")
+            "rate-of-turn signal (only the full-state law uses it)")
     _figure(runs_h, out / "fig7b_heading.png",
             f"Fig 7b, the reading that tests the observers: as 7a + Gaussian noise σ = "
             f"{NOISE_DEG}° on the heading")
