@@ -75,6 +75,7 @@ def test_first_order_on_second_order_ship_is_its_equivalent(zigzags):
     assert any("correlated in time" in w for w in fit.warnings)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ship,order", [("fuji1", 1), ("fuji", 2)])
 def test_noisy_zigzags_true_values_within_intervals(ship, order):
     """Gyro 0.2 deg and rate gyro 0.02 deg/s white noise, 8 seeds: each true parameter lies in
@@ -218,6 +219,7 @@ def test_bad_inputs_via_cli(tmp_path, capsys):
     assert "--L-m" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash")
 def test_pipeline_example(tmp_path):
     """examples/pipeline.sh: zig-zag -> Nomoto 2 + rho -> LQR -> simulation in waves."""

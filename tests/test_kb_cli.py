@@ -1,6 +1,7 @@
 """CLI contract of `coursekeeper kb build` and `coursekeeper reproduce borkowski --quick`."""
 import json
 
+import pytest
 
 from coursekeeper.cli import main
 from coursekeeper.kb.region import KnowledgeBase
@@ -36,6 +37,7 @@ def test_kb_build_errors_are_one_line(tmp_path, capsys):
     assert capsys.readouterr().err.startswith("error: --grid key 'bogus'")
 
 
+@pytest.mark.slow
 def test_reproduce_borkowski_quick(tmp_path, capsys):
     assert main(["reproduce", "borkowski", "--out", str(tmp_path), "--quick"]) == 0
     err = capsys.readouterr().err.splitlines()     # progress: one whole line per stage

@@ -75,6 +75,7 @@ def test_design_lqr_errors(capsys):
         main(["design", "lqr", "--ship", "fuji", "--rho", "-1"])
 
 
+@pytest.mark.slow
 def test_reproduce_lee_quick(tmp_path):
     from coursekeeper.design.observers import inoue_coefficients
     from coursekeeper.reproduce.lee import PAPER, run

@@ -88,6 +88,7 @@ def wave_filter_comparison(duration=600.0, seeds=(1, 2, 3)):
     return out
 
 
+@pytest.mark.slow
 def test_wave_filter_cuts_rudder_activity_at_comparable_heading_error():
     # 600 s (was 900 s): the same ratios to 1 %: heading 0.89, travel 0.21 x LQG, 0.098 x PID
     out = wave_filter_comparison(600.0, (1, 2, 3))
