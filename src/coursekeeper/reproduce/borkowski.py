@@ -2,7 +2,7 @@
 versus the hybrid (knowledge base + FL + switching) on 90 deg to starboard then 90 deg to port.
 
 The paper's "real object", de Wit & Oppe's model, is not available; the Mariner 3-DOF model
-stands in for it (design note §5).  The knowledge base is built once beforehand from an
+stands in for it (docs/borkowski.md).  The knowledge base is built once beforehand from an
 RBF model fitted to an open-loop random-step trial of the ship (the controller does not know
 the ship's equations), and both autopilots start from the same FL tuning and adaptive state.
 
@@ -26,6 +26,7 @@ from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
 from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
 from ..kb.region import KnowledgeBase
+from ..kb.switching import KB
 from ..kb.tables import Grid, build_tables
 from .progress import stages
 
@@ -174,8 +175,15 @@ def _fig3(fl_res, hy_res, ap, path):
     plt.close(fig)
 
 
+def _pair(xs, nd=1):
+    """``"a / b"`` of the starboard and port values."""
+    return " / ".join(_fmt(x, nd) for x in xs)
+
+
 def _fmt(x, nd=1):
-    return "—" if x is None or not np.isfinite(x) else f"{x:.{nd}f}"
+    if x is None or not np.isfinite(x):
+        return "—"
+    return f"{0.0 if abs(x) < 0.5 * 10.0 ** -nd else x:.{nd}f}"     # no "-0.00"
 
 
 def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) -> dict:
@@ -202,6 +210,13 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     stage("main experiment: FL and hybrid, 90° to starboard and back (1600 s each)")
     alts, summ, fl_res, hy_res, ap = _compare(ship, gear, kb, prior, fl_opts, {}, sc)
     _fig3(fl_res, hy_res, ap, out / "fig3.png")
+    e_hy = wrap_pi(hy_res["psi"] - hy_res["psi_set"])
+    handover = [abs(float(e_hy[int(round(t / sc.dt))])) / DEG
+                for t, mode, *_ in ap.switch_log if mode == KB]
+    offset = {who: [float(np.mean(wrap_pi(r["psi"] - r["psi_set"])[(r.t > t1 - 200)
+                                                                    & (r.t <= t1)])) / DEG
+                    for t1 in (800.0, 1600.0)]
+              for who, r in (("fl", fl_res), ("hybrid", hy_res))}
 
     # ---- variants ------------------------------------------------------------------------
     variants = []
@@ -235,7 +250,7 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     sweep = []
     if not quick:
         variant("literal J of the paper (tau = 0, (r/rate_max)^2 weight)", j_mode="literal")
-        variant("design note's J candidates: K_i = min K only near O_0", j_slack=0)
+        variant("J candidates: K_i = min K only near O_0 (no slack)", j_slack=0)
         variant("simple switching (KB whenever it has a decision)", rule="simple")
         variant("FL->KB on measured index drops (literal reading)", fl_progress="measured")
         grids = {
@@ -270,6 +285,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         "summary": summ,
         "mean_improvement_pct": {k: float(np.mean([a["improvement_pct"][k] for a in alts]))
                                  for k, _ in BANDS},
+        "handover_to_kb_error_deg": handover,
+        "offset_last_200s_deg": offset,
         "paper_range_pct": list(PAPER_RANGE_PCT),
         "variants": variants,
         "sweep": sweep,
@@ -296,7 +313,7 @@ def _report(R) -> str:
           "- Knowledge base built **once beforehand** from an RBF model `r' = θᵀξ(r) + bδ` "
           "fitted to a 1200 s open-loop random-step rudder trial of the Mariner (the controller "
           "never sees the ship's equations). Steady turn rates of that fitted model at 5/10/20/35° "
-          "rudder: " + ", ".join("no steady turn below 2" if not np.isfinite(v) else f"{v:.2f}"
+          "rudder: " + ", ".join(f"{v:.2f}" if np.isfinite(v) else "none below 2"
                                  for v in R["prior_steady_rate_deg_s"].values()) +
           " °/s (the Mariner itself: 0.42, 0.51, 0.59, 0.62 °/s): the 1-DOF fit is poor above 20° "
           "— the KB's model is imperfect, as it would be at sea.",
@@ -323,20 +340,23 @@ def _report(R) -> str:
                  f"{_fmt(a['overshoot_deg']['hybrid'], 2)} |")
     for key, lab in (("rudder_max_deg", "max \\|δ\\| [°]"), ("rudder_travel_deg", "rudder travel ∫\\|δ̇\\|dt [°]"),
                      ("rudder_reversals", "rudder reversals"), ("koyama", "∫(e² + 0.1 δ²)dt [rad² s]")):
-        L.append(f"| {lab} | {_fmt(S['fl'][key], 3 if key == 'koyama' else 1)} | "
-                 f"{_fmt(S['hybrid'][key], 3 if key == 'koyama' else 1)} |")
+        nd = 3 if key == "koyama" else 0 if key == "rudder_reversals" else 1
+        L.append(f"| {lab} | {_fmt(S['fl'][key], nd)} | {_fmt(S['hybrid'][key], nd)} |")
     L.append(f"| share of time in KB mode | 0 % | {100 * S['hybrid']['kb_share']:.0f} % |")
     L.append(f"| mode switches / table rebuilds | — | {S['hybrid']['switches']} / {S['hybrid']['rebuilds']} |")
     L += ["", "![Fig. 3](fig3.png)", "",
           "The FL follows its reference model: a smooth turn at the preset 0.5°/s and a slow, "
           "overshoot-free approach. The hybrid starts in FL (the cube covers |e| ≤ 30° only), hands "
           "over to the knowledge base once its decisions lead to lower region indices for 5 "
-          "consecutive periods (at about 24° off course), which then turns harder (up to full "
-          "rudder) and checks the swing nearly time-optimally; near the set course it keeps the "
-          "ship in the zero region with small rudder moves, at a standing offset of about 0.1° "
-          "(every state inside O_0, |e| <= 0.5°, counts as on course for the cube; the FL's "
-          "integral-free law ends closer to zero). It pays for the speed with more rudder travel "
-          "and a small overshoot.", ""]
+          "consecutive periods (here at " + " and ".join(f"{x:.1f}°"
+                                                           for x in R["handover_to_kb_error_deg"])
+          + " off course), which then turns harder (up to full rudder) and checks the swing "
+          "nearly time-optimally; near the set course it keeps the ship in the zero region with "
+          "small rudder moves, at a standing offset of "
+          + _pair(R["offset_last_200s_deg"]["hybrid"], 2) + "° (mean over the last 200 s of "
+          "each leg; every state inside O_0, |e| <= 0.5°, counts as on course for the cube), "
+          "where the FL ends at " + _pair(R["offset_last_200s_deg"]["fl"], 2)
+          + "°. It pays for the speed with more rudder travel and a small overshoot.", ""]
     L += ["## Robustness and readings (honest results)", "",
           "| variant | alteration | FL 1° [s] | hybrid 1° [s] | impr. 1° | FL 0.5° [s] | hybrid 0.5° [s] | impr. 0.5° | KB share | switches / rebuilds |",
           "|---|---|---|---|---|---|---|---|---|---|"]
@@ -348,31 +368,55 @@ def _report(R) -> str:
                      f"{_fmt(a['improvement_pct']['0.5deg'])} % | "
                      f"{100 * v['summary']['hybrid'].get('kb_share', 0):.0f} % | "
                      f"{v['summary']['hybrid']['switches']} / {v['summary']['hybrid']['rebuilds']} |")
-    L += ["", "A dash means the run was outside the band at the end of the leg.", "",
-          "How to read it:", "",
-          "- **Sensor noise and the wave-like disturbance** leave the gain in the 1° band about "
-          "where it is in calm water: the KB's 2 s decisions average the noise out, and the FL "
-          "sees the same disturbance.",
-          "- **A KB built from a wrong model** still steers: with the gain and f halved (the KB "
-          "believes the rudder is weaker) it keeps lowering the region index every period, so the "
-          "paper's failure detector never hands over and the only cost is a slower, cautious "
-          "approach. With them doubled (the KB over-estimates the rudder) the detector fires "
-          "(more switches than the 3 of a normal run: KB → FL hand-overs near the set course) and "
-          "the gain shrinks to a few per cent.",
-          "- **On-line identification does not rescue a wrong model here.** While FL steers, the "
-          "ship turns at a nearly constant rate with a nearly constant rudder: the data fix "
-          "`f(r) + b δ = 0` along one line but do not separate `f` from `b` (no persistent "
-          "excitation in closed loop, as the design note's prototype found). Our identifier is "
-          "therefore stiff (RLS with a strong prior) and rebuilds only when its model predicts the "
-          "last 120 s better than the KB's; the rebuilds it made did not help, and one leg was "
-          "slower than without identification. A trial-based model (as used for the main result) "
-          "or deliberate excitation is needed to adapt the KB properly.",
-          "- **The paper's literal J** (`ψ² + λ(r/δ̇max)²δ²`, one step ahead) makes the ship hover "
-          "about 0.5° off course: it settles in the 1° band as fast as our J but enters the 0.5° "
-          "band for good only near the end of the leg (the note's prototype saw the same).",
-          "- **Reading the FL → KB condition literally** (a drop of the measured index under the "
-          "FL's rudder) removes most of the gain: the KB takes over only once FL has nearly "
-          "settled.", ""]
+    def gains(v, band="1deg"):
+        return _pair([x["improvement_pct"][band] for x in v["alterations"]], 1) + " %"
+
+    def var(*words):
+        return next((v for v in R["variants"] if all(w in v["name"] for w in words)), None)
+
+    calm = _pair([x["improvement_pct"]["1deg"] for x in A], 1) + " %"
+    calm05 = _pair([x["improvement_pct"]["0.5deg"] for x in A], 1) + " %"
+    noise, wave = var("sensor noise"), var("wave-like")
+    half_on, half_off = var("halved", "on"), var("halved", "off")
+    dbl_on, dbl_off = var("doubled", "on"), var("doubled", "off")
+    sw = {k: v["summary"]["hybrid"]["switches"] for k, v in (("half", half_off), ("dbl", dbl_off))}
+    L += ["", "A dash means the run was outside the band at the end of the leg. Gains below are "
+          "for the starboard / port alteration.", "", "How to read it:", ""]
+    L += [f"- **Sensor noise and the wave-like disturbance**: the gain in the 1° band is "
+          f"{gains(noise)} with sensor noise and {gains(wave)} with the wave-like disturbance, "
+          f"against {calm} in calm water: the KB's 2 s decisions average the noise out, and the "
+          "FL sees the same disturbance.",
+          f"- **A KB built from a wrong model** still steers. With the gain and f halved (the KB "
+          f"believes the rudder is weaker) the gain in the 1° band is {gains(half_off)}, with "
+          f"{sw['half']} mode switches (normal run: {S['hybrid']['switches']}): the KB keeps "
+          "lowering the region index, the failure detector does not hand over, and the cost is "
+          "a slower approach. With them doubled (the KB over-estimates the rudder) "
+          + (f"the detector fires ({sw['dbl']} switches: KB → FL hand-overs near the set course) "
+             if sw["dbl"] > S["hybrid"]["switches"] else f"{sw['dbl']} switches ")
+          + f"and the gain is {gains(dbl_off)}.",
+          f"- **On-line identification does not rescue a wrong model here.** With it on, the "
+          f"hybrid rebuilt its tables {half_on['summary']['hybrid']['rebuilds']} times (halved "
+          f"model) and {dbl_on['summary']['hybrid']['rebuilds']} times (doubled); the 1° gains "
+          f"were {gains(half_on)} and {gains(dbl_on)}, against {gains(half_off)} and "
+          f"{gains(dbl_off)} without identification (0.5° band: {gains(half_on, '0.5deg')} and "
+          f"{gains(dbl_on, '0.5deg')} against {gains(half_off, '0.5deg')} and "
+          f"{gains(dbl_off, '0.5deg')}). While FL steers, the ship turns at a nearly constant "
+          "rate with a nearly constant rudder: the data fix `f(r) + b δ = 0` along one line but "
+          "do not separate `f` from `b` (no persistent excitation in closed loop). The "
+          "identifier is therefore stiff (RLS with a strong prior) and rebuilds only when its "
+          "model predicts the last 120 s better than the KB's. A trial-based model (as used for "
+          "the main result) or deliberate excitation is needed to adapt the KB properly."]
+    lit, meas = var("literal J"), var("FL->KB on measured")
+    if lit is not None:
+        L += [f"- **The paper's literal J** (`ψ² + λ(r/δ̇max)²δ²`, one step ahead): gains "
+              f"{gains(lit)} in the 1° band and {gains(lit, '0.5deg')} in the 0.5° band, "
+              f"against {calm} and {calm05} with our J."]
+    if meas is not None:
+        L += [f"- **Reading the FL → KB condition literally** (a drop of the measured index "
+              f"under the FL's rudder): gains {gains(meas)} in the 1° band, KB share "
+              f"{100 * meas['summary']['hybrid'].get('kb_share', 0):.0f} % (normal run "
+              f"{100 * S['hybrid']['kb_share']:.0f} %)."]
+    L += [""]
     if R["sweep"]:
         L += ["## Sweep: grid and FL reference model", "",
               "| ω_d [rad/s] | grid | nodes | cube build [ms] | FL 1° (stbd/port) [s] | hybrid 1° [s] | impr. 1° | impr. 0.5° | KB share |",
@@ -385,24 +429,32 @@ def _report(R) -> str:
                      f"{_fmt(a[0]['improvement_pct']['1deg'])} / {_fmt(a[1]['improvement_pct']['1deg'])} % | "
                      f"{_fmt(a[0]['improvement_pct']['0.5deg'])} / {_fmt(a[1]['improvement_pct']['0.5deg'])} % | "
                      f"{100 * (s['kb_share'] or 0):.0f} % |")
-        L += ["", "The gain depends mostly on how aggressive the FL's reference model is: a slow "
-              "reference (ω_d = 0.04) leaves the knowledge base ~30 % to win, a fast one (0.08) "
-              "only a few per cent — the two ends of the paper's 1–28 %. The grid matters less, "
+        by_w = {}
+        for s_ in R["sweep"]:
+            by_w.setdefault(s_["omega_d"], []).extend(
+                a["improvement_pct"]["1deg"] for a in s_["alterations"])
+        span = "; ".join(f"ω_d = {wd}: {min(v):.1f}…{max(v):.1f} %" for wd, v in by_w.items())
+        L += ["", "The gain depends mostly on how aggressive the FL's reference model is (1° "
+              f"band, over grids and alterations: {span}): a slow reference leaves the knowledge "
+              "base more to win than a fast one — compare the paper's 1–28 %. The grid matters less, "
               "with one rule: a zero region as wide as the settling band (e0 = 1° with a 1° band, "
               "the coarse-e grid) lets the KB rest just inside O_0 at up to 1° off course, so it may "
-              "never settle in the band (design note §2.2 saw the same).", ""]
+              "never settle in the band.", ""]
     else:
         L += ["*(quick mode: the grid / reference-model sweep and the reading variants were skipped; "
               "run without `--quick`.)*", ""]
     L += ["## What differs from the paper", "",
           "- Stand-in ship (above); the paper's grids, gains and J weight are not published — ours "
-          "are the design note's defaults.",
+          "are listed in docs/borkowski.md.",
           "- FL → KB hand-over: we count the KB's decisions evaluated alongside the FL as 'leading "
           "to a lower region index' (min K < current index). Read literally as drops of the "
           "*measured* index under the FL's own rudder, the condition almost never holds on approach "
-          "and the KB only takes over once FL has settled (see the variant in the table).",
-          "- J near the zero region: the look-ahead cost of the design note (heading 20 s ahead); "
-          "the paper's literal cost is a variant above.",
+          "and the KB only takes over once FL has settled ("
+          + ("see the variant in the table)." if not R["quick"] else
+             "a variant of the full run, without `--quick`)."),
+          "- J near the zero region: a look-ahead cost (the heading 20 s ahead, docs/borkowski.md); "
+          "the paper's literal cost is a variant "
+          + ("above." if not R["quick"] else "of the full run."),
           "- The FL's estimates are frozen while the KB steers; the on-line identifier (window RLS "
           "on the same base functions) runs while FL steers and rebuilds tables and cube when "
           "θ̂ or b̂ moved by more than 10 %.",
