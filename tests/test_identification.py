@@ -245,8 +245,9 @@ def test_course_unstable_second_order_ship():
     s = Nomoto2("unstable", K=-0.1, T1=-100.0, T2=5.0, T3=8.0, L_m=100.0, U0=8.0,
                 steering=SteeringLimits(35 * DEG, 5 * DEG, 1.0))
     # noise-free data: one pass (the ML re-weighting passes have no noise to estimate; the noisy
-    # tests above use the default passes)
-    fit = fit_nomoto(log_from_result(M.zigzag(s, 20 * DEG, 5 * DEG).result), 2, passes=1)
+    # tests above use the default passes), and a 0.2 s log: worst error 2e-4 (0.1 s: 4e-5)
+    fit = fit_nomoto(log_from_result(M.zigzag(s, 20 * DEG, 5 * DEG, dt=0.2).result), 2,
+                     passes=1)
     for k, v in zip(("K", "T1", "T2", "T3"), s.nomoto2()):
         assert fit[k] == pytest.approx(v, rel=0.02), k
 
