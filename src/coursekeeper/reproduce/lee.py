@@ -293,7 +293,8 @@ def run(out_dir, quick: bool = False, progress=None) -> dict:
     fig2 = {"delta_deg": (sp.delta_down / DEG).tolist(), "r_down_deg_s": (sp.r_down / DEG).tolist(),
             "r_up_deg_s": (sp.r_up / DEG).tolist(), "slope_1_s": float(slope),
             "K_1_s": ship.K, "r_at_max_rudder_deg_s": r35 / DEG,
-            "radius_at_max_rudder_m": ship.U0 / r35, "hysteresis": sp.hysteresis}
+            "radius_at_max_rudder_m": ship.U0 / r35,
+            "radius_at_max_rudder_L": ship.U0 / r35 / ship.L_m, "hysteresis": sp.hysteresis}
     table1 = [{"item": k, "paper": v} for k, v in TABLE1]
     table1[0]["model"] = f"{ship.L_m:g} m"
     table1[3]["model"] = f"{ship.U0 / KNOT:g} kn"
@@ -434,12 +435,13 @@ def _report(path, rows, R, d, d_int, R_int_def, observers, elapsed):
       "except the part of dotted line\"; its points are not printed, so neither its slope nor "
       "its dotted part can be compared. What the model says: the steady state of eq 15 is "
       f"r = K δ; a spiral of the simulated FUJI gives a slope of {f2['slope_1_s']:.5f} 1/s "
-      f"(K = {f2['K_1_s']:g}, {_pct(f2['slope_1_s'], f2['K_1_s']):+.2g} %), no hysteresis, "
+      f"(K = {f2['K_1_s']:g}; they agree to {abs(f2['slope_1_s'] / f2['K_1_s'] - 1):.0e}), no "
+      "hysteresis, "
       f"exactly proportional over the spiral's ±{max(f2['delta_deg']):g}° and, the model being "
       "linear, beyond — the paper's dotted non-linearity is not in a linear model. At full "
-      "rudder (35°) it gives {f2['r_at_max_rudder_deg_s']:.1f}°/s, a turning "
+      f"rudder (35°) it gives {f2['r_at_max_rudder_deg_s']:.1f}°/s, a turning "
       f"radius U/r = {f2['radius_at_max_rudder_m']:.0f} m "
-      f"({f2['radius_at_max_rudder_m'] / 125:.2f} "
+      f"({f2['radius_at_max_rudder_L']:.2f} "
       "ship lengths), far tighter than a real ship turns: the model is for course keeping with "
       "small rudder, as the paper uses it (§3).\n")
     w("![Fig 2](fig2.png)\n")
@@ -499,6 +501,9 @@ def _report(path, rows, R, d, d_int, R_int_def, observers, elapsed):
       "½ e0' Y e0 (eq 30; the paper prints it without the ½ that its eq 14 puts on J): "
       + "; ".join(f"{k}: {m['dJ_simulated_s']:.4f} s simulated vs "
                   f"{m['dJ_predicted_eq30_s']:.4f} s predicted ({eq30[k]:+.2f} %)"
+                  for k, m in ideal.items() if "dJ_predicted_eq30_s" in m) + ". Eq 30 as "
+      "printed, without the ½, predicts twice that: "
+      + "; ".join(f"{k}: {2 * m['dJ_predicted_eq30_s']:.4f} s"
                   for k, m in ideal.items() if "dJ_predicted_eq30_s" in m) + ".")
     w("* *Eq 30 on the real gear* does not hold, and need not: "
       + "; ".join(f"{k}: {a[k]['dJ_simulated_s']:.4f} s simulated vs "
@@ -521,7 +526,8 @@ def _report(path, rows, R, d, d_int, R_int_def, observers, elapsed):
       + " (7a: " + ", ".join(f"{a[k]['rudder_travel_deg']:.0f}°" for k in a) + "): the "
       "observers pass the heading noise to the rudder through V (V = "
       + ", ".join(f"{float(observers[k].V[0, 0]):.3g}" for k in obs) + ").")
-    w(f"* *ΔT exact vs small-angle:* over the {dur:g} s runs of 7a they differ by "
+    w(f"* *ΔT exact vs small-angle* (laws in the tables' order): over the {dur:g} s runs of 7a "
+      "they differ by "
       + ", ".join(f"{v:+.1f} %" for v in dT_gap.values())
       + "; over the 300 s linear-plant runs by "
       + ", ".join(f"{v:+.1f} %" for v in dT_gap_i.values())
