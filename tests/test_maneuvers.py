@@ -213,7 +213,7 @@ def test_builtin_frigate_unstable_loop_edges_where_theory_puts_them():
     d_star = 2.0 / 3.0 * r_star / ship.K
     assert d_star / DEG == pytest.approx(3.0, rel=1e-9)
     sweep = np.concatenate([np.arange(6, -6.01, -0.5)]) * DEG
-    sp = M.spiral(ship, sweep)
+    sp = M.spiral(ship, sweep, dt=0.5)       # 486 s holds: the branches are the same at 0.2 s
     assert sp.hysteresis
     # swept down from starboard, the ship stays on the starboard branch until just past -d*
     on_stbd = sweep[sp.r_down > 0]
