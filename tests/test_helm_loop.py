@@ -3,6 +3,7 @@ simulated ship's sentences go straight into ``Helm.feed`` and its ROR back to th
 import math
 import subprocess
 import sys
+from dataclasses import replace
 
 import pytest
 
@@ -20,10 +21,12 @@ from coursekeeper.units import DEG
 class Rig:
     """Ship and pilot at 10 Hz on one ship-time axis; ``extra(t)`` adds input lines."""
 
-    def __init__(self, autopilot="pid", cfg=HelmConfig(), psi0=0.0, faults=(), **sim_kw):
+    def __init__(self, autopilot="pid", cfg=HelmConfig(), psi0=0.0, faults=(),
+                 accept_commands=True, **sim_kw):
         self.ship = get_ship("fuji")
         self.sim = SimShip(self.ship, psi0=psi0, faults=faults, **sim_kw)
-        self.helm = build_helm(autopilot, "fuji", cfg)
+        # HTC and ACK from the wire are off by default (issue 10 item 5): these tests send them
+        self.helm = build_helm(autopilot, "fuji", replace(cfg, accept_commands=accept_commands))
         self.t = 0.0
         self.k = 0
         self.orders = []  # (t, delta_c rad)
@@ -265,7 +268,10 @@ def test_htc_preset_rate_of_turn_moves_the_set_point_at_that_rate():
     rig.run(2.0, extra=lambda t: [cmd] if t < 1.05 else [])
     assert rig.helm.psi_set == pytest.approx(30 * DEG)
     rig.run(51.0)
-    assert rig.helm.psi_ref / DEG == pytest.approx(10.0, abs=0.3)  # 0.2 deg/s for ~50 s
+    # the simulation's RateTurn reference (issue 11: one preset-rate turn, not a plain ramp):
+    # it builds the 0.2 deg/s up in max(10 s, T/2) = 10 s (FUJI: T = 8 s), so after 50 s
+    # of turning it is 0.2 * (50 - 10 / 2) = 9.0 deg round (a ramp would be at 10.0)
+    assert rig.helm.psi_ref / DEG == pytest.approx(0.2 * (50.0 - 10.0 / 2), abs=0.05)
     rig.run(200.0)
     assert rig.helm.psi_ref == pytest.approx(30 * DEG)
     assert abs(math.remainder(rig.sim.psi / DEG - 30, 360)) < 1.0
@@ -325,7 +331,8 @@ def test_a_failing_autopilot_raises_a_fault_and_the_order_is_held():
     assert [e for _, _, e in hist] == ["raised", "cleared", "raised", "cleared"]
     assert helm.counts["autopilot_errors"] == 15
     rors = [nmea.parse(s).delta_c for t, o in out for s in o if s[3:6] == b"ROR"]
-    assert all(math.isfinite(d) for d in rors) and len(rors) == 99
+    # the first heading is confirmed by three samples (issue 10 item 3): AUTO from tick 2
+    assert all(math.isfinite(d) for d in rors) and len(rors) == 98
 
 
 def test_htc_off_heading_limit_outside_5_30_is_refused():

@@ -10,6 +10,7 @@ same calls give the same alarms.
 * :class:`HeadingSensor` - heading-sensor failure: timeout, invalid data, frozen data,
   implausible jumps; recovery when good data returns.
 * :class:`HeadingMonitor` - two heading sources compared (ISO 11674 heading monitor).
+* :class:`HelmAlarms` - every alarm of the pilot updated from one tick's state.
 * :class:`AlertManager` - alert states (active/rectified, acknowledged or not) and the back-up
   alarm when an alarm is not acknowledged within 30 s (MSC.74(69) Annex 2).
 """
@@ -20,21 +21,47 @@ from dataclasses import dataclass
 
 from ..errors import ConfigError
 from ..units import DEG, wrap_pi
+from .eventlog import EventLog
 
-#: alarm numbers (ALR field 2) and texts
+#: alarm numbers (ALR field 2) and texts (no NMEA reserved characters: see nmea.text_field)
 (OFF_HEADING, HEADING_FAIL, HEADING_MONITOR, ROT_FAIL, RUDDER_FAIL, AUTOPILOT_FAULT,
- RUDDER_STUCK, BACKUP) = ("001", "002", "003", "004", "005", "006", "007", "009")
+ RUDDER_STUCK, SOURCE_CONFLICT, BACKUP, INPUT_OVERLOAD) = (
+    "001", "002", "003", "004", "005", "006", "007", "008", "009", "010")
 TEXTS = {OFF_HEADING: "OFF HEADING", HEADING_FAIL: "HEADING SENSOR FAIL",
          HEADING_MONITOR: "HEADING MONITOR", ROT_FAIL: "ROT SENSOR FAIL",
          RUDDER_FAIL: "RUDDER FEEDBACK FAIL", AUTOPILOT_FAULT: "AUTOPILOT FAULT",
-         RUDDER_STUCK: "RUDDER NOT FOLLOWING", BACKUP: "BACKUP NAVIGATOR ALARM"}
+         RUDDER_STUCK: "RUDDER NOT FOLLOWING", SOURCE_CONFLICT: "HEADING SOURCE CONFLICT",
+         BACKUP: "BACKUP NAVIGATOR ALARM", INPUT_OVERLOAD: "NMEA INPUT OVERLOAD"}
 #: texts of at most 16 characters, for ALF
 SHORT = {OFF_HEADING: "OFF HEADING", HEADING_FAIL: "HDG SENSOR FAIL", HEADING_MONITOR:
          "HEADING MONITOR", ROT_FAIL: "ROT SENSOR FAIL", RUDDER_FAIL: "RUDDER FDBK FAIL",
-         AUTOPILOT_FAULT: "AUTOPILOT FAULT", RUDDER_STUCK: "RUDDER STUCK", BACKUP: "BACKUP ALARM"}
+         AUTOPILOT_FAULT: "AUTOPILOT FAULT", RUDDER_STUCK: "RUDDER STUCK",
+         SOURCE_CONFLICT: "HDG SRC CONFLICT", BACKUP: "BACKUP ALARM",
+         INPUT_OVERLOAD: "INPUT OVERLOAD"}
 #: ALF priority of each alert (A alarm, W warning, C caution): our choice, see docs/helm.md
 PRIORITY = {OFF_HEADING: "A", HEADING_FAIL: "A", HEADING_MONITOR: "W", ROT_FAIL: "C",
-            RUDDER_FAIL: "W", AUTOPILOT_FAULT: "A", RUDDER_STUCK: "A", BACKUP: "A"}
+            RUDDER_FAIL: "W", AUTOPILOT_FAULT: "A", RUDDER_STUCK: "A", SOURCE_CONFLICT: "W",
+            BACKUP: "A", INPUT_OVERLOAD: "W"}
+
+
+class DelayTimer:
+    """True once a condition has held for ``delay`` seconds without a break (the delay of an
+    alarm: the off-heading delay, the heading-monitor delay)."""
+
+    def __init__(self, delay: float):
+        self.delay = delay
+        self.since: float | None = None
+
+    def update(self, t: float, condition: bool) -> bool:
+        if not condition:
+            self.since = None
+            return False
+        if self.since is None:
+            self.since = t
+        return t - self.since >= self.delay - 1e-9
+
+    def clear(self) -> None:
+        self.since = None
 
 
 @dataclass(frozen=True)
@@ -82,7 +109,7 @@ class AlarmSettings:
     monitor_delay: float = 5.0
     escalation_time: float = 30.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         lim = self.off_heading_limit / DEG
         if not (5.0 - 1e-9 <= lim <= 30.0 + 1e-9):
             raise ConfigError(f"off-heading limit {lim:g} deg: accepted 5..30 deg")
@@ -106,8 +133,8 @@ class OffHeading:
     def __init__(self, settings: AlarmSettings, min_turn_rate: float = 0.2 * DEG):
         self.s = settings
         self.min_turn_rate = min_turn_rate
-        self.t_exceed = None
-        self.turn_until = None
+        self.timer = DelayTimer(settings.off_heading_delay)
+        self.turn_until: float | None = None
         self.active = False
 
     @property
@@ -117,13 +144,13 @@ class OffHeading:
     def commanded_turn(self, t: float, change: float) -> None:
         """The operator changed the set course by ``change`` (rad) at ``t``."""
         self.turn_until = t + abs(change) / self.min_turn_rate + 60.0
-        self.t_exceed = None
+        self.timer.clear()
         self.active = False
 
     def update(self, t: float, e: float | None) -> bool:
         """Heading error ``e = wrap_pi(psi - psi_set)`` (rad; None: no heading).  Returns active."""
         if e is None:
-            self.t_exceed = None
+            self.timer.clear()
             return self.active
         lim = self.s.off_heading_limit
         a = abs(e)
@@ -132,15 +159,11 @@ class OffHeading:
                 self.turn_until = None
             else:
                 return False
-        if a > lim:
-            if self.t_exceed is None:
-                self.t_exceed = t
-            if t - self.t_exceed >= self.s.off_heading_delay - 1e-9:
-                self.active = True
-        else:
-            self.t_exceed = None
-            if a <= lim - 0.5 * DEG:
-                self.active = False
+        self.timer.delay = self.s.off_heading_delay
+        if self.timer.update(t, a > lim):
+            self.active = True
+        elif a <= lim - 0.5 * DEG:
+            self.active = False
         return self.active
 
 
@@ -155,48 +178,64 @@ class HeadingSensor:
     the new samples agree with the last good heading again or the operator accepts the new
     heading (:meth:`relock`, on acknowledging the alarm) - an automatic re-lock onto a gyro
     that jumped would turn the ship by the jump.
+
+    The first heading is only a *candidate* until ``recover_samples`` consecutive samples
+    agree with it (within the jump tolerance): one wild first sample is replaced by the data
+    that follows it (counted as ``unconfirmed``) instead of becoming the reference every good
+    sample would then "jump" from.
     """
 
     def __init__(self, settings: AlarmSettings):
         self.s = settings
-        self.psi = None  # last good heading (rad)
-        self.t_good = None
+        self.psi: float | None = None  # last good (confirmed) heading (rad)
+        self.t_good: float | None = None
         self.failed = False
         self.cause = ""
         self.last_bad = ""
         self.good_run = 0
-        self._t_changed = None
-        self._raw_last = None
+        self._t_changed = 0.0
+        self._raw_last: float | None = None
         self._turn_since_change = 0.0
-        self._t_last_sample = None
-        self._jump_psi = None
+        self._t_last_sample: float | None = None
+        self._jump_psi: float | None = None
+        self._candidate: tuple[float, float] | None = None  # unconfirmed first (psi, t)
         self.jump_run = 0
-        self._t_start = None  # first update: no heading at all for the timeout is a failure
-        self.counts = {"ok": 0, "invalid": 0, "jump": 0, "frozen": 0}
+        self._t_start: float | None = None  # first update: no heading at all is a failure
+        self.counts = {"ok": 0, "invalid": 0, "jump": 0, "frozen": 0, "unconfirmed": 0}
+
+    def _plausible(self, psi: float, ref: float, elapsed: float) -> bool:
+        """The ship can have turned at most ``max_yaw_rate`` since the reference sample."""
+        return abs(wrap_pi(psi - ref)) <= self.s.jump_margin + self.s.max_yaw_rate * max(
+            elapsed, 0.0)
 
     def sample(self, t: float, psi: float | None, r: float | None = None) -> str:
         """One heading sample at ``t``; ``r`` the independent rate sensor (rad/s) or None."""
         kind = self._classify(t, psi, r)
         self.counts[kind] += 1
         if kind == "ok":
+            assert psi is not None
             self.good_run += 1
+            self.jump_run = 0
+            if self.psi is None and self.good_run < self.s.recover_samples:
+                self._candidate = (psi, t)  # not yet confirmed
+                return kind
+            self._candidate = None
             if self.failed and (self.good_run >= self.s.recover_samples
                                 or self.cause == "jump"):
                 self.failed, self.cause = False, ""
             if not self.failed:
                 self.psi, self.t_good, self.last_bad = psi, t, ""
-        else:
-            self.good_run = 0
-            self.last_bad = kind
-            self.jump_run = self.jump_run + 1 if kind == "jump" else 0
-            if not self.failed and (kind == "frozen" or (
-                    kind == "jump" and self.jump_run >= self.s.recover_samples)):
-                self.failed, self.cause = True, kind
             return kind
-        self.jump_run = 0
+        self.good_run = 0
+        self._candidate = None
+        self.last_bad = kind
+        self.jump_run = self.jump_run + 1 if kind == "jump" else 0
+        if not self.failed and (kind == "frozen" or (
+                kind == "jump" and self.jump_run >= self.s.recover_samples)):
+            self.failed, self.cause = True, kind
         return kind
 
-    def _classify(self, t, psi, r):
+    def _classify(self, t: float, psi: float | None, r: float | None) -> str:
         gap = 0.0 if self._t_last_sample is None else max(0.0, t - self._t_last_sample)
         self._t_last_sample = t
         if psi is None or not math.isfinite(psi):
@@ -211,17 +250,19 @@ class HeadingSensor:
                 return "frozen"
         else:
             self._raw_last, self._t_changed, self._turn_since_change = psi, t, 0.0
-        if self.psi is None:
+        if self.psi is None or self.t_good is None:
+            c = self._candidate
+            if c is not None and not self._plausible(psi, c[0], t - c[1]):
+                self.counts["unconfirmed"] += 1  # the candidate was wrong: start again here
+                self.good_run = 0
             return "ok"
-        d = abs(wrap_pi(psi - self.psi))
         if self.failed and self.cause == "jump":
             # latched: only a return to the last good heading (or the operator) ends it
-            if d <= self.s.jump_margin:
+            if abs(wrap_pi(psi - self.psi)) <= self.s.jump_margin:
                 return "ok"
             self._jump_psi = psi
             return "jump"
-        # the ship can have turned at most max_yaw_rate since the last good sample
-        if d > self.s.jump_margin + self.s.max_yaw_rate * max(t - self.t_good, 0.0):
+        if not self._plausible(psi, self.psi, t - self.t_good):
             self._jump_psi = psi
             return "jump"
         return "ok"
@@ -246,23 +287,26 @@ class HeadingSensor:
         return self.failed
 
     def heading(self) -> float | None:
-        """Last good heading (rad), None before the first one."""
+        """Last good heading (rad), None before the first confirmed one."""
         return self.psi
 
 
 class HeadingMonitor:
     """Compares two heading sources (ISO 11674): alarm when they differ by more than the limit
-    for ``monitor_delay``, or when a second source that had been seen is lost."""
+    for ``monitor_delay``, or (``alarm_on_loss``) when a second source that had been seen is
+    lost."""
 
-    def __init__(self, settings: AlarmSettings):
+    def __init__(self, settings: AlarmSettings, alarm_on_loss: bool = True):
         self.s = settings
-        self.t_exceed = None
+        self.alarm_on_loss = alarm_on_loss
+        self.timer = DelayTimer(settings.monitor_delay)
         self.active = False
         self.lost = False
-        self.diff = None
+        self.diff: float | None = None
         self._seen = False
 
-    def update(self, t, psi1, t1, psi2, t2) -> bool:
+    def update(self, t: float, psi1: float | None, t1: float | None, psi2: float | None,
+               t2: float | None) -> bool:
         """Headings (rad) and the times they were received; returns active."""
         to = self.s.heading_timeout
         ok1 = psi1 is not None and t1 is not None and t - t1 <= to
@@ -270,20 +314,13 @@ class HeadingMonitor:
         if ok2:
             self._seen = True
         self.lost = self._seen and not ok2
-        if not (ok1 and ok2):
+        if psi1 is None or psi2 is None or not (ok1 and ok2):
             self.diff = None
-            self.t_exceed = None
-            self.active = self.lost
+            self.timer.clear()
+            self.active = self.lost and self.alarm_on_loss
             return self.active
         self.diff = wrap_pi(psi1 - psi2)
-        if abs(self.diff) > self.s.monitor_limit:
-            if self.t_exceed is None:
-                self.t_exceed = t
-            if t - self.t_exceed >= self.s.monitor_delay - 1e-9:
-                self.active = True
-        else:
-            self.t_exceed = None
-            self.active = False
+        self.active = self.timer.update(t, abs(self.diff) > self.s.monitor_limit)
         return self.active
 
 
@@ -319,10 +356,12 @@ class RudderFollow:
 
 
 class Alert:
+    """One alert's state (number, text, active, acknowledged, escalated, revision)."""
+
     __slots__ = ("number", "text", "active", "acknowledged", "t_raised", "escalated",
                  "revision")
 
-    def __init__(self, number, text, t):
+    def __init__(self, number: str, text: str, t: float):
         self.number, self.text = number, text
         self.active, self.acknowledged = True, False
         self.t_raised, self.escalated = t, False
@@ -350,7 +389,8 @@ class AlertManager:
         self.s = settings
         self.alerts: dict[str, Alert] = {}
         self._changed: set[str] = set()
-        self.history: list[tuple] = []  # (t, number, event)
+        #: (t, number, event), the newest; ``history.total`` counts all of them
+        self.history: EventLog[tuple[float, str, str]] = EventLog()
 
     def set(self, t: float, number: str, active: bool, text: str | None = None) -> None:
         a = self.alerts.get(number)
@@ -396,26 +436,26 @@ class AlertManager:
                 self._event(t, a.number, "escalated")
         self._update_backup(t)
 
-    def _update_backup(self, t):
+    def _update_backup(self, t: float) -> None:
         esc = [a for a in self.alerts.values()
                if a.number != BACKUP and a.escalated and not a.acknowledged]
         want = bool(esc)
         have = BACKUP in self.alerts and self.alerts[BACKUP].active
         if want and not have:
-            self.set(t, BACKUP, True, "BACKUP: " + ",".join(a.number for a in esc))
+            self.set(t, BACKUP, True, "BACKUP: " + " ".join(a.number for a in esc))
         elif not want and have:
             self.set(t, BACKUP, False)
             if BACKUP in self.alerts:  # the back-up alarm needs no separate acknowledgement
                 del self.alerts[BACKUP]
 
-    def _event(self, t, number, what, text=None):
+    def _event(self, t: float, number: str, what: str, text: str | None = None) -> None:
         self._changed.add(number)
         self.history.append((t, number, what))
         a = self.alerts.get(number)
         if a is not None:
             a.revision += 1
 
-    def alf_states(self, numbers) -> list[tuple[str, str, int, int, str]]:
+    def alf_states(self, numbers: list[str]) -> list[tuple[str, str, int, int, str]]:
         """``(number, state, revision, escalation, text)`` for ALF; ``N`` for gone alerts."""
         out = []
         for n in numbers:
@@ -443,3 +483,53 @@ class AlertManager:
         """Short text for the status line, e.g. ``OFF HEADING!`` (``!``: unacknowledged)."""
         return " ".join(a.text.split(":")[0].replace(" ", "-") + ("!" if not a.acknowledged else "")
                         + ("" if a.active else "(ok)") for a in self.alerts.values()) or "-"
+
+
+class HelmAlarms:
+    """Every alarm of the pilot, updated once a tick from that tick's state.
+
+    Holds the monitors (:class:`HeadingSensor`, :class:`OffHeading`, :class:`HeadingMonitor`
+    for the monitor source and one for a second talker of the selected heading sentence,
+    :class:`RudderFollow`) and the :class:`AlertManager` they raise their alerts in.
+    """
+
+    def __init__(self, settings: AlarmSettings, monitor: bool):
+        self.hs = HeadingSensor(settings)
+        self.off = OffHeading(settings)
+        self.mon = HeadingMonitor(settings)
+        self.conflict = HeadingMonitor(settings, alarm_on_loss=False)
+        self.follow = RudderFollow()
+        self.am = AlertManager(settings)
+        self.monitor = monitor
+
+    def retune(self, settings: AlarmSettings) -> None:
+        """New limits (e.g. the off-heading limit of an HTC) for every monitor."""
+        for m in (self.hs, self.off, self.mon, self.conflict, self.am):
+            m.s = settings
+
+    def update(self, t: float, auto: bool, e: float | None,
+               monitor: tuple[float | None, float | None],
+               other: tuple[float | None, float | None],
+               rot_lost: bool, rudder_lost: bool, order: float | None,
+               rudder: float | None, overload: bool) -> None:
+        """One tick: ``auto`` steering in AUTO, ``e`` the heading error (None: none), headings
+        ``(psi, t_received)`` of the monitor source and of the most recent other talker of the
+        selected sentence, the rate and rudder sensors lost, the order and the fresh rudder
+        angle, lines dropped on input lately."""
+        am, hs = self.am, self.hs
+        failed = hs.failed
+        am.set(t, HEADING_FAIL, failed,
+               TEXTS[HEADING_FAIL] + (f": {hs.cause.upper()}" if hs.cause else ""))
+        if auto:
+            self.off.update(t, e)
+            am.set(t, OFF_HEADING, self.off.active)
+        psi1 = None if failed else hs.heading()
+        if self.monitor:
+            am.set(t, HEADING_MONITOR, self.mon.update(t, psi1, hs.t_good, *monitor),
+                   TEXTS[HEADING_MONITOR] + (": SOURCE LOST" if self.mon.lost else ""))
+        am.set(t, SOURCE_CONFLICT, self.conflict.update(t, psi1, hs.t_good, *other))
+        am.set(t, ROT_FAIL, rot_lost)
+        am.set(t, RUDDER_FAIL, rudder_lost)
+        am.set(t, RUDDER_STUCK, self.follow.update(t, order, rudder))
+        am.set(t, INPUT_OVERLOAD, overload)
+        am.update(t)

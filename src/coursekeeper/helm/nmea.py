@@ -18,6 +18,8 @@ which is the package's convention (positive rudder, positive starboard yaw rate)
 from __future__ import annotations
 
 import math
+import operator
+from functools import reduce
 from typing import NamedTuple
 
 from pynmeagps import GET, NMEAMessage, NMEAReader
@@ -128,13 +130,24 @@ class AlarmAck(NamedTuple):
     number: str
 
 
+#: characters with a meaning in NMEA 0183 framing (IEC 61162-1 reserved characters)
+RESERVED = frozenset("$*,!\\^~")
+
+
 # ------------------------------------------------------------------ framing and checksum
+def _xor(body: bytes) -> int:
+    return reduce(operator.xor, body, 0)
+
+
 def checksum(body: str) -> str:
     """XOR of the characters between ``$`` and ``*``, two upper-case hex digits."""
-    c = 0
-    for ch in body.encode("ascii"):
-        c ^= ch
-    return f"{c:02X}"
+    return f"{_xor(body.encode('ascii')):02X}"
+
+
+def text_field(text: str) -> str:
+    """``text`` made safe for one field: every reserved character (``$ * , ! \\ ^ ~``) and
+    every character outside printable ASCII becomes a space."""
+    return "".join(" " if (ch in RESERVED or not " " <= ch <= "~") else ch for ch in text)
 
 
 def frame(body: str) -> bytes:
@@ -146,26 +159,31 @@ def split(line: bytes, talkers=None) -> tuple[str, str, bytes]:
     """Check length, framing, checksum and header; return ``(talker, msg_id, clean_line)``.
 
     Raises :class:`NMEAError` (reason ``overlong``, ``framing``, ``checksum``, ``talker`` or
-    ``unsupported``).  ``talkers``: accepted talker IDs (None: any).
+    ``unsupported``).  ``talkers``: accepted talker IDs (None: any).  Well-formed sentences
+    we do not use - encapsulated ones (``!AIVDM``, ``!AIVDO``), proprietary ``$P...`` ones with
+    any address length, and unknown identifiers - are ``unsupported``, not framing errors.
     """
     if isinstance(line, str):
         line = line.encode("latin-1", "replace")
     s = line.strip(b"\r\n \t\x00")
     if len(s) > MAX_LEN:
         raise NMEAError("overlong", f"sentence of {len(s)} characters (> {MAX_LEN})")
-    if len(s) < 10 or s[:1] != b"$":
-        raise NMEAError("framing", "no '$' start or too short")
+    if len(s) < 10 or s[:1] not in (b"$", b"!"):
+        raise NMEAError("framing", "no '$' or '!' start or too short")
     star = len(s) - 3
     if s[star:star + 1] != b"*" or s[-2] not in _HEX or s[-1] not in _HEX:
         raise NMEAError("framing", "no '*hh' checksum at the end")
     body = s[1:star]
-    c = 0
-    for ch in body:
-        if ch < 0x20 or ch > 0x7E:
-            raise NMEAError("framing", "non-printable character")
-        c ^= ch
+    if any(ch < 0x20 or ch > 0x7E for ch in body):
+        raise NMEAError("framing", "non-printable character")
+    c = _xor(body)
     if c != int(s[-2:], 16):
         raise NMEAError("checksum", f"checksum {s[-2:].decode()} should be {c:02X}")
+    addr = body.split(b",", 1)[0]
+    if s[:1] == b"!" or addr[:1] == b"P":  # encapsulation or proprietary: never ours
+        if not (2 <= len(addr) <= 9 and all(ch in _ADDR for ch in addr) and b"," in body):
+            raise NMEAError("framing", "bad address field")
+        raise NMEAError("unsupported", f"sentence {addr.decode()} not used")
     head = body[:6]
     if len(head) < 6 or head[5:6] != b"," or not all(ch in _ADDR for ch in head[:5]):
         raise NMEAError("framing", "bad address field")
@@ -351,8 +369,10 @@ def _opt(x, scale, nd):
     return "" if x is None else _f(x / scale, nd)
 
 
-def _msg(talker, mid, **kw) -> bytes:
-    return NMEAMessage(talker, mid, GET, **kw).serialize()
+def _msg(talker: str, mid: str, **kw: object) -> bytes:
+    """The one place sentences are built: every text field passes :func:`text_field`."""
+    kw = {k: text_field(v) if isinstance(v, str) else v for k, v in kw.items()}
+    return NMEAMessage(text_field(talker), mid, GET, **kw).serialize()
 
 
 def hdt(psi: float, talker: str = "HE") -> bytes:
@@ -435,7 +455,7 @@ def alr(number: str, active: bool, acknowledged: bool, text: str, t_utc_s: float
         talker: str = "AG") -> bytes:
     """Alarm state.  ``t_utc_s``: seconds since midnight UTC (None: empty time field)."""
     from datetime import time as _time
-    tm = ""
+    tm: str | _time = ""
     if t_utc_s is not None:
         s = int(t_utc_s) % 86400
         tm = _time(s // 3600, (s // 60) % 60, s % 60)

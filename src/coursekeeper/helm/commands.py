@@ -1,0 +1,167 @@
+"""Operator commands: local control lines (``set 30``, ``+10``, ``auto``, ...) and HTC /
+ACK / ACN from the wire, applied to the mode machine.
+
+:func:`parse_command` only reads the text (no side effect), so the command line can check a
+scheduled ``--at`` command at start with the same parser the pilot uses.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import NamedTuple
+
+from ..errors import ConfigError
+from ..units import DEG
+from . import alarms as al
+from . import nmea
+from .decide import RudderLimit
+from .eventlog import EventLog
+from .modes import Modes
+
+#: the commands, for replies and errors
+USAGE = "set DEG | +DEG | -DEG | auto [DEG] | standby | rudder DEG | ack [NNN]"
+
+
+class Command(NamedTuple):
+    """A parsed local command: ``verb`` one of ``set``, ``turn`` (relative), ``auto``,
+    ``standby``, ``rudder``, ``ack``; ``angle`` in rad; ``number`` an alarm number."""
+
+    verb: str
+    angle: float | None = None
+    number: str | None = None
+
+
+def _angle(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v) or abs(v) > 720:
+        raise ValueError(f"{text!r}: accepted -720..720 deg")
+    return v * DEG
+
+
+def parse_command(text: str) -> Command | None:
+    """The command of a control line (None: an empty line).  Raises ValueError."""
+    w = text.strip().lower().split()
+    if not w:
+        return None
+    c = w[0]
+    if c in ("set", "s") and len(w) == 2:
+        return Command("set", _angle(w[1]))
+    if c[0] in "+-" and len(w) == 1:
+        return Command("turn", _angle(c))
+    if c in ("auto", "engage") and len(w) <= 2:
+        return Command("auto", _angle(w[1]) if len(w) == 2 else None)
+    if c == "standby" and len(w) == 1:
+        return Command("standby")
+    if c == "rudder" and len(w) == 2:
+        return Command("rudder", _angle(w[1]))
+    if c == "ack" and len(w) <= 2:
+        return Command("ack", number=w[1] if len(w) == 2 else None)
+    raise ValueError(f"{text.strip()!r}: not a command ({USAGE})")
+
+
+class Operator:
+    """Applies operator commands to :class:`Modes`; counts ``commands``,
+    ``commands_rejected`` and (from the wire, when ``accept_commands`` is off)
+    ``commands_refused``."""
+
+    def __init__(self, modes: Modes, limit: RudderLimit, accept_wire: bool,
+                 counts: dict[str, int], log: EventLog[tuple[float, str]]):
+        self.modes, self.limit = modes, limit
+        self.alarms = modes.alarms
+        self.accept_wire = accept_wire
+        self.counts, self.log = counts, log
+        self._refused_kinds: set[str] = set()
+
+    def local(self, t: float, text: str) -> str:
+        """A local control line; returns a reply (``ok``, ``''`` or ``? ...``), never raises."""
+        try:
+            cmd = parse_command(text)
+            if cmd is None:
+                return ""
+            self.apply(t, cmd)
+        except (ValueError, IndexError):
+            self.counts["commands_rejected"] += 1
+            return f"? {text.strip()} ({USAGE})"
+        self.counts["commands"] += 1
+        return "ok"
+
+    def apply(self, t: float, cmd: Command) -> None:
+        """Carry out a parsed command; ValueError if it cannot be done now."""
+        m = self.modes
+        if cmd.verb == "set" and cmd.angle is not None:
+            m.steer(t, cmd.angle)
+        elif cmd.verb == "turn" and cmd.angle is not None:
+            psi = m.relative(cmd.angle)
+            if psi is None:
+                raise ValueError("no heading")
+            m.steer(t, psi)
+        elif cmd.verb == "auto":
+            m.engage(t, cmd.angle)
+        elif cmd.verb == "standby":
+            m.standby(t)
+        elif cmd.verb == "rudder" and cmd.angle is not None:
+            m.rudder_mode(t, cmd.angle)
+        elif cmd.verb == "ack":
+            self.ack(t, cmd.number)
+        else:
+            raise ValueError(cmd.verb)
+
+    def ack(self, t: float, number: str | None = None) -> None:
+        """Acknowledge an alarm (None: all); acknowledging a heading *jump* failure accepts
+        the new heading."""
+        done = self.alarms.am.ack(t, number)
+        hs = self.alarms.hs
+        if number in (None, al.HEADING_FAIL) and hs.cause == "jump" and hs.relock(t):
+            self.log.append((t, "heading jump accepted by the operator"))
+        if done:
+            self.log.append((t, f"acknowledged {' '.join(done)}"))
+
+    def wire(self, t: float, s: nmea.HeadingControl | nmea.AlarmAck) -> str:
+        """An HTC or ACK/ACN received: ``'ok'`` (acted on), ``'ignored'`` (HTD or a status
+        reflection) or ``'refused'`` (commands from the wire are off)."""
+        if isinstance(s, nmea.HeadingControl) and (s.msg_id != "HTC" or s.status != "C"):
+            return "ignored"  # HTD and status reflections change nothing
+        if not self.accept_wire:
+            kind = "HTC" if isinstance(s, nmea.HeadingControl) else "ACK"
+            self.counts["commands_refused"] += 1
+            if kind not in self._refused_kinds:
+                self._refused_kinds.add(kind)
+                self.log.append((t, f"{kind} from {s.talker} refused: commands from the wire "
+                                    "are off (--accept-commands)"))
+            return "refused"
+        if isinstance(s, nmea.AlarmAck):
+            self.ack(t, s.number)
+        else:
+            self._htc(t, s)
+        return "ok"
+
+    def _htc(self, t: float, c: nmea.HeadingControl) -> None:
+        self.counts["commands"] += 1
+        m = self.modes
+        if c.off_heading_limit is not None:
+            try:
+                self.alarms.retune(replace(self.alarms.off.s,
+                                           off_heading_limit=c.off_heading_limit))
+            except ConfigError:
+                self.counts["commands_rejected"] += 1
+        if c.rudder_limit is not None and 0 < c.rudder_limit <= math.pi / 2:
+            if not self.limit.lower(c.rudder_limit):
+                self.log.append((t, f"HTC rudder limit {c.rudder_limit / DEG:.1f} deg above "
+                                    f"the configured {self.limit.configured / DEG:.1f} deg: "
+                                    "kept at the configured limit"))
+        m.steering.setpoint.set_turn_rate(c.turn_rate if c.turn_mode == "T" and c.turn_rate
+                                          else None)
+        if c.steer_mode == "M":
+            m.standby(t, "HTC")
+        elif c.steer_mode == "R":
+            if c.rudder_angle is None:
+                self.counts["commands_rejected"] += 1
+            else:
+                m.rudder_mode(t, c.rudder_angle, "HTC")
+        elif c.steer_mode in ("H", "S"):
+            if m.mode != "AUTO":
+                m.engage(t, c.heading, "HTC")
+            elif c.heading is not None:
+                m.set_course(t, c.heading, "HTC")
+        else:
+            self.counts["commands_rejected"] += 1

@@ -1,0 +1,106 @@
+"""The mode machine of the pilot: STANDBY, AUTO, RUDDER and the preset heading.
+
+``STANDBY`` (no rudder orders: the helmsman steers), ``AUTO`` (heading control), ``RUDDER``
+(the rudder follows an ordered angle).  Every change into AUTO is bumpless
+(:meth:`~coursekeeper.helm.decide.Steering.start_bump`) and re-initialises the autopilot.
+The preset heading changes only here, on an operator command.
+"""
+from __future__ import annotations
+
+from ..units import DEG, wrap_2pi, wrap_pi
+from . import alarms as al
+from .decide import Steering
+from .eventlog import EventLog
+
+#: HTD steering-mode letter of each mode
+HTD_MODE = {"AUTO": "H", "RUDDER": "R", "STANDBY": "M"}
+
+
+class Modes:
+    """Mode and preset heading; every change is logged ``(t, text)``."""
+
+    def __init__(self, alarms: al.HelmAlarms, steering: Steering,
+                 log: EventLog[tuple[float, str]]):
+        self.alarms, self.steering, self.log = alarms, steering, log
+        self.mode = "STANDBY"
+        self.psi_set: float | None = None  # preset heading (rad)
+        self.rudder_cmd = 0.0  # RUDDER mode order (rad)
+        self.pending: tuple[float | None, str] | None = None  # engage waiting for a heading
+
+    def _heading(self) -> float | None:
+        hs = self.alarms.hs
+        return None if hs.failed else hs.heading()
+
+    def set_course(self, t: float, psi: float, source: str = "local") -> None:
+        """Change the preset heading."""
+        psi = wrap_2pi(float(psi))
+        if self.psi_set is not None:
+            change = wrap_pi(psi - self.psi_set)
+            if abs(change) < 0.005 * DEG:
+                return  # a repeated command changes nothing (and re-arms nothing)
+            if self.mode == "AUTO":
+                self.alarms.off.commanded_turn(t, change)
+        self.psi_set = psi
+        self.steering.setpoint.course_changed(psi)
+        self.log.append((t, f"set course {psi / DEG:.1f} deg ({source})"))
+
+    def engage(self, t: float, psi: float | None = None, source: str = "local") -> bool:
+        """Into AUTO; ``psi`` the set course (None: keep the present heading).  Waits for a
+        valid heading if there is none yet (done at the next tick that has one)."""
+        heading = self._heading()
+        if heading is None:
+            self.pending = (psi, source)
+            self.log.append((t, f"engage pending: no valid heading ({source})"))
+            return False
+        self.pending = None
+        if self.mode == "AUTO":  # already steering: at most a new set course
+            if psi is not None:
+                self.set_course(t, psi, source)
+            return True
+        prev = self.mode
+        self.steering.start_bump()
+        self.steering.need_reset = True
+        self.mode = "AUTO"
+        self.psi_set = None
+        self.set_course(t, heading if psi is None else psi, source)
+        assert self.psi_set is not None
+        self.steering.setpoint.jump(self.psi_set)
+        e = wrap_pi(heading - self.psi_set)
+        if abs(e) > self.alarms.off.s.off_heading_limit:
+            self.alarms.off.commanded_turn(t, e)  # engaging onto another course is a turn
+        self.log.append((t, f"{prev} -> AUTO ({source})"))
+        return True
+
+    def standby(self, t: float, source: str = "local") -> None:
+        """Out of automatic steering: no more rudder orders."""
+        if self.mode != "STANDBY":
+            self.log.append((t, f"{self.mode} -> STANDBY ({source})"))
+        self.mode = "STANDBY"
+        self.pending = None
+        self.steering.order = None
+        self.alarms.am.set(t, al.OFF_HEADING, False)
+
+    def rudder_mode(self, t: float, delta: float, source: str = "local") -> None:
+        """RUDDER mode: order ``delta`` (rad), limited."""
+        if self.mode != "RUDDER":
+            self.log.append((t, f"{self.mode} -> RUDDER ({source})"))
+        self.mode = "RUDDER"
+        self.rudder_cmd = self.steering.limit.clamp(float(delta))[0]
+        self.alarms.am.set(t, al.OFF_HEADING, False)
+
+    def relative(self, change: float) -> float | None:
+        """The course ``change`` (rad) away from the set course (AUTO) or the heading."""
+        base = self.psi_set if self.mode == "AUTO" else self.alarms.hs.heading()
+        return None if base is None else base + change
+
+    def steer(self, t: float, psi: float, source: str = "local") -> None:
+        """Steer ``psi``: a new set course in AUTO, else engage onto it."""
+        if self.mode == "AUTO":
+            self.set_course(t, psi, source)
+        else:
+            self.engage(t, psi, source)
+
+    def tick(self, t: float) -> None:
+        """An engage that waited for a heading is done once there is one."""
+        if self.pending is not None and self._heading() is not None:
+            self.engage(t, *self.pending)
