@@ -32,7 +32,9 @@ class Rig:
         self.orders = []  # (t, delta_c rad)
         self.sent = []
 
-    def run(self, until, extra=None, cmds=()):
+    def run(self, until, extra=None, cmds=(), ticks=None):
+        """Ship and sentences every 0.1 s; the pilot ticks then, or only where
+        ``ticks(k)`` is true (a loaded loop that skipped the others)."""
         cmds = sorted(cmds)
         while self.t < until - 1e-9:
             t = self.k * 0.1
@@ -44,7 +46,7 @@ class Rig:
                     self.helm.feed(ln, t + 0.002)
             while cmds and cmds[0][0] <= t:
                 self.helm.command(t, cmds.pop(0)[1])
-            out = self.helm.tick(t + 0.003)
+            out = self.helm.tick(t + 0.003) if ticks is None or ticks(self.k) else []
             self.sent.extend((t, s) for s in out)
             for s in out:
                 o = nmea.parse(s)
@@ -95,7 +97,10 @@ def test_rudder_mode_and_back_to_auto_are_bumpless_and_limit_is_indicated():
     n = len(rig.orders)
     rig.run(60.0, extra=lambda t: [nmea.htc(None, "H", rudder_limit=5 * DEG)] if t < 30.05 else [])
     o = [d for _, d in rig.orders[n:]]
-    assert o[0] == pytest.approx(-6 * DEG, abs=0.05 * DEG) or abs(o[0]) <= 5 * DEG + 1e-9
+    # back in AUTO the first order starts from the last one (-6 deg), within the new 5 deg
+    # limit: -5 exactly (without the bumpless start the autopilot, recovering the heading
+    # lost to port, would order to starboard)
+    assert o[0] == pytest.approx(-5 * DEG, abs=1e-12)
     assert max(abs(b - a) for a, b in zip(o, o[1:])) < 0.6 * DEG
     # a big course change runs into the 5 deg limit: orders limited, HTD says so
     rig.run(80.0, cmds=[(60.0, "+90")])

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
+from typing import Any
 
 from ..errors import ConfigError
 from ..units import DEG
@@ -12,18 +14,25 @@ from .common import float_in, to_json
 NEEDS_TRUE_STATE = ("state-feedback", "lqr")
 
 
-def _at(text):
+def _at(text: str) -> tuple[float, str]:
+    """``T:COMMAND`` checked with the pilot's own command parser (no side effect)."""
+    from ..helm.commands import parse_command
+
     t, sep, cmd = text.partition(":")
     try:
         tv = float(t)
     except ValueError:
         tv = -1.0
-    if not sep or not cmd.strip() or not (tv >= 0):
-        raise argparse.ArgumentTypeError(f"--at {text!r}: expected T:COMMAND, e.g. 60:'set 30'")
+    if not sep or not cmd.strip() or not (0 <= tv < math.inf):
+        raise ConfigError(f"--at {text!r}: expected T:COMMAND with T >= 0 s, e.g. 60:'set 30'")
+    try:
+        parse_command(cmd)
+    except ValueError as e:
+        raise ConfigError(f"--at {text!r}: {e}") from None
     return tv, cmd.strip()
 
 
-def _course_change(text):
+def _course_change(text: str) -> tuple[float, str]:
     t, sep, d = text.partition(":")
     try:
         tv, dv = float(t), float(d)
@@ -34,7 +43,7 @@ def _course_change(text):
     return tv, f"set {dv:g}"
 
 
-def register(sub):
+def register(sub: Any) -> None:
     p = sub.add_parser(
         "pilot", help="real-time autopilot over NMEA 0183 (or replay a record)",
         description="Steer over NMEA 0183: read heading (HDT/HDG/HDM/THS), rate of turn (ROT), "
@@ -85,9 +94,13 @@ def register(sub):
                    help="comma-separated talker IDs accepted on input (default: any)")
     p.add_argument("--course-change", type=_course_change, action="append", default=[],
                    metavar="T:DEG", help="at ship time T set the course to DEG (repeatable)")
-    p.add_argument("--at", type=_at, action="append", default=[], metavar="T:COMMAND",
+    p.add_argument("--at", action="append", default=[], metavar="T:COMMAND",
                    help="local command at ship time T: 'set DEG', '+DEG', 'standby', "
-                        "'auto', 'rudder DEG', 'ack' (repeatable)")
+                        "'auto', 'rudder DEG', 'ack' (repeatable; checked at start)")
+    p.add_argument("--accept-commands", action=argparse.BooleanOptionalAction, default=None,
+                   help="obey HTC and ACK/ACN from the connection.  WARNING: anyone who can "
+                        "reach the port can then steer the ship.  Default: on for serial:// "
+                        "(a control unit on a wire), off for network addresses")
     p.add_argument("--local-control", action="store_true",
                    help="read the same commands (and 'quit') from standard input")
     p.add_argument("--sync", choices=("heading", "clock"), default="heading",
@@ -102,7 +115,12 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _config(args):
+def accept_commands_default(address: str | None) -> bool:
+    """Commands from the wire by default only on a serial line (see docs/helm.md)."""
+    return bool(address) and str(address).lower().startswith("serial://")
+
+
+def _config(args: argparse.Namespace) -> Any:
     from ..helm.alarms import AlarmSettings
     from ..helm.loop import HelmConfig
 
@@ -112,6 +130,9 @@ def _config(args):
         if not talkers or any(len(x) != 2 for x in talkers):
             raise ConfigError(f"--accept-talkers {args.accept_talkers!r}: two-letter IDs")
     mon = None if str(args.monitor_source).lower() == "none" else args.monitor_source
+    accept = args.accept_commands
+    if accept is None:
+        accept = accept_commands_default(args.connect)
     alarm = AlarmSettings(off_heading_limit=args.off_heading_limit * DEG,
                           off_heading_delay=args.off_heading_delay,
                           heading_timeout=args.heading_timeout,
@@ -120,10 +141,10 @@ def _config(args):
                       variation=args.variation * DEG, talkers_in=talkers,
                       talker_out=args.talker.upper(),
                       rudder_limit=None if args.rudder_limit is None else args.rudder_limit * DEG,
-                      alerts=args.alerts, alarm=alarm)
+                      alerts=args.alerts, alarm=alarm, accept_commands=accept)
 
 
-def build_helm(autopilot: str, ship_model: str, cfg):
+def build_helm(autopilot: str, ship_model: str, cfg: Any) -> Any:
     """The autopilot for the ship model at the loop's rate, checked to run without the true
     plant state, inside a :class:`~coursekeeper.helm.loop.Helm`."""
     from ..autopilots.base import Measurement
@@ -148,7 +169,7 @@ def build_helm(autopilot: str, ship_model: str, cfg):
     return Helm(ap, cfg, ship)
 
 
-def _meta(args, cfg):
+def _meta(args: argparse.Namespace, cfg: Any) -> dict[str, Any]:
     return {"autopilot": args.autopilot, "ship_model": args.ship_model,
             "rate_hz": cfg.rate_hz, "time_factor": args.time_factor,
             "heading_source": cfg.heading_source, "monitor_source": cfg.monitor_source,
@@ -159,10 +180,10 @@ def _meta(args, cfg):
             "heading_timeout_s": cfg.alarm.heading_timeout,
             "monitor_limit_deg": cfg.alarm.monitor_limit / DEG,
             "rudder_limit_deg": None if cfg.rudder_limit is None else cfg.rudder_limit / DEG,
-            "alerts": cfg.alerts}
+            "alerts": cfg.alerts, "accept_commands": cfg.accept_commands}
 
 
-def config_from_meta(meta: dict):
+def config_from_meta(meta: dict[str, Any]) -> Any:
     """The :class:`~coursekeeper.helm.loop.HelmConfig` a record was made with."""
     from ..helm.alarms import AlarmSettings
     from ..helm.loop import HelmConfig
@@ -180,12 +201,14 @@ def config_from_meta(meta: dict):
                           talkers_in=frozenset(talkers) if talkers else None,
                           talker_out=meta["talker"],
                           rudder_limit=None if rl is None else rl * DEG,
-                          alerts=meta.get("alerts", "ALR"), alarm=alarm)
+                          alerts=meta.get("alerts", "ALR"), alarm=alarm,
+                          # records older than the flag obeyed every command
+                          accept_commands=bool(meta.get("accept_commands", True)))
     except (KeyError, TypeError) as e:
         raise ConfigError(f"record header lacks or garbles {e}") from None
 
 
-def _replay(args) -> int:
+def _replay(args: argparse.Namespace) -> int:
     from ..helm.record import load, replay
 
     meta, events = load(args.replay)
@@ -205,7 +228,16 @@ def _replay(args) -> int:
     return 0 if same else 1
 
 
-def run(args) -> int:
+def schedule(args: argparse.Namespace) -> list[tuple[float, str]]:
+    """The local commands at given ship times: engage (unless ``--standby``), every
+    ``--course-change`` and ``--at`` (each checked by the pilot's parser)."""
+    out = list(args.course_change) + [_at(a) for a in args.at]
+    if not args.standby:
+        out.insert(0, (0.0, "auto" if args.set is None else f"set {args.set:g}"))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
     from ..helm.realtime import RealTimeLoop, set_priority
     from ..helm.record import Recorder
     from ..helm.transports import open_transport
@@ -219,16 +251,15 @@ def run(args) -> int:
     cfg = _config(args)
     args.autopilot = args.autopilot or "pid"
     helm = build_helm(args.autopilot, args.ship_model, cfg)
-    schedule = list(args.course_change) + list(args.at)
-    if not args.standby:
-        schedule.insert(0, (0.0, "auto" if args.set is None else f"set {args.set:g}"))
+    plan = schedule(args)
     tr = open_transport(args.connect)
     rec = Recorder(args.record, _meta(args, cfg)) if args.record else None
     prio = set_priority(args.priority)
     print(f"pilot: {args.autopilot} ({args.ship_model}) on {args.connect} at {cfg.rate_hz:g} Hz"
-          + (f", x{args.time_factor:g}" if args.time_factor != 1 else "") + f", {prio}",
-          file=sys.stderr, flush=True)
-    loop = RealTimeLoop(helm, tr, args.time_factor, rec, schedule, args.local_control,
+          + (f", x{args.time_factor:g}" if args.time_factor != 1 else "") + f", {prio}, "
+          + ("commands from the connection ACCEPTED" if cfg.accept_commands
+             else "commands from the connection refused"), file=sys.stderr, flush=True)
+    loop = RealTimeLoop(helm, tr, args.time_factor, rec, plan, args.local_control,
                         args.status_every, args.sync, stats_after=args.stats_after)
     try:
         stats = loop.run(args.duration)
