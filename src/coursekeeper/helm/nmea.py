@@ -19,8 +19,9 @@ from __future__ import annotations
 
 import math
 import operator
+from collections.abc import Collection
 from functools import reduce
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 from pynmeagps import GET, NMEAMessage, NMEAReader
 
@@ -45,7 +46,7 @@ _RATE_UNIT = DEG / 60.0  # rad/s in one deg/min
 class NMEAError(DataError):
     """A line that is not a usable sentence; ``reason`` is one of :data:`REASONS`."""
 
-    def __init__(self, reason: str, message: str):
+    def __init__(self, reason: str, message: str) -> None:
         super().__init__(message)
         self.reason = reason
 
@@ -155,7 +156,7 @@ def frame(body: str) -> bytes:
     return f"${body}*{checksum(body)}\r\n".encode("ascii")
 
 
-def split(line: bytes, talkers=None) -> tuple[str, str, bytes]:
+def split(line: bytes | str, talkers: Collection[str] | None = None) -> tuple[str, str, bytes]:
     """Check length, framing, checksum and header; return ``(talker, msg_id, clean_line)``.
 
     Raises :class:`NMEAError` (reason ``overlong``, ``framing``, ``checksum``, ``talker`` or
@@ -196,7 +197,8 @@ def split(line: bytes, talkers=None) -> tuple[str, str, bytes]:
 
 
 # ------------------------------------------------------------------ decoding
-def _num(v, lo=-math.inf, hi=math.inf, what="field"):
+def _num(v: Any, lo: float = -math.inf, hi: float = math.inf,
+         what: str = "field") -> float | None:
     """A pynmeagps numeric field -> float or None (empty); out of range -> NMEAError."""
     if v == "" or v is None:
         return None
@@ -208,21 +210,23 @@ def _num(v, lo=-math.inf, hi=math.inf, what="field"):
     return x
 
 
-def _ch(v) -> str:
+def _ch(v: Any) -> str:
     return v if isinstance(v, str) else ""
 
 
-def _hdg_rad(x):
+def _hdg_rad(x: float | None) -> float | None:
     return None if x is None else (x % 360.0) * DEG
 
 
-def _signed_angle(m, field, status_field, what):
+def _signed_angle(m: Any, field: str, status_field: str,
+                  what: str) -> tuple[float | None, bool]:
     x = _num(getattr(m, field, ""), -90.0, 90.0, what)
-    valid = _ch(getattr(m, status_field, "")) == "A" and x is not None
-    return (x * DEG if valid else None), valid
+    if x is None or _ch(getattr(m, status_field, "")) != "A":
+        return None, False
+    return x * DEG, True
 
 
-def parse(line, talkers=None):
+def parse(line: bytes | str, talkers: Collection[str] | None = None) -> Any:
     """Decode one line into a sentence tuple (SI units).
 
     Parameters
@@ -249,15 +253,15 @@ def parse(line, talkers=None):
         raise NMEAError("field", f"{mid}: {type(e).__name__}: {e}") from None
 
 
-def _d_hdt(t, mid, m):
+def _d_hdt(t: str, mid: str, m: Any) -> Heading:
     return Heading(t, mid, _hdg_rad(_num(m.headingT, 0.0, 360.0, "heading")), "T")
 
 
-def _d_hdm(t, mid, m):
+def _d_hdm(t: str, mid: str, m: Any) -> Heading:
     return Heading(t, mid, _hdg_rad(_num(m.headingM, 0.0, 360.0, "heading")), "M")
 
 
-def _d_hdg(t, mid, m):
+def _d_hdg(t: str, mid: str, m: Any) -> Heading:
     h = _num(m.headingM, 0.0, 360.0, "heading")
     dev = _num(m.deviation, 0.0, 180.0, "deviation")
     var = _num(m.variation, 0.0, 180.0, "variation")
@@ -271,27 +275,28 @@ def _d_hdg(t, mid, m):
     return Heading(t, mid, _hdg_rad(h), "T")
 
 
-def _d_ths(t, mid, m):
+def _d_ths(t: str, mid: str, m: Any) -> Heading:
     h = _num(m.headt, 0.0, 360.0, "heading")
     ok = _ch(m.mi) in ("A", "E", "M", "S")
     return Heading(t, mid, _hdg_rad(h) if ok else None, "T")
 
 
-def _d_rot(t, mid, m):
+def _d_rot(t: str, mid: str, m: Any) -> RateOfTurn:
     x = _num(m.rot, -9999.0, 9999.0, "rate of turn")
-    valid = _ch(m.valid) == "A" and x is not None
-    return RateOfTurn(t, x * _RATE_UNIT if valid else None, valid)
+    if x is None or _ch(m.valid) != "A":
+        return RateOfTurn(t, None, False)
+    return RateOfTurn(t, x * _RATE_UNIT, True)
 
 
-def _d_rsa(t, mid, m):
+def _d_rsa(t: str, mid: str, m: Any) -> RudderAngle:
     return RudderAngle(t, *_signed_angle(m, "stbdangle", "stbdstatus", "rudder angle"))
 
 
-def _d_ror(t, mid, m):
+def _d_ror(t: str, mid: str, m: Any) -> RudderOrder:
     return RudderOrder(t, *_signed_angle(m, "stbdrudderorder", "stbdrudderstatus", "rudder order"))
 
 
-def _d_vhw(t, mid, m):
+def _d_vhw(t: str, mid: str, m: Any) -> Speed:
     v = _num(m.spdN, 0.0, 100.0, "speed")
     if v is None:
         k = _num(m.spdK, 0.0, 200.0, "speed")
@@ -299,13 +304,13 @@ def _d_vhw(t, mid, m):
     return Speed(t, mid, None if v is None else v * KNOT, True)
 
 
-def _d_rmc(t, mid, m):
+def _d_rmc(t: str, mid: str, m: Any) -> Speed:
     v = _num(m.spd, 0.0, 100.0, "speed")
-    ok = _ch(m.status) == "A" and v is not None
-    return Speed(t, mid, v * KNOT if ok else None, False)
+    ok = _ch(m.status) == "A"
+    return Speed(t, mid, v * KNOT if ok and v is not None else None, False)
 
 
-def _d_htx(t, mid, m):
+def _d_htx(t: str, mid: str, m: Any) -> HeadingControl:
     g = lambda f: getattr(m, f, "")
     ov = _ch(g("override"))
     rud = _num(g("cmdrudderang"), 0.0, 90.0, "rudder angle")
@@ -315,7 +320,7 @@ def _d_htx(t, mid, m):
     hd = _num(g("cmdheading"), 0.0, 360.0, "heading")
     lim = _num(g("cmdrudderlimit"), 0.0, 90.0, "rudder limit")
     ohl = _num(g("cmdoffheadinglimit"), 0.0, 180.0, "off-heading limit")
-    extra = {}
+    extra: dict[str, Any] = {}
     if mid == "HTD":
         extra = dict(vessel_heading=_hdg_rad(_num(g("vesselheading"), 0.0, 360.0, "heading")),
                      rudder_status=_ch(g("rudderstatus")),
@@ -329,12 +334,12 @@ def _d_htx(t, mid, m):
         _ch(g("status")), **extra)
 
 
-def _d_alr(t, mid, m):
+def _d_alr(t: str, mid: str, m: Any) -> Alarm:
     return Alarm(t, str(m.alarmnum), _ch(m.alarmcond) == "A", _ch(m.alarmstate) == "A",
                  str(m.alarmtext))
 
 
-def _d_alf(t, mid, m):
+def _d_alf(t: str, mid: str, m: Any) -> AlertState:
     rev = str(m.revisionctr)
     esc = str(m.escalationctr)
     return AlertState(t, str(m.alertid), _ch(m.alertstate), _ch(m.alertpriority),
@@ -342,7 +347,7 @@ def _d_alf(t, mid, m):
                       str(m.alerttxt))
 
 
-def _d_ack(t, mid, m):
+def _d_ack(t: str, mid: str, m: Any) -> AlarmAck:
     if mid == "ACN":
         if _ch(m.alertcmd) != "A":
             raise NMEAError("unsupported", f"ACN command {m.alertcmd!r} not used")
@@ -356,16 +361,16 @@ _DECODERS = {"HDT": _d_hdt, "HDM": _d_hdm, "HDG": _d_hdg, "THS": _d_ths, "ROT": 
 
 
 # ------------------------------------------------------------------ generation
-def _f(x, nd):
+def _f(x: float, nd: int) -> float:
     """Rounded float without a negative zero (pynmeagps writes ``str(float)``)."""
     return round(x, nd) + 0.0
 
 
-def _hdeg(psi):
+def _hdeg(psi: float) -> float:
     return _f((psi % TWO_PI) / DEG, 2) % 360.0
 
 
-def _opt(x, scale, nd):
+def _opt(x: float | None, scale: float, nd: int) -> float | str:
     return "" if x is None else _f(x / scale, nd)
 
 
@@ -420,9 +425,10 @@ def vhw(u: float, psi: float | None = None, talker: str = "VW") -> bytes:
                 spdK=_f(u / KNOT * 1.852, 2), spdKu="K")
 
 
-def _htx(mid, talker, steer_mode, heading, override=False, rudder_angle=None,
-         turn_mode="N", rudder_limit=None, off_heading_limit=None, turn_rate=None,
-         status="C", **extra):
+def _htx(mid: str, talker: str, steer_mode: str, heading: float | None, override: bool = False,
+         rudder_angle: float | None = None, turn_mode: str = "N",
+         rudder_limit: float | None = None, off_heading_limit: float | None = None,
+         turn_rate: float | None = None, status: str = "C", **extra: Any) -> bytes:
     kw = dict(override="A" if override else "V",
               cmdrudderang=_opt(None if rudder_angle is None else abs(rudder_angle), DEG, 1),
               cmdrudderdir="" if rudder_angle is None else ("L" if rudder_angle < 0 else "R"),
@@ -437,14 +443,14 @@ def _htx(mid, talker, steer_mode, heading, override=False, rudder_angle=None,
     return _msg(talker, mid, **kw)
 
 
-def htc(heading: float | None, steer_mode: str = "H", talker: str = "II", **kw) -> bytes:
+def htc(heading: float | None, steer_mode: str = "H", talker: str = "II", **kw: Any) -> bytes:
     """Heading/track control command (rad inputs): ``steer_mode`` H heading, M manual, R rudder."""
     return _htx("HTC", talker, steer_mode, heading, **kw)
 
 
 def htd(heading: float | None, steer_mode: str, vessel_heading: float | None,
         rudder_at_limit: bool = False, off_heading: bool = False, talker: str = "AG",
-        **kw) -> bytes:
+        **kw: Any) -> bytes:
     """Heading/track control data (the pilot's status), ``'V'`` flags a reached limit."""
     return _htx("HTD", talker, steer_mode, heading, rudderstatus="V" if rudder_at_limit else "A",
                 offheadingstatus="V" if off_heading else "A", offtrackstatus="",
