@@ -72,9 +72,12 @@ def register(sub: Any) -> None:
     p.add_argument("--replay-speed", type=float_in(0.0, 1e6, "--replay-speed"), default=0.0,
                    metavar="X", help="replay pace: X times real time (0: as fast as possible)")
     p.add_argument("--heading-source", default="HDT", metavar="SENTENCE",
-                   help="primary heading: HDT, HDG, HDM, THS, optionally with talker (HEHDT)")
+                   help="the one heading steered on: a talker and sentence (HEHDT), or HDT, "
+                        "HDG, HDM, THS alone to latch the first talker heard (default HDT); "
+                        "other headings are ignored and counted")
     p.add_argument("--monitor-source", default="HDG", metavar="SENTENCE",
-                   help="second heading for the heading monitor, or 'none' (default HDG)")
+                   help="second heading for the heading monitor (a talker and sentence, or a "
+                        "sentence: first talker latched), or 'none' (default HDG)")
     p.add_argument("--variation", type=float_in(-90, 90, "--variation"), default=0.0,
                    metavar="DEG", help="magnetic variation for magnetic headings without one")
     p.add_argument("--off-heading-limit", type=float_in(5, 30, "--off-heading-limit"),
