@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import operator
+import re
 from collections.abc import Collection
 from functools import reduce
 from typing import Any, NamedTuple
@@ -133,6 +134,8 @@ class AlarmAck(NamedTuple):
 
 #: characters with a meaning in NMEA 0183 framing (IEC 61162-1 reserved characters)
 RESERVED = frozenset("$*,!\\^~")
+_UNSAFE = re.compile(r"[^\x20-\x7e]|[$*,!\\^~]")
+_NON_PRINTABLE = re.compile(rb"[^\x20-\x7e]")
 
 
 # ------------------------------------------------------------------ framing and checksum
@@ -148,7 +151,7 @@ def checksum(body: str) -> str:
 def text_field(text: str) -> str:
     """``text`` made safe for one field: every reserved character (``$ * , ! \\ ^ ~``) and
     every character outside printable ASCII becomes a space."""
-    return "".join(" " if (ch in RESERVED or not " " <= ch <= "~") else ch for ch in text)
+    return _UNSAFE.sub(" ", text)
 
 
 def frame(body: str) -> bytes:
@@ -175,13 +178,13 @@ def split(line: bytes | str, talkers: Collection[str] | None = None) -> tuple[st
     if s[star:star + 1] != b"*" or s[-2] not in _HEX or s[-1] not in _HEX:
         raise NMEAError("framing", "no '*hh' checksum at the end")
     body = s[1:star]
-    if any(ch < 0x20 or ch > 0x7E for ch in body):
+    if _NON_PRINTABLE.search(body):
         raise NMEAError("framing", "non-printable character")
     c = _xor(body)
     if c != int(s[-2:], 16):
         raise NMEAError("checksum", f"checksum {s[-2:].decode()} should be {c:02X}")
-    addr = body.split(b",", 1)[0]
-    if s[:1] == b"!" or addr[:1] == b"P":  # encapsulation or proprietary: never ours
+    if s[:1] == b"!" or body[:1] == b"P":  # encapsulation or proprietary: never ours
+        addr = body.split(b",", 1)[0]
         if not (2 <= len(addr) <= 9 and all(ch in _ADDR for ch in addr) and b"," in body):
             raise NMEAError("framing", "bad address field")
         raise NMEAError("unsupported", f"sentence {addr.decode()} not used")

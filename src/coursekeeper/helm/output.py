@@ -2,15 +2,14 @@
 ``htd_period``, ALR and/or ALF on every change and every ``alr_repeat`` while present."""
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from . import alarms as al
 from . import nmea
 from .settings import HelmConfig
 
 
-@dataclass(frozen=True)
-class Status:
+class Status(NamedTuple):
     """What HTD reports (rad, rad/s)."""
 
     steer_mode: str
