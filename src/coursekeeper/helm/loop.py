@@ -148,23 +148,9 @@ class Helm:
     # ------------------------------------------------------------------ operator commands
     def command(self, t: float, text: str) -> str:
         """A local control line: ``set DEG``, ``+DEG``/``-DEG``, ``auto [DEG]``, ``standby``,
-        ``rudder DEG``, ``ack [NNN]``.  Returns a reply; never raises."""
+        ``rudder DEG``, ``ack [NNN]``.  Returns a reply; never raises.  (The mode machine
+        itself: :attr:`modes`.)"""
         return self.operator.local(t, text)
-
-    def set_course(self, t: float, psi: float, source: str = "local") -> None:
-        self.modes.set_course(t, psi, source)
-
-    def engage(self, t: float, psi: float | None = None, source: str = "local") -> bool:
-        return self.modes.engage(t, psi, source)
-
-    def standby(self, t: float, source: str = "local") -> None:
-        self.modes.standby(t, source)
-
-    def rudder_mode(self, t: float, delta: float, source: str = "local") -> None:
-        self.modes.rudder_mode(t, delta, source)
-
-    def ack(self, t: float, number: str | None = None) -> None:
-        self.operator.ack(t, number)
 
     # ------------------------------------------------------------------ the tick
     def tick(self, t: float) -> list[bytes]:
@@ -234,10 +220,6 @@ class Helm:
         self.steering.setpoint.jump(psi)
 
     @property
-    def turn_rate(self) -> float | None:
-        return self.steering.setpoint.turn_rate
-
-    @property
     def delta_c(self) -> float | None:
         """The last order (rad; None in standby)."""
         return self.steering.order
@@ -269,10 +251,6 @@ class Helm:
     @property
     def mon(self) -> al.HeadingMonitor:
         return self.alarms.mon
-
-    @property
-    def off(self) -> al.OffHeading:
-        return self.alarms.off
 
     @property
     def mode_text(self) -> str:
