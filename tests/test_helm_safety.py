@@ -396,3 +396,56 @@ def test_link_state_is_shown():
     helm.link = "cannot connect: connection refused"
     assert helm.status_line(1.0).endswith("| cannot connect: connection refused")
     assert json.loads(json.dumps(helm.summary()))["link"] == "cannot connect: connection refused"
+
+
+def test_replay_of_irregular_ticks_with_commands_gives_the_same_orders(tmp_path):
+    """A record of a loaded run (skipped ticks, a catch-up, a re-initialisation, HTC turn at a
+    preset rate, dropped input) replays into a fresh pilot with every order bit for bit."""
+    from coursekeeper.helm.record import Recorder, load, replay
+    from coursekeeper.helm.simship import SimShip
+
+    cfg = HelmConfig(accept_commands=True)
+    ship = get_ship("fuji")
+    sim, helm = SimShip(ship, psi0=0.0), build_helm("pid", "fuji", cfg)
+    events, n_orders = [], 0
+    rng = random.Random(11)
+    htc = nmea.htc(40 * DEG, turn_mode="T", turn_rate=30 * DEG / 60)
+    for k in range(900):
+        t = 0.1 * k
+        sim.advance_to(t)
+        lines = sim.sentences() + ([htc] if k == 100 else [])
+        for ln in lines:
+            events.append({"t": t + 0.001, "k": "rx", "s": ln.decode("latin-1")})
+            helm.feed(ln, t + 0.001)
+        if k == 5:
+            events.append({"t": t, "k": "cmd", "s": "auto"})
+            helm.command(t, "auto")
+        if 300 <= k < 320:
+            events.append({"t": t + 0.001, "k": "drop", "n": 40})
+            helm.input_dropped(t + 0.001, 40)
+        if (rng.random() < 0.4 or 500 <= k < 530) and k > 10:
+            continue  # a skipped tick (and a 3 s gap: re-initialised)
+        tt = t + rng.uniform(0.002, 0.03)
+        events.append({"t": tt, "k": "tick"})
+        data = b"".join(helm.tick(tt))
+        for s in data.split(b"\r\n"):
+            if s[3:6] == b"ROR":
+                sim.handle(s + b"\r\n")
+                n_orders += 1
+        if data:
+            events.append({"t": tt, "k": "tx", "s": data.decode("latin-1")})
+    assert helm.counts["autopilot_reinit"] == 1 and n_orders > 400
+    rec = Recorder(str(tmp_path / "r.jsonl"), {"autopilot": "pid"})
+    for ev in events:  # through the file format: what a real record holds
+        {"rx": lambda e: rec.rx(e["t"], e["s"].encode("latin-1")),
+         "cmd": lambda e: rec.cmd(e["t"], e["s"]), "tick": lambda e: rec.tick(e["t"]),
+         "tx": lambda e: rec.tx(e["t"], e["s"].encode("latin-1")),
+         "drop": lambda e: rec.dropped(e["t"], e["n"])}[ev["k"]](ev)
+    rec.close()
+    _, loaded = load(str(tmp_path / "r.jsonl"))
+    assert loaded == events
+    again = build_helm("pid", "fuji", cfg)
+    res = replay(loaded, again)
+    assert res["mismatches"] == 0 and res["orders"] == res["recorded_orders"] == n_orders
+    assert again.summary()["alarm_history"] == helm.summary()["alarm_history"]
+    assert [n for _, n, e in again.am.history if e == "raised"].count(al.INPUT_OVERLOAD) == 1
