@@ -10,8 +10,6 @@ from ..errors import ConfigError
 from ..units import DEG
 from .common import float_in, to_json
 
-#: laws that read the simulator's true state: they cannot run on a ship
-NEEDS_TRUE_STATE = ("state-feedback", "lqr")
 
 
 def _at(text: str) -> tuple[float, str]:
@@ -155,12 +153,12 @@ def build_helm(autopilot: str, ship_model: str, cfg: Any) -> Any:
     from ..helm.loop import Helm
     from ..models import get_ship
 
-    if autopilot in NEEDS_TRUE_STATE:
+    ship = get_ship(ship_model)
+    probe = make_autopilot(autopilot, ship, {"dt": cfg.dt})
+    if probe.needs_true_state:
         raise ConfigError(f"autopilot {autopilot!r} needs the simulator's true plant state; a "
                           "ship has only heading, rate, rudder and speed: use pid, lqr-observer, "
                           "lqg, fl-adaptive or kb-hybrid")
-    ship = get_ship(ship_model)
-    probe = make_autopilot(autopilot, ship, {"dt": cfg.dt})
     m = Measurement(0.0, 0.0, 0.0, ship.U0, None)
     try:
         probe.reset(meas0=m, psi_set0=0.0)
