@@ -17,6 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from ..engine import Scenario, simulate
+from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
+from ..kb.region import KnowledgeBase
+from ..kb.switching import KB
+from ..kb.tables import Grid, build_tables
 from ..metrics import compute_metrics
 from ..models import get_ship
 from ..models.base import Env
@@ -24,10 +28,6 @@ from ..rng import stream
 from ..sensors import Sensor
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
-from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
-from ..kb.region import KnowledgeBase
-from ..kb.switching import KB
-from ..kb.tables import Grid, build_tables
 from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
@@ -429,7 +429,7 @@ def _report(R) -> str:
                      f"{_fmt(a[0]['improvement_pct']['1deg'])} / {_fmt(a[1]['improvement_pct']['1deg'])} % | "
                      f"{_fmt(a[0]['improvement_pct']['0.5deg'])} / {_fmt(a[1]['improvement_pct']['0.5deg'])} % | "
                      f"{100 * (s['kb_share'] or 0):.0f} % |")
-        by_w = {}
+        by_w: dict[float, list] = {}
         for s_ in R["sweep"]:
             by_w.setdefault(s_["omega_d"], []).extend(
                 a["improvement_pct"]["1deg"] for a in s_["alterations"])

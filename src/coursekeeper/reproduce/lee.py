@@ -21,13 +21,19 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from .. import __version__
 from ..autopilots.lqr import LQG, LQRFullState, LQRObserver
-from ..design.lqr import (DEFAULT_Q_INT, design_model, quadratic_cost, travel_time_increase,
-                          travel_time_lqr)
+from ..design.lqr import (
+    DEFAULT_Q_INT,
+    design_model,
+    quadratic_cost,
+    travel_time_increase,
+    travel_time_lqr,
+)
 from ..design.observers import companion, functional_observer, inoue_coefficients
 from ..engine import Scenario, simulate
 from ..errors import DesignError
@@ -38,7 +44,7 @@ from ..trials import fit_files
 from ..units import DEG, KNOT, wrap_pi
 
 #: what the paper prints (§2 eq 10, eq 14, §3)
-PAPER = {
+PAPER: dict[str, Any] = {
     "k_sigma": 2.0, "rho": 4.0, "poles": (-0.9, -0.1),
     "D": [[0.0, -0.02], [1.0, -0.5]], "E": [[1.0], [0.0]], "F": [[0.7599], [-1.4451]],
     "P0": [[0.08688, -0.03928]], "V": [[-0.58591]],
@@ -196,7 +202,7 @@ def run(out_dir, quick: bool = False, progress=None) -> dict:
     stage = stages(progress, 7)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    ship = get_ship("fuji")
+    ship: Any = get_ship("fuji")  # a Nomoto ship: K, T1, ... are read below
     rows = []   # (quantity, paper, computed, verdict)
 
     # 1. trials -> k_sigma -> rho (eqs 7-10, 14)
