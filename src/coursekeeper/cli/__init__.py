@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
+import re
 import sys
 
 from .. import __version__
@@ -20,9 +22,31 @@ COMMANDS = ("demo", "ships", "simulate", "maneuver", "design", "identify", "repr
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse prints usage + message and exits 2: keep, no traceback
-        self.print_usage(sys.stderr)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+    """argparse with the project's one-line errors: ``error: MESSAGE (see PROG --help)``."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"error: {one_line_usage_error(message)} (see {self.prog} --help)\n")
+
+
+_ARGUMENT = re.compile(r"^argument (?P<flag>[^:]+): (?P<rest>.*)$", re.S)
+
+
+def one_line_usage_error(message: str) -> str:
+    """argparse's message on one line, the flag named once.
+
+    argparse writes ``argument --duration: --duration -5 out of range``: the type functions of
+    :mod:`.common` already name their flag, so the ``argument X:`` prefix is dropped when the
+    rest starts with the flag; otherwise it becomes ``X: ...``.
+    """
+    message = " ".join(message.split())
+    m = _ARGUMENT.match(message)
+    if m:
+        flags, rest = m["flag"], m["rest"]
+        names = flags.split("/")
+        if any(rest.startswith(n + " ") or rest.startswith(n + ":") for n in names):
+            return rest
+        return f"{names[-1]}: {rest}"
+    return message
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -41,7 +65,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv=None) -> int:
+def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
@@ -57,6 +81,16 @@ def main(argv=None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as e:  # a file or folder the user named: one line, no traceback
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"error: {where}{e.strerror or e}", file=sys.stderr)
+        return 2
+    except Exception as e:  # a bug: say so on one line; the traceback on request
+        if os.environ.get("COURSEKEEPER_DEBUG"):
+            raise
+        print(f"error: internal error {type(e).__name__}: {e} (a bug, please report it; "
+              "COURSEKEEPER_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

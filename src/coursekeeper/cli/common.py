@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -54,6 +55,40 @@ def out_dir(path) -> Path:
     except OSError as e:
         raise ConfigError(f"--out {path}: cannot create folder: {e.strerror}") from None
     return p
+
+
+def out_file(path: str | Path, flag: str) -> Path:
+    """An output file the user named: its folder must exist and the path must not be a folder.
+
+    Checked before the work starts, so a typo costs no minutes of computing.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{flag} {path}: is a folder, expected a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{flag} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError(f"{flag} {path}: folder {parent} is not writable")
+    return p
+
+
+def write_text(path: Path, text: str, flag: str) -> Path:
+    """Write a file for people; an OS error becomes a one-line error naming ``flag``."""
+    try:
+        path.write_text(text)
+    except OSError as e:
+        raise ConfigError(f"{flag} {path}: cannot write: {e.strerror}") from None
+    return path
+
+
+def unknown_choice(origin: str, value: object, accepted) -> ConfigError:
+    """The error for a name that is not among ``accepted``, naming where it came from.
+
+    ``origin`` is what the user wrote it in: a flag (``--autopilot``) or a file field
+    (``scenario.toml: [autopilot] name``) - never a flag the user did not type.
+    """
+    return ConfigError(f"{origin} {value!r}: accepted {', '.join(map(str, accepted))}")
 
 
 def float_in(lo=None, hi=None, name="value", lo_open=False):

@@ -10,11 +10,12 @@ delta_c``), binned where the log has data and filled from a fit to the same log 
 from __future__ import annotations
 
 from ..errors import ConfigError, DataError
-from .common import emit_json
+from .common import emit_json, out_file
 
 
-def register(sub):
-    p = sub.add_parser("kb", help="knowledge base of the Borkowski autopilot: build, check",
+def register(sub) -> None:
+    p = sub.add_parser("kb", help="knowledge base of the Borkowski autopilot: build (--check: cube "
+                                "invariants)",
                        description="Knowledge base (tables R, Psi, Delta and the Region cube) of "
                                    "Borkowski's adaptive course-keeping system.")
     ks = p.add_subparsers(dest="kb_command", metavar="ACTION")
@@ -32,7 +33,7 @@ def register(sub):
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
 
-def run_build(args):
+def run_build(args) -> int:
     import numpy as np
 
     from ..kb.autopilots import ship_model
@@ -45,6 +46,7 @@ def run_build(args):
 
     if not str(args.out).endswith(".npz"):
         raise ConfigError(f"--out {args.out}: must end in .npz")
+    out_file(args.out, "--out")
     ship = get_ship(args.ship)
     gear = SteeringGear.of(ship)
     grid = Grid.parse(args.grid, delta_max=gear.delta_max)
@@ -66,7 +68,10 @@ def run_build(args):
     else:
         tables = build_tables(ship_model(ship, gear), grid, gear, source=f"model of {ship.name}")
     kb = KnowledgeBase.build(tables, meta)
-    kb.save(args.out)
+    try:
+        kb.save(args.out)
+    except OSError as e:
+        raise ConfigError(f"--out {args.out}: cannot write: {e.strerror}") from None
     out = kb.summary()
     if args.from_log:
         out["log_bins"] = meta["log_bins"]
