@@ -323,6 +323,8 @@ class NomotoFit:
     lag1 : dict channel -> lag-1 autocorrelation of the residuals
     psi_sim, r_sim : the fitted model's response
     warnings : list of str
+    explained : dict channel -> fraction of the channel's variance the model explains,
+        ``1 - sum(e^2) / sum((y - mean y)^2)`` (``psi``, and ``r`` if logged)
     """
 
     order: int
@@ -343,6 +345,13 @@ class NomotoFit:
     r_sim: np.ndarray = field(repr=False)
     n_eval: int = 0
     warnings: list = field(default_factory=list)
+    explained: dict = field(default_factory=dict)
+
+    @property
+    def explains_nothing(self) -> bool:
+        """True when the model explains less than :data:`MIN_EXPLAINED` of the variance of
+        every logged channel: the data are not a ship's response to this rudder."""
+        return bool(self.explained) and max(self.explained.values()) < MIN_EXPLAINED
 
     def __getitem__(self, name) -> float:
         return float(self.theta[self.names.index(name)])
@@ -418,6 +427,7 @@ class NomotoFit:
                           "Jacobian of the weighted residuals at the optimum, s^2 = SSR/(m-p); "
                           "valid for white residuals")
         d["n_eval"] = self.n_eval
+        d["explained_variance"] = {k: float(v) for k, v in self.explained.items()}
         d["warnings"] = list(self.warnings)
         return d
 
@@ -439,6 +449,25 @@ def _arx_start(log: TrialLog):
         if abs(T) > 1e4 or not math.isfinite(K):
             K, T, b = max(np.std(r), 1e-4) / max(np.std(log.delta), 1e-3), 10.0, 0.0
     return np.array([K, T, b, log.psi[0], r[0]])
+
+
+#: below this fraction of explained variance on every channel the fit is refused by the CLI
+MIN_EXPLAINED = 0.5
+#: below this fraction on every channel: a warning
+WARN_EXPLAINED = 0.9
+#: T1 and T3 closer than this fraction of the larger: a pole-zero cancellation warning
+CANCEL_REL = 0.1
+#: heading and rate residuals below this (deg, deg/s): the data carry no noise
+NOISE_FREE_DEG = 1e-3
+CHANNEL = {"psi": "heading", "r": "rate of turn"}
+EXPLAINS_NOTHING = ("the model explains only {pct:.0f} % of the data's variance ({what}): the "
+                    "log is not a response of a ship to its rudder (or the wrong columns)")
+
+
+def _explained(e: np.ndarray, y: np.ndarray) -> float:
+    """Fraction of the variance of ``y`` explained by a fit with residuals ``e``."""
+    sst = float(np.sum((y - np.mean(y)) ** 2))
+    return 1.0 - float(np.sum(e ** 2)) / sst if sst > 0 else 0.0
 
 
 def _lag1(e):
@@ -608,6 +637,14 @@ def fit_nomoto(log: TrialLog, order: int = 2, bias: bool = True, passes: int = 3
             warns.append(f"T2 = {th[2]:.3g} s, T3 = {th[3]:.3g} s (T2 - T3 95 % half width "
                          f"{h23:.2g} s): the pole cancels the zero or both are negligible, the "
                          "data are first order (use --order 1)")
+        g = np.zeros(p)
+        g[1], g[3] = 1.0, -1.0
+        d13, h13 = th[1] - th[3], tq * math.sqrt(max(float(g @ cov @ g), 0.0))
+        if th[3] > 0 and (abs(d13) <= h13 or abs(d13) < CANCEL_REL * max(abs(th[1]), abs(th[3]))):
+            warns.append(f"T1 = {th[1]:.3g} s and T3 = {th[3]:.3g} s nearly cancel (a pole-zero "
+                         f"cancellation: T1 - T3 = {d13:.2g} s, 95 % half width {h13:.2g} s): "
+                         "the response is K / (s (1 + T2 s)); T1 and T3 alone mean little "
+                         "(try --order 1)")
         if th[2] <= 0 or th[3] <= 0:
             warns.append("T2 or T3 is not positive: the log does not support a second-order "
                          "model of a ship (use --order 1)")
@@ -620,9 +657,22 @@ def fit_nomoto(log: TrialLog, order: int = 2, bias: bool = True, passes: int = 3
                      + "): model error or coloured noise; the intervals are too narrow")
     if not best.success:
         warns.append(f"least squares did not converge: {best.message}")
+    rmse_psi = float(np.sqrt(np.mean(e_psi ** 2)))
+    rmse_r = None if e_r is None else float(np.sqrt(np.mean(e_r ** 2)))
+    explained = {"psi": _explained(e_psi, log.psi)}
+    if has_r:
+        explained["r"] = _explained(e_r, log.r)
+    best_ch = max(explained, key=explained.get)
+    if explained[best_ch] < WARN_EXPLAINED:
+        warns.append(EXPLAINS_NOTHING.format(
+            pct=100 * max(explained[best_ch], 0.0),
+            what=" and ".join(f"{CHANNEL[k]} {100 * max(v, 0.0):.0f} %" for k, v in explained.items())))
+    if rmse_psi < NOISE_FREE_DEG * DEG and (rmse_r is None or rmse_r < NOISE_FREE_DEG * DEG):
+        warns.append(f"residual rms {rmse_psi / DEG:.2g} deg: noise-free data (a simulation?); "
+                     "the 95 % intervals then measure numerical error, not uncertainty - they "
+                     "mean nothing about a real ship")
     return NomotoFit(order=order, names=names, theta=th, cov=cov, ci95=ci,
-                     rmse_psi=float(np.sqrt(np.mean(e_psi ** 2))),
-                     rmse_r=None if e_r is None else float(np.sqrt(np.mean(e_r ** 2))),
+                     rmse_psi=rmse_psi, rmse_r=rmse_r, explained=explained,
                      sigma_psi=s_psi, sigma_r=s_r if has_r else None, corr=corr, cond=cond,
                      lag1=lag1, dof=dof, log=log, psi_sim=psi_sim, r_sim=r_sim,
                      n_eval=n_eval[0], warnings=warns)

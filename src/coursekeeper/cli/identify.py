@@ -106,17 +106,22 @@ def _register_nomoto(ids):
 def run_nomoto(args):
     from pathlib import Path
 
-    from ..errors import ConfigError
-    from ..identification import fit_nomoto, plot_fit, read_log, ship_toml
+    from ..errors import ConfigError, DataError
+    from ..identification import CHANNEL, fit_nomoto, plot_fit, read_log, ship_toml
     from ..models import SteeringLimits
-    from .common import out_dir, write_json
+    from .common import out_dir, out_file, write_json, write_text
 
     if args.ship_out and args.L_m is None:
-        raise ConfigError("--ship-out needs --L-m (the length is not in the log)")
+        raise ConfigError("--ship-out needs --L-m M (the ship's length is not in the log)")
+    if args.ship_out:
+        out_file(args.ship_out, "--ship-out")
     log = read_log(args.log, args.signals)
     if args.t_from is not None or args.t_to is not None:
         log = log.window(args.t_from, args.t_to)
     fit = fit_nomoto(log, args.order, bias=not args.no_bias)
+    if fit.explains_nothing:  # refuse: a ship file from noise would steer a ship on noise
+        why = next(w for w in fit.warnings if w.startswith("the model explains only"))
+        raise DataError(f"{args.log}: {why}; nothing written")
     doc = fit.as_dict()
     wrote = []
     if args.out:
@@ -138,11 +143,7 @@ def run_nomoto(args):
             doc["k_sigma"] = k_sigma
         st = SteeringLimits(args.delta_max_deg * DEG, args.delta_rate_max_deg_s * DEG, 1.0)
         text = ship_toml(fit, args.name, args.L_m, U0, k_sigma, args.T0_s, st)
-        p = Path(args.ship_out)
-        try:
-            p.write_text(text)
-        except OSError as e:
-            raise ConfigError(f"--ship-out {p}: cannot write: {e.strerror}") from None
+        p = write_text(Path(args.ship_out), text, "--ship-out")
         from ..config import load_ship
         load_ship(p)  # the file must read back
         wrote.append(p)
@@ -164,7 +165,9 @@ def run_nomoto(args):
         print(f"  rudder offset {doc['delta_bias_deg']:+.4g} +- "
               f"{pm(doc['delta_bias_deg_ci95']):.3g} deg")
     print(f"  residual rms {doc['rmse_deg']:.4g} deg"
-          + (f", {doc['rmse_r_deg_s']:.4g} deg/s" if doc["rmse_r_deg_s"] is not None else ""))
+          + (f", {doc['rmse_r_deg_s']:.4g} deg/s" if doc["rmse_r_deg_s"] is not None else "")
+          + "; explains " + ", ".join(f"{100 * v:.1f} % of the {CHANNEL[k]}'s variance"
+                                      for k, v in fit.explained.items()))
     for w in fit.warnings:
         print(f"  warning: {w}")
     for f in wrote:
