@@ -8,12 +8,23 @@
 # are the shipped file src/coursekeeper/data/fuji_trials_synthetic.csv (simulated from FUJI
 # with 0.03 kn of speed-log noise).  With a real ship, replace step 1 by your own logs.
 #
-# Usage: examples/pipeline.sh [OUT_DIR]      (COURSEKEEPER=... to use another executable)
+# Usage: bash examples/pipeline.sh [OUT_DIR]
+# The executable: $COURSEKEEPER if set, else this repository's .venv/bin/coursekeeper (made by
+# `make demo`), else `coursekeeper` on the PATH.
 set -euo pipefail
 
-CK=${COURSEKEEPER:-coursekeeper}
-OUT=${1:-pipeline-out}
 HERE=$(cd "$(dirname "$0")" && pwd)
+if [[ -n "${COURSEKEEPER:-}" ]]; then
+    CK=$COURSEKEEPER
+elif [[ -x "$HERE/../.venv/bin/coursekeeper" ]]; then
+    CK="$HERE/../.venv/bin/coursekeeper"
+elif command -v coursekeeper > /dev/null; then
+    CK=coursekeeper
+else
+    echo "error: coursekeeper not found: run 'make demo' (creates .venv) or set COURSEKEEPER" >&2
+    exit 2
+fi
+OUT=${1:-pipeline-out}
 TRIALS="$HERE/../src/coursekeeper/data/fuji_trials_synthetic.csv"
 mkdir -p "$OUT"
 

@@ -31,14 +31,8 @@ def test_metrics_match_independent_numpy(run):
     assert m["track_offset_m"] == pytest.approx(np.trapezoid(u * np.sin(e), t), rel=1e-10)
     assert m["extra_distance_m"] == pytest.approx(np.trapezoid(u * (1 - np.cos(e)), t), rel=1e-10)
     assert m["rudder_travel_deg"] == pytest.approx(np.abs(np.diff(d)).sum() / DEG, rel=1e-12)
-    # reversals by a plain loop
-    last, n = 0, 0
-    for x in np.diff(d):
-        if abs(x) > 1e-3 * DEG:
-            s = 1 if x > 0 else -1
-            n += last != 0 and s != last
-            last = s
-    assert m["rudder_reversals"] == n
+    # reversals by a plain if/else loop: a move back by > 0.5 deg from the furthest point
+    assert m["rudder_reversals"] == _plain_reversals(d / DEG, 0.5)
     # settling per leg by a plain loop
     for leg, (t0, t1) in zip(m["legs"], [(0, 20), (20, 150), (150, 1e9)]):
         idx = [i for i in range(len(t)) if t0 - 1e-9 <= t[i] < t1 - 1e-9]
@@ -46,6 +40,54 @@ def test_metrics_match_independent_numpy(run):
         expect = 0.0 if not outs else t[outs[-1]] + 0.1 - t[idx[0]]
         assert leg["settling_s"] == pytest.approx(expect, abs=1e-9)
     assert m["settling_s"] == pytest.approx(max(lg["settling_s"] for lg in m["legs"][1:]))
+
+
+def _plain_reversals(d_deg, th):
+    direction, ext, lo, hi, n = 0, d_deg[0], d_deg[0], d_deg[0], 0
+    for x in d_deg:
+        if direction == 0:
+            lo, hi = min(lo, x), max(hi, x)
+            if x - lo > th:
+                direction, ext = 1, x
+            elif hi - x > th:
+                direction, ext = -1, x
+        elif direction == 1:
+            if x > ext:
+                ext = x
+            elif ext - x > th:
+                direction, ext, n = -1, x, n + 1
+        else:
+            if x < ext:
+                ext = x
+            elif x - ext > th:
+                direction, ext, n = 1, x, n + 1
+    return n
+
+
+def _rudder_only(t, delta):
+    return SimResult(t, {"psi": 0 * t, "psi_set": 0 * t, "delta": delta, "u": 0 * t + 7.0}, {},
+                     {"scenario": {"course_changes": [(0.0, 0.0)]}, "U0": 7.0})
+
+
+def test_reversals_count_changes_of_direction_by_more_than_half_a_degree():
+    t = np.arange(0.0, 200.0, 0.1)
+    rng = np.random.default_rng(5)
+    # 5 periods of a 10 deg sine: 10 extremes (t = 10, 30, ..., 190 s), each turned by far
+    # more than 0.5 deg: 10 reversals; noise of 0.4 deg peak to peak changes nothing
+    sine = 10 * DEG * np.sin(2 * np.pi * t / 40.0)
+    noisy = sine + rng.uniform(-0.2, 0.2, t.size) * DEG
+    assert compute_metrics(_rudder_only(t, sine))["rudder_reversals"] == 10
+    assert compute_metrics(_rudder_only(t, noisy))["rudder_reversals"] == 10
+    # the old rule (any change of direction above 0.001 deg) counted the noise
+    raw = np.sign(np.diff(noisy))
+    assert np.sum(raw[1:] * raw[:-1] < 0) > 500
+    # a square wiggle of 0.4 deg is no reversal; of 0.6 deg every change but the first
+    # (the first movement, t = 10 s) is one
+    sq = np.where((t // 10) % 2 == 0, 0.0, 1.0) * DEG
+    assert compute_metrics(_rudder_only(t, 0.4 * sq))["rudder_reversals"] == 0
+    assert compute_metrics(_rudder_only(t, 0.6 * sq))["rudder_reversals"] == 19 - 1
+    assert compute_metrics(_rudder_only(t, noisy))["rudder_reversals"] == \
+        _plain_reversals(noisy / DEG, 0.5)
 
 
 def test_streaming_in_blocks_equals_one_pass(run):

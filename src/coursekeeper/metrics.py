@@ -15,10 +15,14 @@ Definitions
   (0 if none; NaN if the leg ends outside the band).  Overshoot: the largest excursion past
   the new set course in the direction of the turn, ``max(sign(turn) * e)`` clipped at 0, where
   ``turn = wrap_pi(psi_set - psi)`` at the leg's first sample.  ``settling_s`` and
-  ``overshoot_deg`` of the run are the worst over the legs that ask for a turn > band.
-* Rudder travel ``integral |delta'| dt`` (sum of absolute increments); rudder reversals: the
-  number of changes of direction of the rudder movement (increments below 1e-3 deg per sample
-  ignored).
+  ``overshoot_deg`` of the run are the worst over the legs that ask for a turn > band; NaN
+  (JSON null, "n/a" in text) when no leg asks for one (course keeping) - never a fake 0.
+* Rudder travel ``integral |delta'| dt`` (sum of absolute increments).  Rudder reversals
+  (``rudder_reversals``): the number of times the rudder, having moved one way, moves back by
+  more than :data:`REVERSAL_DEG` = 0.5 deg from its furthest point - a change of direction by
+  more than 0.5 deg of rudder.  Smaller wiggles (noise passed to the rudder, the gear's dead
+  band) are not reversals; a move out and back of 0.5 deg or less counts nothing.  The first
+  movement of a run is not a reversal.
 * Track offset (Lee eq 25): ``mu = integral U sin(psi - psi_set) dt``, final and max;
   extra distance ``integral U (1 - cos(psi - psi_set)) dt`` (sailed minus made good).
 * Travel-time increase (Lee eq 13): ``Delta T = integral (I_c + sigma) dt`` with
@@ -29,9 +33,32 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import ops as _ops
 from .units import DEG, wrap_pi
 
-_REVERSAL_EPS = 1e-3 * DEG
+#: a rudder reversal is a change of direction by more than this, deg (see Definitions)
+REVERSAL_DEG = 0.5
+
+
+def _reversals(state: tuple, xs, th: float, ops) -> tuple:
+    """Advance the reversal counter over the samples ``xs`` (rad; floats, or arrays over runs).
+
+    ``state = (direction, extreme, lo, hi, count)``: direction +1 / -1 (0 until the rudder has
+    moved by more than ``th`` from where it started, ``lo``/``hi`` the range seen meanwhile),
+    ``extreme`` the furthest point in the current direction.
+    """
+    d, ext, lo, hi, n = state
+    w, mx, mn = ops.where, ops.maximum, ops.minimum
+    for x in xs:
+        up, dn, still = d > 0, d < 0, d == 0
+        ext = w(up, mx(ext, x), w(dn, mn(ext, x), ext))
+        rev_up, rev_dn = up & (ext - x > th), dn & (x - ext > th)
+        lo, hi = mn(lo, x), mx(hi, x)
+        start_up, start_dn = still & (x - lo > th), still & (hi - x > th)
+        n = n + (rev_up | rev_dn)
+        d = w(rev_up | start_dn, -1, w(rev_dn | start_up, 1, d))
+        ext = w(rev_up | rev_dn | start_up | start_dn, x, ext)
+    return d, ext, lo, hi, n
 
 
 class MetricsAccumulator:
@@ -59,8 +86,7 @@ class MetricsAccumulator:
         z = 0.0
         self.i_e2 = self.i_d2 = self.i_sig = self.i_extra = self.mu = z
         self.mu_max = self.e_max = self.d_max = self.travel = z
-        self.reversals = 0
-        self.last_dir = 0.0
+        self.rev = None  # state of _reversals
         self.legs = []  # dicts: t0, turn, over, last_out, end_out
         self.h = None
         self.t_first = self.t_last = None
@@ -117,14 +143,16 @@ class MetricsAccumulator:
         D = np.concatenate((np.asarray(p_d)[None], delta))
         dd = np.diff(D, axis=0)
         self.travel = self.travel + np.sum(np.abs(dd), axis=0)
-        if len(dd):
-            s = np.where(np.abs(dd) > _REVERSAL_EPS, np.sign(dd), 0.0)
-            s = np.concatenate((np.broadcast_to(self.last_dir, s.shape[1:])[None], s))
-            idx = np.where(s != 0, np.arange(len(s)).reshape((-1,) + (1,) * (s.ndim - 1)), 0)
-            np.maximum.accumulate(idx, axis=0, out=idx)
-            carried = np.take_along_axis(s, idx, axis=0)
-            self.reversals = self.reversals + np.sum(carried[1:] * carried[:-1] < 0, axis=0)
-            self.last_dir = carried[-1]
+        if self.rev is None:
+            x0 = delta[0]
+            self.rev = (0 * x0, x0, x0, x0, 0 * x0)
+        th = REVERSAL_DEG * DEG
+        if delta.ndim == 1:  # one run: plain floats are fastest
+            st = tuple(float(v) for v in self.rev)
+            d, ext, lo, hi, n = _reversals(st, delta.tolist(), th, _ops.SCALAR)
+            self.rev = (d, ext, lo, hi, int(n))
+        else:
+            self.rev = _reversals(self.rev, delta, th, _ops.ARRAY)
         # legs
         for li, t0 in enumerate(self.t_changes):
             t1 = self.t_changes[li + 1] if li + 1 < len(self.t_changes) else np.inf
@@ -158,7 +186,8 @@ class MetricsAccumulator:
             "rudder_rms_deg": np.sqrt(self.i_d2 / T) / DEG,
             "rudder_max_deg": self.d_max / DEG,
             "rudder_travel_deg": self.travel / DEG,
-            "rudder_reversals": self.reversals,
+            "rudder_reversals": self.rev[4] if np.ndim(self.rev[4]) == 0 else
+            np.asarray(self.rev[4], dtype=int),
             "track_offset_m": self.mu,
             "track_offset_max_m": self.mu_max,
             "extra_distance_m": self.i_extra,
@@ -174,11 +203,17 @@ class MetricsAccumulator:
                                        lg["last_out"] + self.h - lg["t0"]))
             legs.append({"t0_s": lg["t0"], "turn_deg": lg["turn"] / DEG, "settling_s": settle,
                          "overshoot_deg": np.maximum(lg["over"], 0.0) / DEG})
-        big = [lg for lg in legs if np.any(np.abs(lg["turn_deg"]) > self.band / DEG)] or legs
-        st = np.stack([np.asarray(lg["settling_s"], dtype=float) for lg in big])
-        out["settling_s"] = np.where(np.isnan(st).any(axis=0), np.nan,
-                                     np.max(np.nan_to_num(st), axis=0))
-        out["overshoot_deg"] = np.max(np.stack([np.asarray(lg["overshoot_deg"]) for lg in big]), axis=0)
+        big = [lg for lg in legs if np.any(np.abs(lg["turn_deg"]) > self.band / DEG)]
+        shape = np.shape(out["heading_rms_deg"])
+        if big:
+            st = np.stack([np.asarray(lg["settling_s"], dtype=float) for lg in big])
+            out["settling_s"] = np.where(np.isnan(st).any(axis=0), np.nan,
+                                         np.max(np.nan_to_num(st), axis=0))
+            out["overshoot_deg"] = np.max(np.stack([np.asarray(lg["overshoot_deg"])
+                                                    for lg in big]), axis=0)
+        else:  # course keeping: no turn asked, so no settling time or overshoot (not 0)
+            out["settling_s"] = np.full(shape, np.nan)
+            out["overshoot_deg"] = np.full(shape, np.nan)
         out["band_deg"] = self.band / DEG
         if np.ndim(out["heading_rms_deg"]) == 0:
             out = {k: _scalar(v) for k, v in out.items()}

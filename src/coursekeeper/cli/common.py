@@ -122,14 +122,25 @@ def int_in(lo=None, hi=None, name="value"):
     return parse
 
 
-def float_list(name="list"):
-    """argparse type: comma-separated floats, e.g. ``-0.9,-0.5``."""
-    def parse(s):
+def float_list(name: str = "list", lo: float | None = None, hi: float | None = None,
+               hi_open: bool = False, unit: str = ""):
+    """argparse type: comma-separated finite floats, e.g. ``-0.9,-0.5``, each in [lo, hi]
+    (or [lo, hi) with ``hi_open``); an error names the first value out of range."""
+    def parse(s: str) -> list[float]:
         try:
             vals = [float(x) for x in s.replace(" ", "").split(",") if x != ""]
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} {s!r}: expected comma-separated numbers") from None
         if not vals:
             raise argparse.ArgumentTypeError(f"{name} {s!r}: empty")
+        for v in vals:
+            bad = (not math.isfinite(v) or (lo is not None and v < lo)
+                   or (hi is not None and (v > hi or (hi_open and v == hi))))
+            if bad:
+                rng = " and ".join(x for x in (
+                    f">= {lo:g}" if lo is not None else "",
+                    (f"< {hi:g}" if hi_open else f"<= {hi:g}") if hi is not None else "") if x)
+                raise argparse.ArgumentTypeError(
+                    f"{name} value {v:g} out of range: accepted finite numbers {rng}{unit}".rstrip())
         return vals
     return parse

@@ -15,7 +15,7 @@ from ..errors import ConfigError
 from .common import emit_json, float_in, float_list, int_in
 
 
-def register(sub):
+def register(sub) -> None:
     p = sub.add_parser("design", help="design controllers and observers (Lee: travel-time LQR, "
                                       "functional observer)",
                        description="Design Lee's travel-time LQR (Q = diag(1,0,0), R = rho) and "
@@ -45,14 +45,18 @@ def register(sub):
     common(q)
     q.add_argument("--order", type=int_in(1, 10, "--order"), required=True,
                    help="observer order p (1..n; n = full order)")
-    q.add_argument("--poles", type=float_list("--poles"), nargs="+", required=True,
+    q.add_argument("--poles", type=float_list("--poles", -POLE_MAX, 0.0, hi_open=True, unit=" 1/s"),
+                   nargs="+", required=True,
                    help="real observer poles in 1/s, comma- or space-separated, e.g. "
-                        "--poles -0.9,-0.5")
+                        f"--poles -0.9,-0.5 (accepted -{POLE_MAX:g} .. < 0)")
     # let "-0.9,-0.5" count as a value, not an option (argparse only knows "-0.9")
     if hasattr(q, "_negative_number_matcher"):
         q._negative_number_matcher = _NEG_LIST
     q.set_defaults(func=run_observer)
 
+
+#: fastest observer pole accepted, 1/s: 10 x the rate of the autopilot's usual 0.1 s sample
+POLE_MAX = 100.0
 
 _NEG_LIST = re.compile(r"^-\d*\.?\d+(e-?\d+)?([,\s]+-?\d*\.?\d+(e-?\d+)?)*$")
 

@@ -81,8 +81,8 @@ def sylvester_cond(A, D) -> float:
 
 def _shared_eigs(A, D, rtol=1e-9):
     ea, ed = np.linalg.eigvals(A), np.linalg.eigvals(D)
-    scale = max(1.0, np.abs(ea).max(), np.abs(ed).max())
-    return [(d, a) for d in ed for a in ea if abs(d - a) <= rtol * scale]
+    # relative to the pair compared: a fast pole elsewhere must not make -0.5 "equal" to 0
+    return [(d, a) for d in ed for a in ea if abs(d - a) <= rtol * max(1.0, abs(d), abs(a))]
 
 
 @dataclass(frozen=True)
