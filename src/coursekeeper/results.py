@@ -9,20 +9,98 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from .errors import DataError
-from .units import DEG, wrap_2pi
+from .units import DEG, KNOT, wrap_2pi
 
 #: How a SI unit is shown to people: (factor to divide by, suffix of the column name)
 _PEOPLE = {"rad": (DEG, "_deg"), "rad/s": (DEG, "_deg_s"), "m/s": (1.0, "_m_s"), "m": (1.0, "_m"),
            "s": (1.0, "_s"), "rad/s^2": (DEG, "_deg_s2"), "-": (1.0, "")}
 
-#: Signals whose degrees are shown as compass headings in [0, 360)
+#: Signals whose degrees are shown as compass headings in [0, 360): the ship's heading, set
+#: course, measured heading and any autopilot signal that is a heading (``ap.psi_d``, the
+#: reference model's desired heading).  Every other angle (rudder, errors, wave yaw) is signed.
 _HEADINGS = ("psi", "psi_set", "psi_m")
+_HEADING_SUFFIXES = ("psi_d", "psi_ref", "psi_hat")
+
+#: How a missing value (NaN) is written: JSON ``null``; text, Markdown and CSV for people
+#: ``n/a`` (pandas and numpy.genfromtxt read it as NaN; :func:`load_csv` too).
+MISSING = "n/a"
+
+
+def is_heading(name: str) -> bool:
+    """True if signal ``name`` is a heading (shown in [0, 360) deg in files for people)."""
+    base = name.rsplit(".", 1)[-1]
+    return name in _HEADINGS or base in _HEADINGS[:1] or base.endswith(_HEADING_SUFFIXES)
+
+
+def fmt(v, spec: str = ".4g") -> str:
+    """A number for people; ``None`` and NaN as :data:`MISSING` (never ``nan`` or ``None``)."""
+    if v is None:
+        return MISSING
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return str(v)
+    if f != f:
+        return MISSING
+    return format(int(v) if spec.endswith("d") else f, spec)
+
+
+#: SI metadata keys -> (factor to divide by, key for people); nested tables keep their names
+_META_PEOPLE = {
+    "duration": (1.0, "duration_s"), "dt": (1.0, "dt_s"), "psi0": (DEG, "psi0_deg"),
+    "r0": (DEG, "r0_deg_s"), "u0": (KNOT, "u0_kn"), "delta0": (DEG, "delta0_deg"),
+    "U0": (KNOT, "U0_kn"), "delta_max": (DEG, "delta_max_deg"),
+    "delta_rate_max": (DEG, "delta_rate_max_deg_s"), "T_delta": (1.0, "T_delta_s"),
+    "dead_band": (DEG, "dead_band_deg"), "period": (1.0, "period_s"),
+}
+_SENSOR_PEOPLE = {"heading_sensor": "_deg", "rate_sensor": "_deg_s"}
+_ENV_NAMES = (("delta_w_deg", DEG), ("current_north_m_s", 1.0), ("current_east_m_s", 1.0),
+              ("X_w_N", 1.0), ("Y_w_N", 1.0), ("N_w_Nm", 1.0), ("psi_w_deg", DEG),
+              ("r_w_deg_s", DEG))
+
+
+def meta_for_people(meta: dict) -> dict:
+    """A run's metadata (SI, radians) with degrees, knots and unit-suffixed keys.
+
+    For ``metrics.json`` and other files people read; :class:`SimResult` keeps SI.  Course
+    changes become ``[{"t_s", "psi_set_deg"}]``, sensors' ``sigma``/``bias``/``quantum``
+    ``..._deg`` (heading) or ``..._deg_s`` (rate), the constant environment a named table.
+    """
+    def conv(d: dict, unit: str | None = None) -> dict:
+        out = {}
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out[k] = conv(v, _SENSOR_PEOPLE.get(k))
+            elif k == "course_changes" and isinstance(v, (list, tuple)):
+                out[k] = [{"t_s": float(t), "psi_set_deg": float(wrap_2pi(p) / DEG)}
+                          for t, p in v]
+            elif k == "env" and isinstance(v, (list, tuple)) and len(v) == len(_ENV_NAMES):
+                out["env"] = {n: round_for_people(float(x) / f) for (n, f), x in zip(_ENV_NAMES, v)}
+            elif unit and k in ("sigma", "bias", "quantum"):
+                out[k + unit] = round_for_people(v / DEG)
+            elif k in _META_PEOPLE and (v is None or isinstance(v, (int, float))) \
+                    and not isinstance(v, bool):
+                f, name = _META_PEOPLE[k]
+                out[name] = None if v is None else round_for_people(v / f)
+            else:
+                out[k] = v
+        return out
+
+    return conv(meta)
+
+
+def round_for_people(x: float, digits: int = 12) -> float:
+    """Round a value converted for people (deg, kn) to ``digits`` significant digits:
+    30 deg, not 29.999999999999996 (the conversion's last-bit error, far below any
+    measurement)."""
+    return float(f"{x:.{digits}g}")
 
 
 @dataclass
@@ -81,14 +159,18 @@ class SimResult:
             f, suffix = _PEOPLE.get(unit, (1.0, ""))
             base = k.replace(".", "_")
             vals = v / f
-            if k in _HEADINGS:
+            if unit == "rad" and is_heading(k):
                 vals = wrap_2pi(v) / DEG
             names.append(base + suffix)
             cols.append(vals)
         return names, cols
 
     def to_csv(self, path) -> Path:
-        """Write a CSV for people: one row per logged step, degrees for angles."""
+        """Write a CSV for people: one row per logged step, degrees for angles.
+
+        Headings (:func:`is_heading`) in [0, 360) deg, every other angle signed; a missing
+        value as :data:`MISSING`.
+        """
         path = Path(path)
         names, cols = self.columns_for_people()
         with open(path, "w", newline="") as fh:
@@ -96,7 +178,7 @@ class SimResult:
             w = csv.writer(fh)
             w.writerow(names)
             for row in zip(*cols):
-                w.writerow([f"{x:.10g}" for x in row])
+                w.writerow([MISSING if x != x else f"{x:.10g}" for x in row])
         return path
 
     def to_npz(self, path) -> Path:
@@ -150,7 +232,7 @@ def load_csv(path) -> SimResult:
         if len(row) != len(header):
             raise DataError(f"{path}:{i}: {len(row)} fields, header has {len(header)}")
         try:
-            data.append([float(c) for c in row])
+            data.append([_float_or_missing(c) for c in row])
         except ValueError:
             bad = next(c for c in row if not _isfloat(c))
             col = header[row.index(bad)]
@@ -176,9 +258,14 @@ def load_csv(path) -> SimResult:
     return SimResult(t, signals, units, meta)
 
 
+def _float_or_missing(c: str) -> float:
+    c = c.strip()
+    return math.nan if c in (MISSING, "") else float(c)
+
+
 def _isfloat(s):
     try:
-        float(s)
+        _float_or_missing(s)
         return True
     except ValueError:
         return False

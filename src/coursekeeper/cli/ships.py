@@ -2,10 +2,16 @@
 from __future__ import annotations
 
 from ..models import catalogue
+from ..results import round_for_people
+from ..units import KNOT
 from .common import emit_json
 
 
-def register(sub):
+#: catalogue keys converted from SI for people: rounded (30, not 29.999999999999996)
+_PEOPLE_SUFFIXES = ("_deg", "_deg_s", "_kn")
+
+
+def register(sub) -> None:
     p = sub.add_parser("ships", help="list the built-in ships",
                        description="The ship catalogue.  A user ship is a TOML file passed as "
                                    "--ship path/to/ship.toml (see README, 'Ship files').")
@@ -13,8 +19,17 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def run(args):
-    cat = catalogue()
+def _for_people(c: dict) -> dict:
+    out = dict(c)
+    out.setdefault("U_kn", c["U_m_s"] / KNOT)
+    for k, v in out.items():
+        if k.endswith(_PEOPLE_SUFFIXES) and isinstance(v, float):
+            out[k] = round_for_people(v)
+    return out
+
+
+def run(args) -> int:
+    cat = [_for_people(c) for c in catalogue()]
     if args.json:
         emit_json(cat)
         return 0
@@ -22,7 +37,7 @@ def run(args):
     print(hdr)
     print("-" * len(hdr))
     for c in cat:
-        print(f"{c['name']:<18} {c['model']:<12} {c['L_m']:7.1f} {c['U_m_s'] / 0.514444:7.1f} "
+        print(f"{c['name']:<18} {c['model']:<12} {c['L_m']:7.1f} {c['U_kn']:7.1f} "
               f"{c['delta_max_deg']:6.1f} {c['delta_rate_max_deg_s']:8.2f}  {c['description']}")
     print("\nSources: coursekeeper ships --json")
     return 0
