@@ -74,3 +74,13 @@ def test_course_keeping_has_no_fake_settling_or_overshoot(capsys) -> None:
     assert main(["simulate", "--ship", "fuji", "--duration", "30", "--json"]) == 0
     m = json.loads(capsys.readouterr().out)["metrics"]
     assert m["settling_s"] is None and m["overshoot_deg"] is None
+
+
+def test_plots_know_the_gear_limit_of_a_run(tmp_path) -> None:
+    from coursekeeper.plots import gear_limit, plot_runs
+
+    ship = get_ship("fuji")
+    sc = Scenario(duration=30.0, course_changes=((0.0, 0.0), (1.0, 90 * DEG)))
+    res = simulate(ship, PID.for_ship(ship), sc, seed=1)
+    assert gear_limit(res) == pytest.approx(ship.steering.delta_max)
+    assert plot_runs({"pid": res}, tmp_path / "a.png", measured=True).stat().st_size > 1000

@@ -27,21 +27,57 @@ def save(fig, path, dpi=110) -> Path:
     return path
 
 
-def plot_runs(results: dict, path, title: str = "") -> Path:
+def gear_limit(res) -> float | None:
+    """The steering gear's rudder limit of a run (rad), from its metadata; None if unknown."""
+    for key in ("gear", "scenario"):
+        g = res.meta.get(key) or {}
+        g = g.get("steering", g) if key == "scenario" else g
+        if isinstance(g, dict) and g.get("delta_max") is not None:
+            return float(g["delta_max"])
+    return None
+
+
+def plot_runs(results: dict, path, title: str = "", measured: bool = False) -> Path:
     """Heading and set course, heading error, rudder order and angle, yaw rate: one column of
-    panels, one line per run of ``results`` (label -> SimResult)."""
+    panels, one line per run of ``results`` (label -> SimResult).
+
+    The rudder panel shows the steering gear's limit ±δmax as dashed lines (as a note when the
+    rudder stays below half of it): an order beyond them is what the autopilot asked, the
+    angle never passes them.  ``measured``: also the
+    heading the autopilot measured (``psi_m``: with the first-order wave yaw and the gyro's
+    noise, in a seaway), thin, under the low-frequency heading - so a wave filter's work
+    shows: the rudder follows the thick line, not the thin one.
+    """
     plt = _plt()
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+    limits = set()
     for i, (label, r) in enumerate(results.items()):
         c = f"C{i}"
         t = r.t
-        ax[0].plot(t, np.unwrap(r["psi"]) / DEG, c, label=label)
+        psi = np.unwrap(r["psi"])
+        if measured and "psi_m" in r:
+            ax[0].plot(t, (psi + wrap_pi(r["psi_m"] - psi)) / DEG, c, lw=0.5, alpha=0.45,
+                       label=f"{label}: measured (wave yaw + noise)")
+        ax[0].plot(t, psi / DEG, c, label=label + (": low-frequency heading" if measured else ""))
         if i == 0:
             ax[0].plot(t, r["psi_set"] / DEG, "k--", lw=1, label="set course")
         ax[1].plot(t, wrap_pi(r["psi"] - r["psi_set"]) / DEG, c, label=label)
         ax[2].plot(t, r["delta"] / DEG, c, label=f"{label}: angle")
         ax[2].plot(t, r["delta_c"] / DEG, c, lw=0.4, alpha=0.3, label=f"{label}: order")
         ax[3].plot(t, r["r"] / DEG, c, label=label)
+        lim = gear_limit(r)
+        if lim is not None:
+            limits.add(round(lim / DEG, 9))
+    reach = max((float(np.nanmax(np.abs(np.concatenate((r["delta"], r["delta_c"]))))) / DEG
+                 for r in results.values()), default=0.0)
+    for k, lim in enumerate(sorted(limits)):
+        if reach < 0.5 * lim:  # far from the limit: say it, do not squash the panel
+            ax[2].text(0.01, 0.96 - 0.08 * k, f"gear limit ±{lim:g}° (off this scale)",
+                       transform=ax[2].transAxes, fontsize=7, va="top", color="0.35")
+            continue
+        for sgn in (1, -1):
+            ax[2].axhline(sgn * lim, color="0.35", ls=(0, (4, 3)), lw=0.9,
+                          label=f"gear limit ±{lim:g}°" if sgn == 1 else None)
     ax[0].set_ylabel("heading ψ [deg]")
     ax[1].set_ylabel("heading error [deg]")
     ax[2].set_ylabel("rudder δ [deg]")
@@ -49,7 +85,7 @@ def plot_runs(results: dict, path, title: str = "") -> Path:
     ax[3].set_xlabel("time [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
-    ax[0].legend(fontsize=8, loc="best")
+    ax[0].legend(fontsize=7 if measured else 8, loc="best", ncol=2 if measured else 1)
     ax[2].legend(fontsize=7, loc="best", ncol=2)
     if title:
         fig.suptitle(title)
