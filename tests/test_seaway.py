@@ -43,6 +43,10 @@ def test_jonswap_gamma1_is_pm_and_peak_at_tp():
 
 def test_sea_state_code():
     assert sea_state(5) == (3.25, 9.7)
+    # Bales (1983), open ocean, North Atlantic: band means and most probable modal periods
+    bales = {2: (0.3, 7.5), 3: (0.88, 7.5), 4: (1.88, 8.8), 5: (3.25, 9.7), 6: (5.0, 12.4),
+             7: (7.5, 15.0), 8: (11.5, 16.4), 9: (14.0, 20.0)}
+    assert {c: sea_state(c) for c in bales} == bales
     assert [sea_state_of(h) for h in (0.0, 0.3, 1.0, 2.0, 3.0, 5.0, 7.0, 10.0, 20.0)] == \
         [0, 2, 3, 4, 5, 6, 7, 8, 9]
     with pytest.raises(ConfigError):

@@ -3,10 +3,12 @@
 Sources
 -------
 * Sea-state code: WMO code 3700 / Douglas wind-sea scale (significant-height bands); the mean
-  significant height and most probable modal (peak) period of each code are the open-ocean
-  North Atlantic values of Price & Bishop (1974) / NATO STANAG 4194 as tabulated by Fossen
-  (2021), *Handbook of Marine Craft Hydrodynamics and Motion Control*, 2nd ed., ch. 10
-  (Table "sea state codes").
+  significant height and the most probable modal (peak) period of each code are the
+  open-ocean North Atlantic values of the annual sea-state occurrence table of S. L. Bales,
+  "Designing ships to the natural environment", Naval Engineers Journal 95(2), 1983 (from
+  the hindcast climatology of Bales, Lee & Voelker 1981, DTNSRDC), reproduced in T. Perez,
+  *Ship Motion Control* (Springer 2005) and used in Fossen's *Handbook of Marine Craft
+  Hydrodynamics and Motion Control*.
 * Spectra: modified Pierson-Moskowitz (ITTC two-parameter form in ``Hs, Tp``) and JONSWAP
   (Hasselmann et al. 1973, DNV-RP-C205 form with ``sigma = 0.07 / 0.09`` and the
   normalising factor ``A_gamma = 1 - 0.287 ln gamma``), Fossen (2021) §10.2.1; MSS
@@ -60,7 +62,11 @@ from ..rng import stream
 
 G = 9.81  #: m/s^2
 
-#: sea-state code -> (lower, upper significant height [m], mean Hs [m], modal period Tp [s])
+#: sea-state code -> (lower, upper significant height [m], mean Hs [m], modal period Tp [s]):
+#: the WMO code's Hs bands and means, and the most probable modal periods of the open-ocean
+#: North Atlantic in Bales (1983), "Designing ships to the natural environment", Naval
+#: Engineers Journal 95(2) (reproduced in Perez, Ship Motion Control, 2005); code 1's 2 s is
+#: a nominal value (the table gives none for codes 0-1).
 SEA_STATES = {
     0: (0.0, 0.0, 0.0, float("nan")),
     1: (0.0, 0.1, 0.05, 2.0),
@@ -80,7 +86,9 @@ SEA_STATE_NAMES = ("calm (glassy)", "calm (rippled)", "smooth", "slight", "moder
 def sea_state(code: int) -> tuple[float, float]:
     """``(Hs [m], Tp [s])`` of a WMO/Douglas sea-state code 0..9 (mean height, modal period).
 
-    Code 1's period (2 s) is a nominal value for ripples [E]; the table gives none.
+    Periods: the most probable modal period of the North Atlantic in Bales (1983) (see
+    :data:`SEA_STATES`).  Code 1's period (2 s) is a nominal value for ripples [E]; the table
+    gives none.
     """
     if isinstance(code, bool) or int(code) != code or code not in SEA_STATES:
         raise ConfigError(f"sea state {code!r}: accepted an integer 0..9 (WMO code)")
