@@ -204,6 +204,12 @@ def read_summary(path) -> list[TrialPoint]:
         u0 = _num(path, i, "u0_kn", r["u0_kn"], positive=True, allow_zero=False) * KNOT
         if r.get("u_kn", "") != "":
             u = _num(path, i, "u_kn", r["u_kn"], positive=True) * KNOT
+        elif not ("log_m" in header and "duration_s" in header):
+            raise DataError(f"{path}:{i}: field u_kn is empty: give the speed in kn (or the "
+                            "columns log_m and duration_s, eq 9)")
+        elif r.get("log_m", "") == "" and r.get("duration_s", "") == "":
+            raise DataError(f"{path}:{i}: fields u_kn, log_m and duration_s are empty: give "
+                            "u_kn, or log_m and duration_s (eq 9)")
         else:
             dist = _num(path, i, "log_m", r.get("log_m", ""), positive=True)
             dur = _num(path, i, "duration_s", r.get("duration_s", ""), positive=True,
