@@ -854,20 +854,33 @@ def read_spiral(path):
             doc = json.loads(path.read_text())
         except OSError as e:
             raise DataError(f"{path}: cannot read: {e.strerror}") from None
+        except UnicodeDecodeError:
+            raise DataError(f"{path}: not a UTF-8 text file") from None
         except json.JSONDecodeError as e:
             raise DataError(f"{path}:{e.lineno}: not valid JSON: {e.msg}") from None
+        if not isinstance(doc, dict):
+            raise DataError(f"{path}: expected a JSON object (the result.json of 'coursekeeper "
+                            "maneuver spiral --out')")
         d, r = [], []
         for kd, kr in (("delta_down_deg", "r_down_deg_s"), ("delta_up_deg", "r_up_deg_s")):
             if kd not in doc or kr not in doc:
                 raise DataError(f"{path}: missing field {kd if kd not in doc else kr} (expected "
                                 "the result.json of 'coursekeeper maneuver spiral --out')")
+            if not isinstance(doc[kd], list) or not isinstance(doc[kr], list):
+                raise DataError(f"{path}: fields {kd} and {kr} must be lists of numbers")
             if len(doc[kd]) != len(doc[kr]):
                 raise DataError(f"{path}: fields {kd} and {kr} differ in length")
             for i, (a, b) in enumerate(zip(doc[kd], doc[kr])):
                 if a is None:
                     raise DataError(f"{path}: field {kd}[{i}] is null")
-                d.append(float(a) * DEG)
-                r.append(math.nan if b is None else float(b) * DEG)
+                try:
+                    d.append(float(a) * DEG)
+                    r.append(math.nan if b is None else float(b) * DEG)
+                except (TypeError, ValueError):
+                    raise DataError(f"{path}: field {kd}[{i}] or {kr}[{i}] is not a number "
+                                    f"({a!r}, {b!r})") from None
+                if not math.isfinite(d[-1]):
+                    raise DataError(f"{path}: field {kd}[{i}] = {a!r}: must be finite")
         return np.array(d), np.array(r)
     header, rows, _ = _rows(path)
     for need in ("delta_deg", "r_deg_s"):

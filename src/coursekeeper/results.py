@@ -194,9 +194,19 @@ class SimResult:
         """Load a result written by :meth:`to_npz` or :meth:`to_csv`."""
         path = Path(path)
         if path.suffix == ".npz":
-            with np.load(path, allow_pickle=False) as z:
-                sig = {k[5:]: z[k] for k in z.files if k.startswith("sig__")}
-                return cls(z["t"], sig, json.loads(str(z["units"])), json.loads(str(z["meta"])))
+            try:
+                with np.load(path, allow_pickle=False) as z:
+                    sig = {k[5:]: z[k] for k in z.files if k.startswith("sig__")}
+                    res = cls(z["t"], sig, json.loads(str(z["units"])),
+                              json.loads(str(z["meta"])))
+            except OSError as e:
+                raise DataError(f"{path}: cannot read: {e.strerror or e}") from None
+            except (ValueError, KeyError, EOFError, json.JSONDecodeError) as e:
+                raise DataError(f"{path}: not a coursekeeper trajectory.npz ({e})") from None
+            if not sig or any(np.shape(v)[-1:] != np.shape(res.t) for v in sig.values()):
+                raise DataError(f"{path}: not a coursekeeper trajectory.npz (no signals on "
+                                "the time axis t)")
+            return res
         return load_csv(path)
 
 
@@ -210,6 +220,8 @@ def load_csv(path) -> SimResult:
         text = path.read_text()
     except OSError as e:
         raise DataError(f"{path}: cannot read: {e.strerror}") from None
+    except UnicodeDecodeError:
+        raise DataError(f"{path}: not a UTF-8 text file") from None
     meta, lines = {}, text.splitlines()
     start = 0
     while start < len(lines) and lines[start].startswith("#"):

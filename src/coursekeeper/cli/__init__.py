@@ -21,8 +21,18 @@ COMMANDS = ("demo", "ships", "simulate", "maneuver", "design", "identify", "repr
             "sweep", "sim_server", "pilot")
 
 
+#: values that start with "-" but are numbers, not flags: -1, -.5, -1e9, -inf, -nan and
+#: comma lists such as -0.9,-0.5 or -1,30 (argparse alone knows only -1 and -0.5)
+_NEGATIVE = re.compile(r"^-(\d+\.?\d*|\.\d+)(e[-+]?\d+)?([,\s].*)?$|^-(inf|nan)([,\s].*)?$", re.I)
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse with the project's one-line errors: ``error: MESSAGE (see PROG --help)``."""
+    """argparse with the project's one-line errors: ``error: MESSAGE (see PROG --help)``, and
+    negative numbers and lists taken as values (``--wind -1,30`` reaches the range check)."""
+
+    def __init__(self, *a, **kw) -> None:
+        super().__init__(*a, **kw)
+        self._negative_number_matcher = _NEGATIVE
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"error: {one_line_usage_error(message)} (see {self.prog} --help)\n")
@@ -65,6 +75,21 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _binary_argument(argv: list[str] | None) -> str:
+    """The first file named on the command line that is not UTF-8 text (or "an input file")."""
+    for a in (sys.argv[1:] if argv is None else argv):
+        p = a.split("=", 1)[-1]
+        try:
+            if os.path.isfile(p):
+                with open(p, "rb") as fh:
+                    fh.read().decode("utf-8")
+        except UnicodeDecodeError:
+            return p
+        except OSError:
+            continue
+    return "an input file"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -81,6 +106,9 @@ def main(argv: list[str] | None = None) -> int:
         return 130
     except BrokenPipeError:
         return 0
+    except UnicodeDecodeError:  # a reader that did not say which file: find it
+        print(f"error: {_binary_argument(argv)}: not a UTF-8 text file", file=sys.stderr)
+        return 2
     except OSError as e:  # a file or folder the user named: one line, no traceback
         where = f"{e.filename}: " if e.filename else ""
         print(f"error: {where}{e.strerror or e}", file=sys.stderr)

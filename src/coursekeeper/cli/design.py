@@ -7,8 +7,6 @@ Poles in 1/s, gains in SI (rad, rad/s).  Impossible designs exit 2 with one line
 """
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from ..errors import ConfigError
@@ -49,16 +47,12 @@ def register(sub) -> None:
                    nargs="+", required=True,
                    help="real observer poles in 1/s, comma- or space-separated, e.g. "
                         f"--poles -0.9,-0.5 (accepted -{POLE_MAX:g} .. < 0)")
-    # let "-0.9,-0.5" count as a value, not an option (argparse only knows "-0.9")
-    if hasattr(q, "_negative_number_matcher"):
-        q._negative_number_matcher = _NEG_LIST
     q.set_defaults(func=run_observer)
 
 
 #: fastest observer pole accepted, 1/s: 10 x the rate of the autopilot's usual 0.1 s sample
 POLE_MAX = 100.0
 
-_NEG_LIST = re.compile(r"^-\d*\.?\d+(e-?\d+)?([,\s]+-?\d*\.?\d+(e-?\d+)?)*$")
 
 
 def _design(args, integral=False):

@@ -33,6 +33,20 @@ def register(sub) -> None:
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
 
+def _finite_grid(spec: str) -> None:
+    """Every number of ``--grid`` finite (the grid's own checks give the ranges)."""
+    import math
+
+    for item in filter(None, (x.strip() for x in spec.split(","))):
+        key, _, v = item.partition("=")
+        try:
+            f = float(v)
+        except ValueError:
+            continue  # Grid.parse names it
+        if not math.isfinite(f):
+            raise ConfigError(f"--grid {key.strip()}={v.strip()}: must be a finite number")
+
+
 def run_build(args) -> int:
     import numpy as np
 
@@ -49,6 +63,7 @@ def run_build(args) -> int:
     out_file(args.out, "--out")
     ship = get_ship(args.ship)
     gear = SteeringGear.of(ship)
+    _finite_grid(args.grid)
     grid = Grid.parse(args.grid, delta_max=gear.delta_max)
     if grid.delta_max > gear.delta_max + 1e-12:
         raise ConfigError(f"--grid delta_max_deg: wider than the ship's rudder limit "
