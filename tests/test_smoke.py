@@ -18,7 +18,8 @@ def test_top_level_exports_load_lazily_and_match_all():
     from coursekeeper.engine import simulate
     assert coursekeeper.simulate is simulate
     # a bare import stays light: no engine, no matplotlib
-    code = "import sys, coursekeeper; print('coursekeeper.engine' in sys.modules, 'matplotlib' in sys.modules)"
+    code = ("import sys, coursekeeper; "
+            "print('coursekeeper.engine' in sys.modules, 'matplotlib' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
 

@@ -666,7 +666,8 @@ def fit_nomoto(log: TrialLog, order: int = 2, bias: bool = True, passes: int = 3
     if explained[best_ch] < WARN_EXPLAINED:
         warns.append(EXPLAINS_NOTHING.format(
             pct=100 * max(explained[best_ch], 0.0),
-            what=" and ".join(f"{CHANNEL[k]} {100 * max(v, 0.0):.0f} %" for k, v in explained.items())))
+            what=" and ".join(f"{CHANNEL[k]} {100 * max(v, 0.0):.0f} %"
+                              for k, v in explained.items())))
     if rmse_psi < NOISE_FREE_DEG * DEG and (rmse_r is None or rmse_r < NOISE_FREE_DEG * DEG):
         warns.append(f"residual rms {rmse_psi / DEG:.2g} deg: noise-free data (a simulation?); "
                      "the 95 % intervals then measure numerical error, not uncertainty - they "

@@ -140,7 +140,7 @@ def float_list(name: str = "list", lo: float | None = None, hi: float | None = N
                 rng = " and ".join(x for x in (
                     f">= {lo:g}" if lo is not None else "",
                     (f"< {hi:g}" if hi_open else f"<= {hi:g}") if hi is not None else "") if x)
-                raise argparse.ArgumentTypeError(
-                    f"{name} value {v:g} out of range: accepted finite numbers {rng}{unit}".rstrip())
+                msg = f"{name} value {v:g} out of range: accepted finite numbers {rng}{unit}"
+                raise argparse.ArgumentTypeError(msg.rstrip())
         return vals
     return parse

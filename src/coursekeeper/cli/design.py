@@ -43,10 +43,11 @@ def register(sub) -> None:
     common(q)
     q.add_argument("--order", type=int_in(1, 10, "--order"), required=True,
                    help="observer order p (1..n; n = full order)")
-    q.add_argument("--poles", type=float_list("--poles", -POLE_MAX, 0.0, hi_open=True, unit=" 1/s"),
+    q.add_argument("--poles", type=float_list("--poles", -POLE_MAX, unit=" 1/s"),
                    nargs="+", required=True,
                    help="real observer poles in 1/s, comma- or space-separated, e.g. "
-                        f"--poles -0.9,-0.5 (accepted -{POLE_MAX:g} .. < 0)")
+                        f"--poles -0.9,-0.5 (accepted -{POLE_MAX:g} .. < 0; the design "
+                        "checks the sign)")
     q.set_defaults(func=run_observer)
 
 
