@@ -45,8 +45,9 @@ def plot_runs(results: dict, path, title: str = "", measured: bool = False) -> P
     rudder stays below half of it): an order beyond them is what the autopilot asked, the
     angle never passes them.  ``measured``: also the
     heading the autopilot measured (``psi_m``: with the first-order wave yaw and the gyro's
-    noise, in a seaway), thin, under the low-frequency heading - so a wave filter's work
-    shows: the rudder follows the thick line, not the thin one.
+    noise, in a seaway), thin and grey, of the first run (runs of one seed meet the same
+    waves), under the low-frequency headings - so a wave filter's work shows: its rudder
+    follows the thick line, not the thin one.
     """
     plt = _plt()
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
@@ -55,9 +56,9 @@ def plot_runs(results: dict, path, title: str = "", measured: bool = False) -> P
         c = f"C{i}"
         t = r.t
         psi = np.unwrap(r["psi"])
-        if measured and "psi_m" in r:
-            ax[0].plot(t, (psi + wrap_pi(r["psi_m"] - psi)) / DEG, c, lw=0.5, alpha=0.45,
-                       label=f"{label}: measured (wave yaw + noise)")
+        if measured and i == 0 and "psi_m" in r:  # same seed, same waves: one is enough
+            ax[0].plot(t, (psi + wrap_pi(r["psi_m"] - psi)) / DEG, color="0.55", lw=0.5,
+                       label=f"measured by the gyro ({label}): wave yaw + noise")
         ax[0].plot(t, psi / DEG, c, label=label + (": low-frequency heading" if measured else ""))
         if i == 0:
             ax[0].plot(t, r["psi_set"] / DEG, "k--", lw=1, label="set course")
@@ -85,7 +86,7 @@ def plot_runs(results: dict, path, title: str = "", measured: bool = False) -> P
     ax[3].set_xlabel("time [s]")
     for a in ax:
         a.grid(True, alpha=0.3)
-    ax[0].legend(fontsize=7 if measured else 8, loc="best", ncol=2 if measured else 1)
+    ax[0].legend(fontsize=7 if measured else 8, loc="best")
     ax[2].legend(fontsize=7, loc="best", ncol=2)
     if title:
         fig.suptitle(title)
