@@ -4,6 +4,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -56,6 +57,40 @@ def out_dir(path) -> Path:
     return p
 
 
+def out_file(path: str | Path, flag: str) -> Path:
+    """An output file the user named: its folder must exist and the path must not be a folder.
+
+    Checked before the work starts, so a typo costs no minutes of computing.
+    """
+    p = Path(path)
+    if p.is_dir():
+        raise ConfigError(f"{flag} {path}: is a folder, expected a file name")
+    parent = p.parent if str(p.parent) else Path(".")
+    if not parent.is_dir():
+        raise ConfigError(f"{flag} {path}: folder {parent} does not exist")
+    if not os.access(parent, os.W_OK):
+        raise ConfigError(f"{flag} {path}: folder {parent} is not writable")
+    return p
+
+
+def write_text(path: Path, text: str, flag: str) -> Path:
+    """Write a file for people; an OS error becomes a one-line error naming ``flag``."""
+    try:
+        path.write_text(text)
+    except OSError as e:
+        raise ConfigError(f"{flag} {path}: cannot write: {e.strerror}") from None
+    return path
+
+
+def unknown_choice(origin: str, value: object, accepted) -> ConfigError:
+    """The error for a name that is not among ``accepted``, naming where it came from.
+
+    ``origin`` is what the user wrote it in: a flag (``--autopilot``) or a file field
+    (``scenario.toml: [autopilot] name``) - never a flag the user did not type.
+    """
+    return ConfigError(f"{origin} {value!r}: accepted {', '.join(map(str, accepted))}")
+
+
 def float_in(lo=None, hi=None, name="value", lo_open=False):
     """argparse type: a float within [lo, hi] (or (lo, hi] with lo_open)."""
     def parse(s):
@@ -87,14 +122,25 @@ def int_in(lo=None, hi=None, name="value"):
     return parse
 
 
-def float_list(name="list"):
-    """argparse type: comma-separated floats, e.g. ``-0.9,-0.5``."""
-    def parse(s):
+def float_list(name: str = "list", lo: float | None = None, hi: float | None = None,
+               hi_open: bool = False, unit: str = ""):
+    """argparse type: comma-separated finite floats, e.g. ``-0.9,-0.5``, each in [lo, hi]
+    (or [lo, hi) with ``hi_open``); an error names the first value out of range."""
+    def parse(s: str) -> list[float]:
         try:
             vals = [float(x) for x in s.replace(" ", "").split(",") if x != ""]
         except ValueError:
             raise argparse.ArgumentTypeError(f"{name} {s!r}: expected comma-separated numbers") from None
         if not vals:
             raise argparse.ArgumentTypeError(f"{name} {s!r}: empty")
+        for v in vals:
+            bad = (not math.isfinite(v) or (lo is not None and v < lo)
+                   or (hi is not None and (v > hi or (hi_open and v == hi))))
+            if bad:
+                rng = " and ".join(x for x in (
+                    f">= {lo:g}" if lo is not None else "",
+                    (f"< {hi:g}" if hi_open else f"<= {hi:g}") if hi is not None else "") if x)
+                msg = f"{name} value {v:g} out of range: accepted finite numbers {rng}{unit}"
+                raise argparse.ArgumentTypeError(msg.rstrip())
         return vals
     return parse
