@@ -1,6 +1,7 @@
 """The real-time edge of the pilot: :class:`RealTimeLoop` runs a :class:`~coursekeeper.helm.loop.Helm`
-on a transport against a monotonic clock, timestamps what it reads, times every stage and
-prints a status line; :func:`set_priority` raises the process's scheduling priority.
+on a transport against a monotonic clock, timestamps what it reads, bounds the input work per
+tick (:class:`Intake`), times every stage and prints a status line; :func:`set_priority`
+raises the process's scheduling priority.
 """
 from __future__ import annotations
 
@@ -8,9 +9,19 @@ import select
 import sys
 import time
 from array import array
+from typing import Any, Callable, Sequence, TextIO
 
 from ..errors import ConfigError
 from .loop import Helm
+from .transports import Transport, wait
+
+#: sentence ids of operator commands: kept in order (up to a budget), never coalesced
+COMMAND_IDS = (b"HTC", b"ACK", b"ACN")
+FEED_BUDGET = 256  #: lines handed to the Helm per tick at most (see :class:`Intake`)
+COMMAND_BUDGET = 8  #: operator commands kept per hand-over when input is coalesced
+PENDING_CAP = 1 << 16  #: lines held between hand-overs before they are coalesced
+
+Waiter = Callable[[Sequence[Transport], float], bool]
 
 
 def set_priority(kind: str) -> str:
@@ -36,24 +47,102 @@ def set_priority(kind: str) -> str:
 class Ring:
     """Fixed-size float ring buffer (statistics without growing memory)."""
 
-    def __init__(self, n=8192):
+    def __init__(self, n: int = 8192):
         self.a = array("d", [0.0]) * n
         self.n, self.i, self.full = n, 0, False
 
-    def add(self, x):
+    def add(self, x: float) -> None:
         self.a[self.i] = x
         self.i += 1
         if self.i == self.n:
             self.i, self.full = 0, True
 
-    def values(self):
+    def values(self) -> list[float]:
         return list(self.a if self.full else self.a[:self.i])
 
-    def percentile(self, q):
+    def percentile(self, q: float) -> float:
         v = sorted(self.values())
         if not v:
             return float("nan")
         return v[min(len(v) - 1, int(q / 100.0 * len(v)))]
+
+
+def sentence_key(line: bytes) -> bytes:
+    """Talker and sentence id of a raw line (``b"$HEHDT"``), read from the bytes without
+    parsing; ``b""`` for a line without a comma in its first 16 bytes (garbage)."""
+    k = line.find(b",", 0, 16)
+    return line[:k].strip() if k > 0 else b""
+
+
+class Intake:
+    """Input between the transport and the Helm: every line read is held with its read time,
+    and at most ``budget`` lines are handed on per :meth:`take`.
+
+    While the lines held fit the room given they are handed on all, in order.  When they do
+    not (a feed faster than the loop can parse), they are coalesced: of each kind (talker +
+    sentence id, :func:`sentence_key`) only the newest line is kept, and the newest
+    ``commands`` operator commands (HTC, ACK, ACN) in their order; the rest are dropped and
+    counted.  More than ``cap`` lines held are coalesced at once, so memory stays bounded.
+    Coalescing costs a byte search per line, parsing (the Helm's ``feed``) much more: this is
+    what bounds the work per tick."""
+
+    def __init__(self, budget: int = FEED_BUDGET, commands: int = COMMAND_BUDGET,
+                 cap: int = PENDING_CAP):
+        if budget < 1 or commands < 0 or cap < budget:
+            raise ConfigError(f"intake budget {budget}, commands {commands}, cap {cap}: need "
+                              "budget >= 1, commands >= 0, cap >= budget")
+        self.budget, self.commands, self.cap = budget, commands, cap
+        self.lines: list[bytes] = []
+        self.times: list[float] = []
+        self.unreported = 0  # dropped since the last take
+        self.counts = {"lines_in": 0, "lines_fed": 0, "lines_dropped": 0}
+
+    def __len__(self) -> int:
+        return len(self.lines)
+
+    def add(self, lines: list[bytes], t: float) -> None:
+        """Hold ``lines`` read at ship time ``t``."""
+        self.lines.extend(lines)
+        self.times.extend([t] * len(lines))
+        self.counts["lines_in"] += len(lines)
+        if len(self.lines) > self.cap:
+            kept, n = self._coalesce(self.budget)
+            self.times = [self.times[i] for i in kept]
+            self.lines = [self.lines[i] for i in kept]
+            self.unreported += n
+
+    def _coalesce(self, room: int) -> tuple[list[int], int]:
+        """Indices of the lines kept (in order) within ``room``, and how many are dropped."""
+        newest: dict[bytes, int] = {}
+        cmds: list[int] = []
+        for i, ln in enumerate(self.lines):
+            k = ln.find(b",", 0, 16)
+            key = ln[:k].strip() if k > 0 else b""
+            if key[-3:] in COMMAND_IDS:
+                cmds.append(i)
+            else:
+                newest[key] = i
+        keep_c = cmds[-self.commands:] if self.commands else []
+        keep_c = keep_c[-room:]
+        room_s = room - len(keep_c)
+        keep_s = sorted(newest.values())[-room_s:] if room_s > 0 else []
+        kept = sorted(keep_s + keep_c)
+        return kept, len(self.lines) - len(kept)
+
+    def take(self, room: int) -> tuple[list[tuple[float, bytes]], int]:
+        """``(lines, dropped)``: up to ``room`` held lines as ``(read time, line)`` in order,
+        and how many were dropped since the last take; nothing is held afterwards."""
+        if len(self.lines) <= room:
+            out = list(zip(self.times, self.lines))
+        else:
+            kept, n = self._coalesce(max(room, 0))
+            out = [(self.times[i], self.lines[i]) for i in kept]
+            self.unreported += n
+        self.lines, self.times = [], []
+        n, self.unreported = self.unreported, 0
+        self.counts["lines_fed"] += len(out)
+        self.counts["lines_dropped"] += n
+        return out, n
 
 
 class RealTimeLoop:
@@ -69,6 +158,14 @@ class RealTimeLoop:
     at a rate that is not the loop's (or a multiple of it) gives irregular spacing: use
     ``sync='clock'`` then.
 
+    **Input never delays the tick.**  Every wake-up drains the transport (cheap) into an
+    :class:`Intake`, stamping the lines with the read time (their age counts from there), and
+    hands the Helm at most ``feed_budget`` lines per tick (plus a quarter of it kept for the
+    read at the tick itself, so the newest heading is never crowded out).  What does not fit
+    is coalesced to the newest line of each kind, the rest dropped and reported with
+    ``helm.input_dropped(t, n)`` (the overload alarm).  Once the budget of a tick is spent the
+    Helm is not fed until that tick, so a locked heading sync falls back to the clock.
+
     Parameters
     ----------
     helm : Helm
@@ -81,12 +178,20 @@ class RealTimeLoop:
     local_control : bool
         Read local commands from standard input.
     status_every : s (wall); 0: no status line
+    clock : callable () -> s
+        Monotonic wall clock (injectable: tests drive the loop on a fake clock).
+    waiter : callable (transports, timeout s) -> bool
+        Blocks until one of the transports has data or the timeout passes
+        (:func:`~coursekeeper.helm.transports.wait`).
+    feed_budget : lines per tick handed to the Helm at most.
     """
 
-    def __init__(self, helm: Helm, transport, time_factor: float = 1.0, recorder=None,
-                 schedule=(), local_control: bool = False, status_every: float = 1.0,
-                 sync: str = "heading", out=sys.stderr, clock=time.monotonic,
-                 stats_after: float = 0.0):
+    def __init__(self, helm: Helm, transport: Transport, time_factor: float = 1.0,
+                 recorder: Any = None, schedule: Sequence[tuple[float, str]] = (),
+                 local_control: bool = False, status_every: float = 1.0,
+                 sync: str = "heading", out: TextIO = sys.stderr,
+                 clock: Callable[[], float] = time.monotonic, stats_after: float = 0.0,
+                 waiter: Waiter = wait, feed_budget: int = FEED_BUDGET):
         if not (0 < time_factor <= 100):
             raise ConfigError(f"--time-factor {time_factor}: accepted 0 < factor <= 100")
         if sync not in ("heading", "clock"):
@@ -100,21 +205,34 @@ class RealTimeLoop:
         self.stats_after = stats_after  # ship time before which timings are not kept (warm-up)
         self.out = out
         self.clock = clock
+        self.waiter = waiter
+        self.intake = Intake(feed_budget, cap=max(PENDING_CAP, feed_budget))
+        self.reserve = max(1, feed_budget // 4)  # room always left for the read at a tick
+        self.fed_max = 0  # most lines handed to the Helm in one tick period
         self.stage = {k: Ring() for k in ("read", "estimate", "decide", "command", "total")}
         self.spacing = Ring()
         self.latency = Ring()
         self.overruns = 0
         self.late_ticks = 0
-        self.outliers = []  # (t ship, what, value): latency > 2 ms, |spacing - period| > 5 ms
+        self.outliers: list[tuple[float, str, float]] = []  # latency > 2 ms, spacing off 5 ms
         self._last_warn = -1e9
+        self._link: str | None = None
         self.stop = False
 
-    def _warn(self, now, text):
+    def _warn(self, now: float, text: str) -> None:
         if now - self._last_warn >= 1.0:
             print(f"pilot: warning: {text}", file=self.out, flush=True)
             self._last_warn = now
 
-    def _stdin(self, t):
+    def _link_state(self) -> None:
+        """Say the transport's state once when it changes, and show it in the Helm."""
+        link = self.tr.link
+        if link != self._link:
+            self._link = link
+            self.helm.link = link
+            print(f"pilot: {link}", file=self.out, flush=True)
+
+    def _stdin(self, t: float) -> None:
         try:
             r, _, _ = select.select([sys.stdin], [], [], 0)
             if not r:
@@ -135,7 +253,22 @@ class RealTimeLoop:
         if reply and reply != "ok":
             print(reply, file=self.out, flush=True)
 
-    def _timings(self, t, period, r0, r1, e1, d1, c1, rx_heading, last_tick):
+    def _hand_over(self, room: int, t: float) -> int:
+        """Feed the Helm what the intake holds, within ``room`` lines; returns lines fed."""
+        batch, dropped = self.intake.take(room)
+        helm, rec = self.helm, self.rec
+        for t_ln, ln in batch:
+            if rec is not None:
+                rec.rx(t_ln, ln)
+            helm.feed(ln, t_ln)
+        if dropped:
+            if rec is not None:
+                rec.drop(t, dropped)
+            helm.input_dropped(t, dropped)
+        return len(batch)
+
+    def _timings(self, t: float, period: float, r0: float, r1: float, e1: float, d1: float,
+                 c1: float, rx_heading: float | None, last_tick: float | None) -> None:
         st = self.stage
         st["read"].add(r1 - r0)
         st["estimate"].add(e1 - r1)
@@ -154,19 +287,22 @@ class RealTimeLoop:
 
     def run(self, duration: float | None = None) -> dict:
         """Run until ``duration`` (s, ship time), :attr:`stop`, or KeyboardInterrupt."""
-        from .transports import wait
-
         helm, tr, X, clock = self.helm, self.tr, self.X, self.clock
         period = helm.cfg.dt / X  # wall seconds per tick
         t0 = clock()
-        ship = lambda w: (w - t0) * X
+
+        def ship(w: float) -> float:
+            return (w - t0) * X
+
         next_tick = t0
-        last_tick = None
+        last_tick: float | None = None
         next_status = t0
-        rx_heading_wall = None
+        rx_heading_wall: float | None = None
         sched = list(self.schedule)
         budget = 0.5 * period
         grace = 0.25 * period if self.sync == "heading" else 0.0
+        intake, feed_budget = self.intake, self.intake.budget
+        fed = 0  # lines handed to the Helm since the last tick
         try:
             while not self.stop:
                 now = clock()
@@ -174,25 +310,28 @@ class RealTimeLoop:
                     break
                 timeout = next_tick + grace - now
                 if timeout > 0:
-                    wait([tr], min(timeout, 0.25))
+                    self.waiter([tr], min(timeout, 0.25))
                 r0 = clock()
+                t_r = ship(r0)
                 lines = tr.poll()
+                self._link_state()
                 if lines:
-                    tr_s = ship(r0)
-                    rec = self.rec
-                    for ln in lines:
-                        if rec is not None:
-                            rec.rx(tr_s, ln)
-                        helm.feed(ln, tr_s)
+                    intake.add(lines, t_r)
+                at_tick = r0 >= next_tick + grace
+                room = feed_budget - fed
+                if at_tick:
+                    room = max(room, self.reserve)
+                if len(intake) and room > 0:
+                    fed += self._hand_over(room, t_r)
                     if helm.new_heading:
                         rx_heading_wall = r0
-                while sched and sched[0][0] <= ship(r0):
+                while sched and sched[0][0] <= t_r:
                     ts, text = sched.pop(0)
                     if self.rec is not None:
-                        self.rec.cmd(ship(r0), text)
-                    helm.command(ship(r0), text)
+                        self.rec.cmd(t_r, text)
+                    helm.command(t_r, text)
                 if self.local:
-                    self._stdin(ship(r0))
+                    self._stdin(t_r)
                 r1 = clock()
                 by_heading = False
                 if grace and helm.new_heading and last_tick is not None:
@@ -206,6 +345,10 @@ class RealTimeLoop:
                 if not (by_heading or r1 >= next_tick + grace):
                     continue
                 # ---------------------------------------------------------- one tick
+                if len(intake):  # the budget was spent: the newest of each kind now
+                    fed += self._hand_over(max(feed_budget - fed, self.reserve), t_r)
+                self.fed_max = max(self.fed_max, fed)
+                fed = 0
                 late = r1 - next_tick - grace
                 if late > period:
                     self.late_ticks += 1
@@ -251,11 +394,15 @@ class RealTimeLoop:
         return self.stats()
 
     def stats(self) -> dict:
-        ms = lambda ring, q: ring.percentile(q) * 1e3
+        def ms(ring: Ring, q: float) -> float:
+            return ring.percentile(q) * 1e3
+
         P = self.helm.cfg.dt / self.X
-        jit = [abs(s - P) for s in self.spacing.values()]
-        jit.sort()
-        pick = lambda q: (jit[min(len(jit) - 1, int(q / 100 * len(jit)))] * 1e3) if jit else None
+        jit = sorted(abs(s - P) for s in self.spacing.values())
+
+        def pick(q: float) -> float | None:
+            return (jit[min(len(jit) - 1, int(q / 100 * len(jit)))] * 1e3) if jit else None
+
         return {"stage_p99_ms": {k: ms(v, 99) for k, v in self.stage.items()},
                 "stage_p50_ms": {k: ms(v, 50) for k, v in self.stage.items()},
                 "latency_p50_ms": ms(self.latency, 50), "latency_p99_ms": ms(self.latency, 99),
@@ -263,4 +410,6 @@ class RealTimeLoop:
                 "jitter_max_ms": (jit[-1] * 1e3) if jit else None,
                 "overruns": self.overruns, "late_ticks": self.late_ticks,
                 "outliers": list(self.outliers), "samples": len(self.spacing.values()),
-                "transport": dict(self.tr.stats)}
+                "input": {**self.intake.counts, "fed_max_per_tick": self.fed_max,
+                          "feed_budget": self.intake.budget},
+                "link": self.tr.link, "transport": dict(self.tr.stats)}

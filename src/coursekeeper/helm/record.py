@@ -7,6 +7,7 @@ ship model, loop settings), then one event per line, in the order they happened:
     {"t": 12.35, "k": "cmd", "s": "set 30"}                      a local operator command
     {"t": 12.35, "k": "tick"}                                    a tick of the loop
     {"t": 12.35, "k": "tx", "s": "$AGROR,-5.0,A,,,B*60\\r\\n"}   what that tick sent
+    {"t": 12.35, "k": "drop", "n": 4870}                         input lines dropped (overload)
 
 Lines are stored as latin-1 text so that any byte (also corrupted input) survives.  Times are
 written with ``repr`` precision, so a replay hands the :class:`~coursekeeper.helm.loop.Helm`
@@ -47,6 +48,9 @@ class Recorder:
     def tick(self, t: float):
         self._write({"t": t, "k": "tick"})
 
+    def drop(self, t: float, n: int) -> None:
+        self._write({"t": t, "k": "drop", "n": int(n)})
+
     def tx(self, t: float, data: bytes):
         self._write({"t": t, "k": "tx", "s": data.decode("latin-1")})
 
@@ -85,8 +89,9 @@ def load(path) -> tuple[dict, list[dict]]:
                     raise DataError(f"{path}:1: not a {FORMAT} file")
                 meta = ev
                 continue
-            if ev.get("k") not in ("rx", "cmd", "tick", "tx") or (
-                    ev["k"] != "tick" and not isinstance(ev.get("s"), str)) or \
+            if ev.get("k") not in ("rx", "cmd", "tick", "tx", "drop") or (
+                    ev["k"] not in ("tick", "drop") and not isinstance(ev.get("s"), str)) or (
+                    ev["k"] == "drop" and not isinstance(ev.get("n"), int)) or \
                     not isinstance(ev.get("t"), (int, float)):
                 raise DataError(f"{path}:{i}: bad event {ln.strip()[:60]!r}")
             events.append(ev)
@@ -154,6 +159,8 @@ def replay(events, helm, speed: float = 0.0, on_tx=None, clock=time.monotonic,
             helm.feed(ev["s"].encode("latin-1"), t)
         elif k == "cmd":
             helm.command(t, ev["s"])
+        elif k == "drop":
+            helm.input_dropped(t, ev["n"])
         else:
             n_ticks += 1
             data = b"".join(helm.tick(t))

@@ -16,6 +16,7 @@ import math
 import sys
 import time
 from dataclasses import dataclass
+from typing import Any, Callable, Sequence, TextIO
 
 import numpy as np
 
@@ -25,7 +26,7 @@ from ..ops import SCALAR
 from ..steering import SteeringGear
 from ..units import DEG, wrap_2pi
 from . import nmea
-from .transports import wait
+from .transports import Transport, wait
 
 FAULT_KINDS = ("cut", "freeze", "invalid", "jump", "cut-all", "rudder-stuck")
 
@@ -218,26 +219,29 @@ class SimShip:
         return False
 
 
-def wait_for_client(transport, timeout_s: float, clock=time.monotonic) -> list[bytes]:
-    """Block until a peer shows up (a TCP client connects or a datagram arrives); returns the
-    lines it sent.  :class:`ConfigError` after ``timeout_s`` wall seconds."""
+def wait_for_client(transport: Transport, timeout_s: float,
+                    clock: Callable[[], float] = time.monotonic,
+                    waiter: Callable[[Sequence[Transport], float], bool] = wait) -> list[bytes]:
+    """Block until a peer shows up (a TCP client connects or a datagram is accepted); returns
+    the lines it sent.  :class:`ConfigError` after ``timeout_s`` seconds of ``clock``."""
     t_end = clock() + timeout_s
     while clock() < t_end:
         lines = transport.poll()
-        if lines or (transport.connected and getattr(transport, "clients", None)):
+        if lines or transport.peer_seen:
             return lines
-        if getattr(transport, "peers", None):
-            return lines
-        wait([transport], 0.05)
+        waiter([transport], 0.05)
     raise ConfigError(f"no client within {timeout_s:g} s")
 
 
-def serve(sim: SimShip, transport, rate_hz: float = 10.0, time_factor: float = 1.0,
-          duration: float | None = None, log_path=None, status_every: float = 0.0,
-          out=sys.stderr, clock=time.monotonic) -> dict:
+def serve(sim: SimShip, transport: Transport, rate_hz: float = 10.0, time_factor: float = 1.0,
+          duration: float | None = None, log_path: Any = None, status_every: float = 0.0,
+          out: TextIO = sys.stderr, clock: Callable[[], float] = time.monotonic,
+          waiter: Callable[[Sequence[Transport], float], bool] = wait) -> dict:
     """Run ``sim`` on ``transport``: sentences at ``rate_hz`` (ship time), orders obeyed on
     receipt, until ``duration`` (s, ship time) or KeyboardInterrupt.  Returns counts.
-    The ship's clock starts at the call (see :func:`wait_for_client`)."""
+    The ship's clock starts at the call (see :func:`wait_for_client`); ``clock`` and
+    ``waiter`` (:func:`~coursekeeper.helm.transports.wait`) are injectable, so that a test can
+    run the ship and the pilot on one fake clock."""
     if not (0 < rate_hz <= 100):
         raise ConfigError(f"--rate {rate_hz}: accepted 0 < rate <= 100 Hz")
     if not (0 < time_factor <= 100):
@@ -285,7 +289,7 @@ def serve(sim: SimShip, transport, rate_hz: float = 10.0, time_factor: float = 1
                       f" orders {counts['orders']}", file=out, flush=True)
                 next_status = now + status_every
             wait_s = (next_emit - (clock() - t0) * time_factor) / time_factor
-            wait([transport], min(wait_s, 0.05))
+            waiter([transport], min(wait_s, 0.05))
     finally:
         if logf is not None:
             logf.close()
