@@ -86,9 +86,12 @@ class Lockstep:
         return bool(fds) and bool(select.select(fds, [], [], 0)[0])
 
     def _in_flight(self) -> bool:
+        """Bytes sent that the receiver has neither read nor finds in its socket (a readable
+        datagram socket counts as arrived: its unread size is only its first datagram's)."""
         for snd, rcv in self.links:
-            waiting = sum(_unread(fd) for fd in rcv.filenos())
-            if snd.stats["tx_bytes"] > rcv.stats["rx_bytes"] + waiting:
+            fds = rcv.filenos()
+            if snd.stats["tx_bytes"] > rcv.stats["rx_bytes"] + sum(_unread(fd) for fd in fds) \
+                    and not (fds and select.select(fds, [], [], 0)[0]):
                 return True
         return False
 

@@ -2,21 +2,20 @@
 
 No crash, every line has exactly one outcome and every rejected one is counted by reason,
 and steering goes on: a rudder order on every tick, the heading never lost.  The last test
-sends the same kind of garbage to a running ``pilot`` process over loopback UDP.
+sends the same kind of garbage to the pilot's real-time loop over loopback UDP.
 """
-import json
+import io
 import random
 import socket
-import subprocess
-import sys
-import time
 
 import pytest
+from _lockstep import Lockstep
 
 from coursekeeper.cli.pilot import build_helm
 from coursekeeper.helm import nmea
 from coursekeeper.helm.loop import HelmConfig
-from coursekeeper.helm.transports import LineSplitter
+from coursekeeper.helm.realtime import RealTimeLoop
+from coursekeeper.helm.transports import LineSplitter, open_transport
 from coursekeeper.units import DEG
 
 VALID = [nmea.hdt(123.4 * DEG), nmea.hdg(100 * DEG, 3 * DEG), nmea.rot(0.2 * DEG),
@@ -69,6 +68,14 @@ def garbage(rng: random.Random) -> bytes:
         if not isinstance(s, (nmea.Heading, nmea.AlarmAck)) and not (
                 isinstance(s, nmea.HeadingControl) and s.status == "C"):
             return line
+
+
+def free_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
 
 
 def make_helm():
@@ -132,33 +139,33 @@ def test_fuzz_stream_splitter_random_chunks():
     assert n > 4000
 
 
-def test_fuzz_into_a_running_pilot_over_udp():
-    """A test socket plays the ship (gyro at 10 Hz ship time, x10) and mixes in 20 000
-    garbage lines; the pilot process counts exactly the rejections the parser predicts."""
+def test_fuzz_into_the_running_pilot_loop_over_udp():
+    """A test transport plays the ship (gyro at 10 Hz) and mixes 60 garbage lines into every
+    datagram; the pilot's real-time loop, on a real loopback UDP transport, counts exactly the
+    rejections the parser predicts.  Both run in lockstep on one fake clock (ship time), so
+    the count does not depend on how busy the machine is."""
     rng = random.Random(99)
-    ship = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    ship.bind(("127.0.0.1", 0))
-    ship.setblocking(False)
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    probe.bind(("127.0.0.1", 0))
-    pport = probe.getsockname()[1]
-    probe.close()
-    X, T = 10.0, 40.0
-    p = subprocess.Popen([sys.executable, "-m", "coursekeeper", "pilot", "--connect",
-                          f"udp://127.0.0.1:{ship.getsockname()[1]}?bind=127.0.0.1:{pport}",
-                          "--set", "45", "--time-factor", str(X), "--duration", str(T),
-                          "--monitor-source", "none", "--status-every", "0", "--json"],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    pp, sp = free_port(), free_port()
+    ship = open_transport(f"udp-listen://127.0.0.1:{sp}?send=127.0.0.1:{pp}")
+    pilot = open_transport(f"udp://127.0.0.1:{sp}?bind=127.0.0.1:{pp}")
+    ls = Lockstep(links=[(ship, pilot), (pilot, ship)])
+    pilot.clock = ship.clock = ls.clock
+    helm = make_helm()
+    T = 36.0
+    loop = RealTimeLoop(helm, pilot, 1.0, None, [(0.0, "set 45")], status_every=0,
+                        out=io.StringIO(), clock=ls.clock, waiter=ls.wait)
     expected = {}
-    n_garbage = n_valid = 0
-    orders = 0
-    try:
-        time.sleep(1.0)  # the pilot imports and binds
-        t_end = time.monotonic() + T / X - 1.5
+    n = {"garbage": 0, "valid": 0, "orders": 0}
+
+    def play_ship():
         k = 0
-        while time.monotonic() < t_end and n_garbage < 20000:
+        while ls.now < T - 1.0 and n["garbage"] < 19900:
+            if ls.now < 0.1 * k:  # woken by an order: count it, send on time
+                ls.wait([ship], 0.1 * k - ls.now)
+                n["orders"] += sum(ln[3:6] == b"ROR" for ln in ship.poll())
+                continue
             lines = [nmea.hdt((45 + 0.01 * (k % 3)) * DEG)]
-            n_valid += 1
+            n["valid"] += 1
             for _ in range(60):
                 g = garbage(rng).replace(b"\n", b" ")
                 if not g.strip(b" \r\t\x00"):
@@ -174,33 +181,30 @@ def test_fuzz_into_a_running_pilot_over_udp():
                     r = "ignored" if e.reason == "unsupported" else e.reason
                 expected[r] = expected.get(r, 0) + 1
                 lines.append(g.rstrip(b"\r\n") + b"\r\n")
-                n_garbage += 1
-            ship.sendto(b"".join(lines), ("127.0.0.1", pport))
+                n["garbage"] += 1
+            ship.send(b"".join(lines))
             k += 1
-            time.sleep(0.01)
-            while True:
-                try:
-                    data = ship.recv(65535)
-                except BlockingIOError:
-                    break
-                orders += data.count(b"ROR")
-        out, err = p.communicate(timeout=30)
+        while ls.now < T:  # the pilot goes on without a gyro: count its orders to the end
+            ls.wait([ship], T - ls.now)
+            n["orders"] += sum(ln[3:6] == b"ROR" for ln in ship.poll())
+
+    try:
+        ls.run({"pilot": lambda: loop.run(T), "ship": play_ship})
     finally:
-        if p.poll() is None:
-            p.kill()
-        p.wait(timeout=10)
-        ship.close()
-    assert p.returncode == 0, err.decode()
-    s = json.loads(out)
-    assert n_garbage > 10000
+        ship.close(), pilot.close()
+    s = helm.summary()
+    assert n["garbage"] > 10000
     c = s["counts"]
-    assert c["rx"] == n_valid + n_garbage  # nothing lost on loopback
+    assert c["rx"] == n["valid"] + n["garbage"]  # nothing lost on loopback
     for reason in ("overlong", "framing", "checksum", "field", "implausible"):
         assert s["rejected"][reason] == expected.get(reason, 0), reason
     assert s["rejected"]["internal"] == 0
-    # steering went on: engaged on the first heading, an order on (nearly) every tick since,
-    # and the gyro was never declared lost while it was sending
+    # steering went on: engaged on the first heading, an order on every tick since, and the
+    # gyro was never declared lost while it was sending
     t_engage = next(t for t, e in s["events"] if "-> AUTO" in e)
-    assert orders > 100 and c["orders"] >= c["ticks"] - (t_engage * 10 + 5)
-    assert not [t for t, n, e in s["alarm_history"] if n == "002" and e == "raised"
-                and t_engage < t < T - 16]
+    assert t_engage < 0.2
+    assert c["orders"] >= c["ticks"] - 2 and n["orders"] >= c["orders"] - 2
+    assert c["ticks"] >= T * 10 - 2
+    t_last = 0.1 * (n["valid"] - 1)  # the last heading sent
+    assert [t for t, n_, e in s["alarm_history"] if n_ == "002" and e == "raised"] == [
+        pytest.approx(t_last + 2.0, abs=0.11)]  # lost only when the gyro stopped: 2 s after
