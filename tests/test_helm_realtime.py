@@ -12,7 +12,7 @@ import io
 import socket
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import pytest
 from _lockstep import Lockstep
@@ -22,7 +22,7 @@ from coursekeeper.cli.pilot import _config, _meta, build_helm
 from coursekeeper.helm import nmea
 from coursekeeper.helm.realtime import Intake, RealTimeLoop, sentence_key
 from coursekeeper.helm.record import Recorder, load, orders, replay
-from coursekeeper.helm.simship import SimShip, serve
+from coursekeeper.helm.simship import Fault, SimShip, serve
 from coursekeeper.helm.transports import Transport, open_transport
 from coursekeeper.models import get_ship
 from coursekeeper.units import DEG
@@ -112,7 +112,9 @@ def flood(ls: Lockstep, tr: Transport, lines_per_s: float, duration: float,
 
 
 def run_flood(tmp: Path, kind: str, lines_per_s: float, duration: float,
-              feed_budget: int | None = None) -> dict:
+              feed_budget: int | None = None, faults: Sequence[str] = ()) -> dict:
+    """The ship and the pilot (set 30 at t = 0) on ``kind`` loopback in lockstep for
+    ``duration`` ship seconds, with a feeder of ``lines_per_s`` (0: none) and ship faults."""
     ship_tr, pilot_tr = connected_pair(kind)
     ls = Lockstep(links=[(ship_tr, pilot_tr), (pilot_tr, ship_tr)])
     for tr in (ship_tr, pilot_tr):
@@ -124,21 +126,23 @@ def run_flood(tmp: Path, kind: str, lines_per_s: float, duration: float,
     kw = {} if feed_budget is None else {"feed_budget": feed_budget}
     loop = RealTimeLoop(helm, pilot_tr, 1.0, rec, [(0.0, "set 30")], status_every=0,
                         out=io.StringIO(), clock=ls.clock, waiter=ls.wait, **kw)
-    sim = SimShip(get_ship("fuji"), psi0=0.0)
+    sim = SimShip(get_ship("fuji"), psi0=0.0, faults=[Fault.parse(f) for f in faults])
     log = tmp / f"{kind}_sim.csv"
+    parties = {
+        "ship": lambda: serve(sim, ship_tr, 10.0, 1.0, duration, log, clock=ls.clock,
+                              waiter=ls.wait),
+        "pilot": lambda: loop.run(duration)}
+    if lines_per_s:
+        parties["feeder"] = lambda: flood(ls, ship_tr, lines_per_s, duration,
+                                          25 if kind == "udp" else 10 ** 6)
     try:
-        res = ls.run({
-            "ship": lambda: serve(sim, ship_tr, 10.0, 1.0, duration, log, clock=ls.clock,
-                                  waiter=ls.wait),
-            "pilot": lambda: loop.run(duration),
-            "feeder": lambda: flood(ls, ship_tr, lines_per_s, duration,
-                                    25 if kind == "udp" else 10 ** 6)})
+        res = ls.run(parties)
     finally:
         ship_tr.close(), pilot_tr.close(), rec.close()
     meta, events = load(tmp / f"{kind}.jsonl")
     with open(log) as f:
         sent = [(float(r["t_s"]), float(r["psi_deg"])) for r in csv.DictReader(f)]
-    return {"stats": res["pilot"], "flood": res["feeder"], "helm": helm, "drops": drops,
+    return {"stats": res["pilot"], "flood": res.get("feeder"), "helm": helm, "drops": drops,
             "events": events, "meta": meta, "sent": sent, "summary": helm.summary()}
 
 
@@ -208,6 +212,69 @@ def test_the_read_everything_loop_loses_its_period(tmp_path: Path) -> None:
     gaps = [b - a for a, b in zip(order_times(r["events"]), order_times(r["events"])[1:])]
     assert max(gaps) > 2 * PERIOD
     assert r["stats"]["late_ticks"] > 0
+
+
+# ---------------------------------------------------------------------- ship and pilot alone
+CUT = (95.0, 5.0)  # s: the gyro feed cut (ship time)
+TIMEOUT = 2.0  # s: the pilot's heading timeout (its default)
+
+
+@pytest.fixture(scope="module")
+def pairs(tmp_path_factory: Any) -> dict:
+    """130 ship seconds of the 30 deg course change: over TCP, and over UDP with the gyro
+    cut for 5 s after the turn (what tests/test_helm_e2e.py does with processes)."""
+    tmp = tmp_path_factory.mktemp("pairs")
+    return {"tcp": run_flood(tmp, "tcp", 0, 130.0),
+            "udp": run_flood(tmp, "udp", 0, 130.0, faults=[f"cut@{CUT[0]:g}:{CUT[1]:g}"])}
+
+
+@pytest.mark.parametrize("kind", ["tcp", "udp"])
+def test_course_change_30_deg_without_overshoot_in_ship_time(pairs: dict, kind: str) -> None:
+    r = pairs[kind]
+    t = [ts for ts, _ in r["sent"]]
+    psi = [(p + 180) % 360 - 180 for _, p in r["sent"]]
+    assert max(psi) <= 30.0 + 1.0  # no significant overshoot
+    done = [ti for ti, p in zip(t, psi) if abs(p - 30.0) <= 1.0]
+    assert done and done[0] < 90.0  # the turn completes
+    off = [(round(ti, 1), p) for ti, p in zip(t, psi) if ti >= 90.0 and abs(p - 30.0) > 1.5]
+    assert not off, off[:5]
+    s = r["summary"]
+    assert all(n != "001" for _, n, _ in s["alarm_history"])  # no off-heading alarm
+    assert s["psi_set_deg"] == pytest.approx(30.0)
+    assert sum(s["rejected"].values()) == 0
+    ot = order_times(r["events"])  # a rudder order every period, locked on the heading
+    gaps = [(a, b - a) for a, b in zip(ot, ot[1:])]
+    assert len(ot) >= 1299 and max(g for _, g in gaps) <= 1.25 * PERIOD + 1e-6
+    cut = (CUT[0] - PERIOD, CUT[0] + CUT[1] + PERIOD) if kind == "udp" else (0, 0)
+    assert max(g for a, g in gaps if not cut[0] <= a <= cut[1]) <= PERIOD + 1e-6
+    assert r["stats"]["late_ticks"] == 0 and r["stats"]["input"]["lines_dropped"] == 0
+
+
+def test_heading_cut_alarm_within_the_timeout_and_recovery(pairs: dict) -> None:
+    r = pairs["udp"]
+    hist = r["summary"]["alarm_history"]
+    raised = [t for t, n, e in hist if n == "002" and e == "raised"]
+    cleared = [t for t, n, e in hist if n == "002" and e == "cleared"]
+    assert len(raised) == 1 and len(cleared) == 1 and cleared[0] > raised[0]
+    hdt = [e["t"] for e in r["events"] if e["k"] == "rx" and e["s"][3:6] == "HDT"]
+    last_before = max(t for t in hdt if t < raised[0])
+    first_after = min(t for t in hdt if t > raised[0])
+    assert last_before == pytest.approx(CUT[0] - PERIOD, abs=1e-6)
+    assert first_after == pytest.approx(CUT[0] + CUT[1], abs=1e-6)
+    assert TIMEOUT <= raised[0] - last_before <= TIMEOUT + PERIOD + 1e-6
+    fail = [o for e in r["events"] if e["k"] == "tx" and raised[0] < e["t"] < cleared[0]
+            for o in orders(e["s"])]  # safe action: rudder amidships
+    assert len(fail) >= 10 * (CUT[1] - TIMEOUT) - 1
+    assert all(o.startswith("$AGROR,0.0,") for o in fail)
+    assert cleared[0] - first_after <= 3 * PERIOD + 1e-6  # three good samples
+    psi_end = r["sent"][-1][1]
+    assert abs(psi_end - 30.0) < 1.5
+
+
+def test_the_lockstep_record_replays_exactly(pairs: dict) -> None:
+    res = replay(pairs["udp"]["events"], make_helm(None, []))
+    assert res["ticks"] >= 1299 and res["orders"] == res["recorded_orders"]
+    assert res["mismatches"] == 0
 
 
 # ---------------------------------------------------------------------- the intake alone
