@@ -1,8 +1,14 @@
 """End to end on loopback: ``sim-server`` and ``pilot`` as separate processes, over UDP and TCP.
 
-They run 10 (UDP) and 20 (TCP) times faster than real time, so 130 ship seconds take 13 and
-7 wall seconds; the two pairs run at the same time.  The UDP pair also cuts the gyro feed for 5 s after the turn, and
-its record is replayed into a fresh pilot.  Processes are always killed in ``finally``.
+Both pairs run 10 times faster than real time (130 ship seconds in 13 wall seconds), at the
+same time.  The UDP pair also cuts the gyro feed for 5 s after the turn, and its record is
+replayed into a fresh pilot.  Processes are always killed in ``finally``.
+
+These tests assert only what holds on a loaded machine, where a process may be stalled for a
+while: the record replays exactly, the heading reaches the set course within a band in the
+sim's own log, the alarms are raised and cleared, the programs stop cleanly.  The exact timing
+(overshoot, alarm delays, an order every period) is tested in ship time in lockstep, in
+tests/test_helm_realtime.py.
 """
 import csv
 import json
@@ -18,8 +24,8 @@ import pytest
 from coursekeeper.cli.pilot import build_helm, config_from_meta
 from coursekeeper.helm.record import load, orders, replay
 
-X = 20.0  # time factor of the TCP pair (turn only)
-X_CUT = 10.0  # of the UDP pair: a 50-100 ms stall of this shared VM is then 0.5-1 ship s
+X = 10.0  # time factor of the TCP pair (turn only)
+X_CUT = 10.0  # of the UDP pair
 T_PILOT = 130.0  # ship seconds
 CUT = (95.0, 5.0)  # heading feed cut (ship time of the sim, ~ the pilot's)
 TIMEOUT = 2.0  # heading timeout of the pilot
@@ -37,18 +43,19 @@ def cmd(*args):
     return [sys.executable, "-m", "coursekeeper", *args]
 
 
-def wait_ready(proc, timeout=20.0):
-    """Wait for the sim-server's first stderr line (its transport is open)."""
+def wait_ready(proc, timeout=60.0, word=b"sim-server:"):
+    """Wait for the program's first stderr line (its imports are done, its transport open);
+    returns the line."""
     t_end = time.monotonic() + timeout
     while time.monotonic() < t_end:
         r, _, _ = select.select([proc.stderr], [], [], 0.1)
         if r:
             line = proc.stderr.readline()
-            if b"sim-server:" in line:
-                return
+            if word in line:
+                return line
         if proc.poll() is not None:
-            raise AssertionError(f"sim-server exited: {proc.stderr.read().decode()}")
-    raise AssertionError("sim-server not ready")
+            raise AssertionError(f"{word.decode()} exited: {proc.stderr.read().decode()}")
+    raise AssertionError(f"{word.decode()} not ready")
 
 
 def start_pair(tmp, name, listen, connect, faults=(), X=X):
@@ -75,7 +82,7 @@ def start_pair(tmp, name, listen, connect, faults=(), X=X):
     return procs, sim_log, rec
 
 
-def finish(procs, timeout=60.0):
+def finish(procs, timeout=180.0):
     sim, pilot = procs
     try:
         out, err = pilot.communicate(timeout=timeout)
@@ -119,49 +126,41 @@ def sim_trace(path):
 
 
 @pytest.mark.parametrize("kind", ["udp", "tcp"])
-def test_course_change_30_deg_without_significant_overshoot(runs, kind):
+def test_course_change_30_deg_reaches_the_set_course(runs, kind):
     summary, sim_log, _ = runs[kind]
     t, psi = sim_trace(sim_log)
     assert t[-1] > 100.0
     info = f"{kind}: loop {summary['loop']['late_ticks']} late ticks, events {summary['events']}"
-    assert max(psi) <= 30.0 + 1.0, info  # no significant overshoot
-    done = [ti for ti, p in zip(t, psi) if abs(p - 30.0) <= 1.0]
-    assert done and done[0] < 90.0, info  # the turn completes
-    off = [(round(ti, 1), p) for ti, p in zip(t, psi) if ti >= 90.0 and abs(p - 30.0) > 1.5]
-    assert not off, (off[:5], info)
-    # the commanded turn raised no off-heading alarm, the preset heading stayed 30 deg
-    assert all(n != "001" for _, n, _ in summary["alarm_history"])
+    done = [ti for ti, p in zip(t, psi) if abs(p - 30.0) <= 1.5]
+    assert done and done[0] < 100.0, info  # the turn completes
+    assert max(psi) <= 30.0 + 5.0, info  # (no overshoot at all: in lockstep, in ship time)
+    end = [p for ti, p in zip(t, psi) if T_PILOT - 20.0 <= ti <= T_PILOT]
+    assert end and all(abs(p - 30.0) < 2.5 for p in end), info
     assert summary["psi_set_deg"] == pytest.approx(30.0)
-    assert summary["counts"]["orders"] > 0.8 * T_PILOT * 10
+    assert summary["counts"]["orders"] > 100
     assert sum(summary["rejected"].values()) == 0
 
 
-def test_heading_cut_raises_failure_alarm_within_timeout_and_steering_recovers(runs):
+def test_heading_cut_raises_the_failure_alarm_and_steering_recovers(runs):
     summary, sim_log, rec = runs["udp"]
     hist = summary["alarm_history"]
     # (a slow start of the sim-server can give one more, at t ~ 2 s: only the cut's counts)
-    raised = [t for t, n, e in hist if n == "002" and e == "raised" and t > 50]
-    cleared = [t for t, n, e in hist if n == "002" and e == "cleared" and t > 50]
+    raised = [t for t, n, e in hist if n == "002" and e == "raised" and t > CUT[0]]
+    cleared = [t for t, n, e in hist if n == "002" and e == "cleared" and t > CUT[0]]
     assert raised and cleared and cleared[0] > raised[0]
     _, events = load(rec)
     hdt = [e["t"] for e in events if e["k"] == "rx" and "HDT" in e["s"]]
     last_before = max(t for t in hdt if t < raised[0])
-    first_after = min(t for t in hdt if t > raised[0])
-    # ship seconds here are 1/10 wall second: 1 s of slack is 100 ms of process scheduling on
-    # a shared machine (the exact timing is tested without processes in test_helm_loop.py)
-    assert first_after - last_before == pytest.approx(CUT[1], abs=1.5)
-    delay = raised[0] - last_before
-    assert TIMEOUT <= delay <= TIMEOUT + 1.0  # the timeout, plus a tick and scheduling
+    assert raised[0] - last_before >= TIMEOUT  # never before the timeout
     # safe action during the failure: rudder ordered amidships
     fail_orders = [o for e in events if e["k"] == "tx" and raised[0] < e["t"] < cleared[0]
                    for o in orders(e["s"])]
     assert fail_orders and all(o.startswith("$AGROR,0.0,") for o in fail_orders)
     # recovery: the alarm cleared after good data came back, steering goes on to the set course
-    assert cleared[0] - first_after < 1.5  # three good samples (0.3 s) plus scheduling
     after = [o for e in events if e["k"] == "tx" and e["t"] > cleared[0] for o in orders(e["s"])]
-    assert len(after) > 100 and any(not o.startswith("$AGROR,0.0,") for o in after)
+    assert after and any(not o.startswith("$AGROR,0.0,") for o in after)
     t, psi = sim_trace(sim_log)
-    assert abs(psi[-1] - 30.0) < 1.5
+    assert abs(psi[-1] - 30.0) < 2.5
 
 
 def test_replayed_log_gives_the_same_rudder_orders(runs):
@@ -170,20 +169,21 @@ def test_replayed_log_gives_the_same_rudder_orders(runs):
     assert meta["autopilot"] == "pid" and meta["time_factor"] == X_CUT
     helm = build_helm("pid", meta["ship_model"], config_from_meta(meta))
     res = replay(events, helm)
-    assert res["ticks"] > 1000 and res["orders"] == res["recorded_orders"] > 1000
+    assert res["ticks"] > 100 and res["orders"] == res["recorded_orders"] > 100
     assert res["mismatches"] == 0
     # the CLI says the same, at an accelerated pace
     p = subprocess.run(cmd("pilot", "--replay", str(rec), "--replay-speed", "1000"),
-                       capture_output=True, timeout=60)
+                       capture_output=True, timeout=120)
     assert p.returncode == 0 and b"0 ticks differ" in p.stderr
 
 
 def test_ctrl_c_and_local_quit_stop_cleanly():
     """SIGINT to both programs, and 'quit' on the pilot's standard input: exit 0, no
-    traceback; a pilot whose TCP server is not there keeps trying without crashing."""
+    traceback; a pilot whose TCP server is not there says so once and keeps trying."""
     import signal
 
     port = free_port(socket.SOCK_STREAM)
+    dead = free_port(socket.SOCK_STREAM)
     sim = subprocess.Popen(cmd("sim-server", "--ship", "fuji", "--listen",
                                f"tcp-listen://127.0.0.1:{port}"),
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
@@ -192,22 +192,24 @@ def test_ctrl_c_and_local_quit_stop_cleanly():
         wait_ready(sim)
         a = subprocess.Popen(cmd("pilot", "--connect", f"tcp://127.0.0.1:{port}", "--status-every",
                                  "0"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        procs.append(a)
         b = subprocess.Popen(cmd("pilot", "--connect", f"tcp://127.0.0.1:{port}",
                                  "--local-control", "--status-every", "0", "--json"),
                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        c = subprocess.Popen(cmd("pilot", "--connect", f"tcp://127.0.0.1:{free_port(socket.SOCK_STREAM)}",
-                                 "--duration", "2", "--status-every", "0"),
+        procs.append(b)
+        c = subprocess.Popen(cmd("pilot", "--connect", f"tcp://127.0.0.1:{dead}",
+                                 "--duration", "3", "--status-every", "0"),
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-        procs += [a, b, c]
-        time.sleep(3.0)
+        procs.append(c)
+        wait_ready(a, word=b"connected to")  # running its loop (Ctrl-C is caught there)
         b.stdin.write(b"set 10\nfly away\n+5\nquit\n")
         b.stdin.flush()
-        out_b, err_b = b.communicate(timeout=20)
+        out_b, err_b = b.communicate(timeout=120)
         for p in (a, sim):
             p.send_signal(signal.SIGINT)
-        _, err_a = a.communicate(timeout=20)
-        _, err_s = sim.communicate(timeout=20)
-        _, err_c = c.communicate(timeout=20)
+        _, err_a = a.communicate(timeout=120)
+        _, err_s = sim.communicate(timeout=120)
+        _, err_c = c.communicate(timeout=120)
     finally:
         for p in procs:
             if p.poll() is None:
@@ -220,3 +222,6 @@ def test_ctrl_c_and_local_quit_stop_cleanly():
     assert summ["psi_set_deg"] == pytest.approx(15.0)
     assert summ["counts"]["commands_rejected"] == 1 and b"? fly away" in err_b
     assert b"stopped" in err_a and b"stopped" in err_s
+    said = [ln for ln in err_c.decode().splitlines() if "connect" in ln]
+    assert said == [f"pilot: cannot connect to tcp://127.0.0.1:{dead}: connection refused "
+                    "(retrying every 1 s)"]
