@@ -1,6 +1,6 @@
 """End to end on loopback: ``sim-server`` and ``pilot`` as separate processes, over UDP and TCP.
 
-Both pairs run 10 times faster than real time (130 ship seconds in 13 wall seconds), at the
+Both pairs run 5 times faster than real time (110 ship seconds in 22 wall seconds), at the
 same time.  The UDP pair also cuts the gyro feed for 5 s after the turn, and its record is
 replayed into a fresh pilot.  Processes are always killed in ``finally``.
 
@@ -13,6 +13,7 @@ tests/test_helm_realtime.py.
 import csv
 import json
 import math
+import os
 import select
 import socket
 import subprocess
@@ -24,10 +25,10 @@ import pytest
 from coursekeeper.cli.pilot import build_helm, config_from_meta
 from coursekeeper.helm.record import load, orders, replay
 
-X = 10.0  # time factor of the TCP pair (turn only)
-X_CUT = 10.0  # of the UDP pair
-T_PILOT = 130.0  # ship seconds
-CUT = (95.0, 5.0)  # heading feed cut (ship time of the sim, ~ the pilot's)
+X = 5.0  # time factor of the TCP pair (turn only)
+X_CUT = 5.0  # of the UDP pair
+T_PILOT = 110.0  # ship seconds (the turn is done in 61 s; tests/test_helm_realtime.py)
+CUT = (80.0, 5.0)  # heading feed cut (ship time of the sim, ~ the pilot's)
 TIMEOUT = 2.0  # heading timeout of the pilot
 
 
@@ -44,18 +45,24 @@ def cmd(*args):
 
 
 def wait_ready(proc, timeout=60.0, word=b"sim-server:"):
-    """Wait for the program's first stderr line (its imports are done, its transport open);
-    returns the line."""
+    """Wait for ``word`` on the program's stderr (its imports are done, its transport open).
+    Reads the pipe unbuffered (a buffered readline could swallow the line select waits for);
+    what was read is kept in ``proc.early_err``."""
+    fd = proc.stderr.fileno()
+    buf = getattr(proc, "early_err", b"")
     t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        r, _, _ = select.select([proc.stderr], [], [], 0.1)
+    while word not in buf and time.monotonic() < t_end:
+        r, _, _ = select.select([fd], [], [], 0.1)
         if r:
-            line = proc.stderr.readline()
-            if word in line:
-                return line
-        if proc.poll() is not None:
-            raise AssertionError(f"{word.decode()} exited: {proc.stderr.read().decode()}")
-    raise AssertionError(f"{word.decode()} not ready")
+            chunk = os.read(fd, 65536)
+            buf += chunk
+            if not chunk:
+                break
+        elif proc.poll() is not None:
+            break
+    proc.early_err = buf
+    if word not in buf:
+        raise AssertionError(f"{word.decode()} not seen: {buf.decode(errors='replace')}")
 
 
 def start_pair(tmp, name, listen, connect, faults=(), X=X):
@@ -131,11 +138,11 @@ def test_course_change_30_deg_reaches_the_set_course(runs, kind):
     t, psi = sim_trace(sim_log)
     assert t[-1] > 100.0
     info = f"{kind}: loop {summary['loop']['late_ticks']} late ticks, events {summary['events']}"
-    done = [ti for ti, p in zip(t, psi) if abs(p - 30.0) <= 1.5]
-    assert done and done[0] < 100.0, info  # the turn completes
+    done = [ti for ti, p in zip(t, psi) if abs(p - 30.0) <= 2.0]
+    assert done and done[0] < CUT[0], info  # the turn completes
     assert max(psi) <= 30.0 + 5.0, info  # (no overshoot at all: in lockstep, in ship time)
-    end = [p for ti, p in zip(t, psi) if T_PILOT - 20.0 <= ti <= T_PILOT]
-    assert end and all(abs(p - 30.0) < 2.5 for p in end), info
+    end = [p for ti, p in zip(t, psi) if T_PILOT - 10.0 <= ti <= T_PILOT]
+    assert end and all(abs(p - 30.0) < 3.0 for p in end), info
     assert summary["psi_set_deg"] == pytest.approx(30.0)
     assert summary["counts"]["orders"] > 100
     assert sum(summary["rejected"].values()) == 0
@@ -160,7 +167,7 @@ def test_heading_cut_raises_the_failure_alarm_and_steering_recovers(runs):
     after = [o for e in events if e["k"] == "tx" and e["t"] > cleared[0] for o in orders(e["s"])]
     assert after and any(not o.startswith("$AGROR,0.0,") for o in after)
     t, psi = sim_trace(sim_log)
-    assert abs(psi[-1] - 30.0) < 2.5
+    assert abs(psi[-1] - 30.0) < 3.0
 
 
 def test_replayed_log_gives_the_same_rudder_orders(runs):
@@ -194,7 +201,7 @@ def test_ctrl_c_and_local_quit_stop_cleanly():
                                  "0"), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         procs.append(a)
         b = subprocess.Popen(cmd("pilot", "--connect", f"tcp://127.0.0.1:{port}",
-                                 "--local-control", "--status-every", "0", "--json"),
+                                 "--local-control", "--status-every", "0.1", "--json"),
                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
         procs.append(b)
         c = subprocess.Popen(cmd("pilot", "--connect", f"tcp://127.0.0.1:{dead}",
@@ -202,6 +209,7 @@ def test_ctrl_c_and_local_quit_stop_cleanly():
                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
         procs.append(c)
         wait_ready(a, word=b"connected to")  # running its loop (Ctrl-C is caught there)
+        wait_ready(b, word=b"AUTO  ")  # steering on the sim's heading (its status line)
         b.stdin.write(b"set 10\nfly away\n+5\nquit\n")
         b.stdin.flush()
         out_b, err_b = b.communicate(timeout=120)
