@@ -12,6 +12,14 @@ pilot's own figures come from its JSON summary: latency from reading the heading
 socket to the ROR handed to the socket (p50/p99), and the jitter of its tick spacing around
 50 ms, once heading-synchronised and once on the clock alone (``--sync clock``).
 Goals (issue 6): p99 <= 2 ms, jitter <= 5 ms.
+
+``--flood`` measures a fast feed instead: 50 000 valid sentences a second (plus the gyro at
+10 Hz) into the pilot's real-time loop (in its own process, 10 Hz) over TCP and over UDP in
+25-line datagrams, for the bounded intake (the pilot as shipped) and for the plain reference,
+the same loop with an unbounded budget (the old read-everything loop).  It prints the rudder
+orders per second seen by the feeder, the longest gap between orders, late ticks, lines parsed
+per tick and the read stage's time per tick (read + intake + parsing), and, in process, the
+cost of parsing a line against the cost of coalescing it.
 """
 from __future__ import annotations
 
@@ -204,13 +212,173 @@ def report(n_s, priority):
                 f"({t:.2f} {w[:-3]} {v:.1f})" for t, w, v in lp["outliers"][:8]))
 
 
+FLOOD = [nmea.frame(b) for b in (
+    "GPGGA,120000.00,5000.000,N,00100.000,E,1,08,0.9,10.0,M,47.0,M,,",
+    "GPGSV,3,1,11,01,40,083,46,02,17,308,41,12,07,344,39,14,22,228,45",
+    "GPGSA,A,3,01,02,12,14,,,,,,,,,1.8,0.9,1.5", "GPVTG,054.7,T,034.4,M,005.5,N,010.2,K,A",
+    "GPGLL,5000.000,N,00100.000,E,120000.00,A,A", "GPZDA,120000.00,16,12,2026,00,00",
+    "WIMWV,214.8,R,12.1,N,A", "SDDPT,12.3,0.5,", "SDDBT,40.3,f,12.3,M,6.7,F",
+    "YXMTW,12.4,C", "IIXDR,P,1.02,B,BARO,C,11.5,C,AIR", "GPGBS,120000.00,1.2,0.9,2.1,,,,",
+    "PGRME,2.3,M,3.1,M,3.9,M", "IIMWD,220.0,T,218.0,M,12.0,N,6.2,M",
+    "GPGST,120000.00,1.2,,,,1.1,0.9,2.0")] + [  # and sentences the pilot decodes
+    nmea.frame("GPRMC,120000.00,A,5000.000,N,00100.000,E,15.0,045.0,161226,,,A"),
+    nmea.vhw(7.7, 45 * DEG), nmea.hdg(43 * DEG, 2 * DEG), nmea.rot(0.0), nmea.rsa(0.0)] * 3
+
+
+def flood_pilot(address: str, budget: int, seconds: float) -> None:
+    """Child process: the pilot's loop (pid on fuji, 10 Hz) with ``budget`` lines per tick;
+    prints its loop statistics as JSON."""
+    from coursekeeper.cli.pilot import build_helm
+    from coursekeeper.helm.loop import HelmConfig
+    from coursekeeper.helm.realtime import RealTimeLoop
+    from coursekeeper.helm.transports import open_transport
+
+    helm = build_helm("pid", "fuji", HelmConfig(rate_hz=10.0, monitor_source=None))
+    if not hasattr(helm, "input_dropped"):  # a Helm without the overload alarm: count only
+        helm.input_dropped = lambda t, n: None
+    tr = open_transport(address)
+    loop = RealTimeLoop(helm, tr, 1.0, None, [(0.0, "set 45")], status_every=0,
+                        feed_budget=budget, stats_after=1.0, out=open("/dev/null", "w"))
+    stats = loop.run(seconds)
+    tr.close()
+    print(json.dumps({"loop": stats, "ticks": helm.counts["ticks"], "rx": helm.counts["rx"]}))
+
+
+def flood_run(kind: str, budget: int, seconds: float, rate: float = 50_000.0) -> dict:
+    """Feed the child pilot ``rate`` lines/s for ``seconds``; the orders as the feeder saw them."""
+    step = 0.01
+    n = int(rate * step)
+    block = [FLOOD[i % len(FLOOD)] for i in range(n)]
+    if kind == "tcp":
+        ls = socket.socket()
+        ls.bind(("127.0.0.1", 0))
+        ls.listen(1)
+        address = f"tcp://127.0.0.1:{ls.getsockname()[1]}"
+    else:
+        sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        sock.bind(("127.0.0.1", 0))
+        pport = free_port()
+        address = f"udp://127.0.0.1:{sock.getsockname()[1]}?bind=127.0.0.1:{pport}"
+    p = subprocess.Popen([sys.executable, __file__, "--flood-pilot", address, "--budget",
+                          str(budget), "--seconds", str(seconds + 3.0)], stdout=subprocess.PIPE)
+    try:
+        if kind == "tcp":
+            ls.settimeout(30)
+            sock, _ = ls.accept()
+            ls.close()
+            sock.setblocking(False)
+
+            def send(chunks):
+                try:
+                    sock.send(b"".join(chunks))
+                except BlockingIOError:
+                    pass  # the pilot does not read: what would be lost on a real link
+        else:
+            time.sleep(1.5)  # imports, bind
+            dest = ("127.0.0.1", pport)
+
+            def send(chunks):
+                for i in range(0, len(chunks), 25):
+                    sock.sendto(b"".join(chunks[i:i + 25]), dest)
+        t0 = time.monotonic() + 0.5
+        k, ror_t, sent = 0, [], 0
+        buf = b""
+        while True:
+            due = t0 + k * step
+            if due - t0 > seconds + 1.0:
+                break
+            while True:
+                now = time.monotonic()
+                if now >= due:
+                    break
+                r, _, _ = select.select([sock], [], [], min(due - now, 0.005))
+                if r:
+                    try:
+                        data = sock.recv(65536)
+                    except (BlockingIOError, ConnectionError):
+                        continue
+                    buf += data
+                    c = buf.count(b"ROR")
+                    ror_t += [time.monotonic()] * c
+                    buf = buf[buf.rfind(b"\n") + 1:] if c else buf[-100:]
+            chunks = list(block)
+            if k % 10 == 0:
+                chunks.append(nmea.hdt((45.0 + 0.01 * (k % 7)) * DEG))
+            send(chunks)
+            sent += len(chunks)
+            k += 1
+        out, _ = p.communicate(timeout=seconds + 60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+        p.wait()
+        sock.close()
+    res = json.loads(out)
+    win = [t for t in ror_t if t0 + 1.0 <= t <= t0 + seconds + 1.0]
+    gaps = [b - a for a, b in zip(win, win[1:])]
+    return {"orders_per_s": len(win) / seconds, "max_gap_s": max(gaps) if gaps else float("inf"),
+            "sent_per_s": sent / (seconds + 1.0), **res}
+
+
+def parse_vs_coalesce(n: int = 20000) -> tuple[float, float]:
+    """In process: seconds per line to parse (Helm.feed) and to coalesce (Intake)."""
+    from coursekeeper.cli.pilot import build_helm
+    from coursekeeper.helm.loop import HelmConfig
+    from coursekeeper.helm.realtime import Intake
+
+    helm = build_helm("pid", "fuji", HelmConfig(rate_hz=10.0, monitor_source=None))
+    lines = [FLOOD[i % len(FLOOD)] for i in range(n)] + [nmea.hdt(45 * DEG)] * (n // 100)
+    w0 = time.perf_counter()
+    for ln in lines:
+        helm.feed(ln, 1.0)
+    parse = (time.perf_counter() - w0) / len(lines)
+    it = Intake(budget=256, cap=len(lines) + 1)
+    it.add(lines, 1.0)
+    w0 = time.perf_counter()
+    it.take(256)
+    return parse, (time.perf_counter() - w0) / len(lines)
+
+
+def flood_report(seconds: float) -> None:
+    from coursekeeper.helm.realtime import FEED_BUDGET
+
+    parse, coal = parse_vs_coalesce()
+    print(f"helm under a fast feed: 50 000 lines/s (half of them RMC VHW HDG ROT RSA the pilot "
+          f"decodes) + HDT at 10 Hz, pilot pid on fuji at 10 Hz, "
+          f"{seconds:g} s per run; load average {open('/proc/loadavg').read().split()[0]}")
+    print(f"  in process, per line: parse (Helm.feed) {parse * 1e6:.1f} us, coalesce (Intake) "
+          f"{coal * 1e6:.2f} us  ({parse / coal:.0f} x cheaper)")
+    print("  transport  loop                        orders/s  max gap s  late ticks  "
+          "lines fed/tick max  read stage p50/p99 ms  dropped")
+    for kind in ("tcp", "udp"):
+        for name, budget in (("read-everything (before)", 10 ** 9),
+                             (f"bounded intake {FEED_BUDGET} (after)", FEED_BUDGET)):
+            r = flood_run(kind, budget, seconds)
+            lp = r["loop"]
+            inp = lp["input"]
+            print(f"  {kind:<9}  {name:<26} {r['orders_per_s']:8.1f}  {r['max_gap_s']:9.3f}  "
+                  f"{lp['late_ticks']:10d}  {inp['fed_max_per_tick']:18d}  "
+                  f"{lp['stage_p50_ms']['read']:9.2f} / {lp['stage_p99_ms']['read']:7.2f}  "
+                  f"{inp['lines_dropped']}")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=15.0)
+    ap.add_argument("--flood", action="store_true",
+                    help="measure under 50 000 lines/s instead (bounded intake vs read-all)")
+    ap.add_argument("--flood-pilot", help=argparse.SUPPRESS)
+    ap.add_argument("--budget", type=int, default=256, help=argparse.SUPPRESS)
     ap.add_argument("--priority", choices=("normal", "high", "realtime", "both"), default="both",
                     help="scheduling of all processes (both: normal, then realtime)")
     ap.add_argument("--echo", type=int, help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.flood_pilot:
+        flood_pilot(a.flood_pilot, a.budget, a.seconds)
+        return
+    if a.flood:
+        flood_report(min(a.seconds, 8.0))
+        return
     if a.echo:
         from coursekeeper.helm.realtime import set_priority
         set_priority(a.priority)

@@ -162,6 +162,7 @@ def test_orders_keep_their_period_under_50000_lines_per_s(flooded: dict) -> None
     assert ot and ot[0] < 0.5 and ot[-1] > 7.5
     gaps = [b - a for a, b in zip(ot, ot[1:])]
     assert max(gaps) <= 2 * PERIOD + 1e-9, max(gaps)
+    assert len([t for t in ot if 1.0 <= t < 8.0]) >= 69  # the loop's rate, 10 Hz, was kept
     # the parsing work per tick stayed bounded: at most the budget and its reserve
     inp = r["stats"]["input"]
     assert inp["fed_max_per_tick"] <= inp["feed_budget"] * 5 // 4

@@ -164,7 +164,8 @@ class RealTimeLoop:
     read at the tick itself, so the newest heading is never crowded out).  What does not fit
     is coalesced to the newest line of each kind, the rest dropped and reported with
     ``helm.input_dropped(t, n)`` (the overload alarm).  Once the budget of a tick is spent the
-    Helm is not fed until that tick, so a locked heading sync falls back to the clock.
+    Helm is not fed until that tick, so the heading is not seen on arrival: that tick comes on
+    the clock alone (no grace), keeping the period.
 
     Parameters
     ----------
@@ -317,7 +318,9 @@ class RealTimeLoop:
                 self._link_state()
                 if lines:
                     intake.add(lines, t_r)
-                at_tick = r0 >= next_tick + grace
+                # over budget the heading is not parsed on arrival: tick on the clock alone
+                g = 0.0 if fed >= feed_budget else grace
+                at_tick = r0 >= next_tick + g
                 room = feed_budget - fed
                 if at_tick:
                     room = max(room, self.reserve)
@@ -334,7 +337,7 @@ class RealTimeLoop:
                     self._stdin(t_r)
                 r1 = clock()
                 by_heading = False
-                if grace and helm.new_heading and last_tick is not None:
+                if g and helm.new_heading and last_tick is not None:
                     since = r1 - last_tick
                     if since >= 0.6 * period:
                         by_heading = True
@@ -342,14 +345,14 @@ class RealTimeLoop:
                         if since < 0.5 * period:  # out of phase: hold the clock for the next
                             next_tick = max(next_tick, r1 + period)
                         helm.new_heading = False
-                if not (by_heading or r1 >= next_tick + grace):
+                if not (by_heading or r1 >= next_tick + g):
                     continue
                 # ---------------------------------------------------------- one tick
                 if len(intake):  # the budget was spent: the newest of each kind now
                     fed += self._hand_over(max(feed_budget - fed, self.reserve), t_r)
                 self.fed_max = max(self.fed_max, fed)
                 fed = 0
-                late = r1 - next_tick - grace
+                late = r1 - next_tick - g
                 if late > period:
                     self.late_ticks += 1
                     self._warn(r1, f"tick {late * 1e3:.1f} ms late (period {period * 1e3:.1f} ms)")
@@ -378,7 +381,7 @@ class RealTimeLoop:
                     next_tick = r1 + period
                 else:
                     next_tick += period
-                    if next_tick + grace <= r1:  # missed ticks: skip them, do not burst
+                    if next_tick + g <= r1:  # missed ticks: skip them, do not burst
                         next_tick = r1 + period
                 if c1 >= next_status:
                     if self.status_every:
