@@ -19,7 +19,7 @@ from .transports import Transport, wait
 COMMAND_IDS = (b"HTC", b"ACK", b"ACN")
 FEED_BUDGET = 256  #: lines handed to the Helm per tick at most (see :class:`Intake`)
 COMMAND_BUDGET = 8  #: operator commands kept per hand-over when input is coalesced
-PENDING_CAP = 1 << 16  #: lines held between hand-overs before they are coalesced
+PENDING_CAP = 1 << 14  #: lines held between hand-overs before they are coalesced
 
 Waiter = Callable[[Sequence[Transport], float], bool]
 

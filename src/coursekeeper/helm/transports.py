@@ -44,7 +44,7 @@ SYNTAX = ("udp://HOST:PORT[?accept=any], udp-listen://[HOST]:PORT[?send=HOST:POR
 MAX_LINE = 1024  #: bytes without a line end after which the buffer is dropped
 MAX_OUT = 65536  #: bytes queued for a slow TCP peer before old data is dropped
 MAX_PEERS = 16
-MAX_READ = 1 << 21  #: bytes one poll drains at most (2 MiB: 70 000 sentences)
+MAX_READ = 1 << 18  #: bytes one poll drains at most (256 KiB: ~8000 sentences; the rest next)
 RETRY_S = 1.0  #: s between reconnect / reopen attempts
 
 Clock = Callable[[], float]
