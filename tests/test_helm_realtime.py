@@ -20,7 +20,7 @@ from _lockstep import Lockstep
 from coursekeeper.cli import build_parser
 from coursekeeper.cli.pilot import _config, _meta, build_helm
 from coursekeeper.helm import nmea
-from coursekeeper.helm.realtime import Intake, RealTimeLoop, sentence_key
+from coursekeeper.helm.realtime import FEED_BUDGET, Intake, RealTimeLoop, sentence_key
 from coursekeeper.helm.record import Recorder, load, orders, replay
 from coursekeeper.helm.simship import Fault, SimShip, serve
 from coursekeeper.helm.transports import Transport, open_transport
@@ -48,7 +48,7 @@ def free_port(kind: int) -> int:
     return port
 
 
-def pilot_args(extra: list[str] = ()) -> Any:
+def pilot_args(extra: Sequence[str] = ()) -> Any:
     return build_parser().parse_args(["pilot", "--connect", "udp://127.0.0.1:9", "--set", "30",
                                       "--status-every", "0", *extra])
 
@@ -123,12 +123,12 @@ def run_flood(tmp: Path, kind: str, lines_per_s: float, duration: float,
     helm = make_helm(ls, drops)
     args = pilot_args()
     rec = Recorder(tmp / f"{kind}.jsonl", _meta(args, _config(args)))
-    kw = {} if feed_budget is None else {"feed_budget": feed_budget}
     loop = RealTimeLoop(helm, pilot_tr, 1.0, rec, [(0.0, "set 30")], status_every=0,
-                        out=io.StringIO(), clock=ls.clock, waiter=ls.wait, **kw)
+                        out=io.StringIO(), clock=ls.clock, waiter=ls.wait,
+                        feed_budget=FEED_BUDGET if feed_budget is None else feed_budget)
     sim = SimShip(get_ship("fuji"), psi0=0.0, faults=[Fault.parse(f) for f in faults])
     log = tmp / f"{kind}_sim.csv"
-    parties = {
+    parties: dict[str, Any] = {
         "ship": lambda: serve(sim, ship_tr, 10.0, 1.0, duration, log, clock=ls.clock,
                               waiter=ls.wait),
         "pilot": lambda: loop.run(duration)}
@@ -138,7 +138,9 @@ def run_flood(tmp: Path, kind: str, lines_per_s: float, duration: float,
     try:
         res = ls.run(parties)
     finally:
-        ship_tr.close(), pilot_tr.close(), rec.close()
+        ship_tr.close()
+        pilot_tr.close()
+        rec.close()
     meta, events = load(tmp / f"{kind}.jsonl")
     with open(log) as f:
         sent = [(float(r["t_s"]), float(r["psi_deg"])) for r in csv.DictReader(f)]

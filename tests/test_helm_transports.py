@@ -48,7 +48,8 @@ def received(s: socket.socket) -> list[bytes]:
 def two_senders():
     a, b = udp_socket(), udp_socket()
     yield a, b
-    a.close(), b.close()
+    a.close()
+    b.close()
 
 
 def test_udp_client_accepts_only_the_peer_it_connects_to(two_senders) -> None:

@@ -26,7 +26,8 @@ def register(sub):
                     "on Ctrl-C.")
     p.add_argument("--ship", required=True, help="built-in ship name or ship .toml file")
     p.add_argument("--listen", required=True, metavar="ADDRESS",
-                   help="e.g. udp-listen://127.0.0.1:10110 (udp:// is taken as udp-listen), "
+                   help="e.g. udp-listen://127.0.0.1:10110 (udp:// is taken as udp-listen: it "
+                        "answers the first peer heard, or ?send=HOST:PORT), "
                         "tcp-listen://127.0.0.1:10110, serial:///dev/ttyUSB0?baud=38400")
     p.add_argument("--rate", type=float_in(0.0, 100.0, "--rate", lo_open=True), default=10.0,
                    metavar="HZ", help="sentence rate in ship time (default 10)")

@@ -186,6 +186,11 @@ class Transport:
         """A peer has shown up (a TCP client connected, a datagram was accepted)."""
         return self.connected
 
+    @property
+    def local_address(self) -> Any:
+        """The socket address we are bound to (None where there is none)."""
+        return None
+
     def close(self) -> None:
         pass
 
