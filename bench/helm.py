@@ -31,7 +31,7 @@ import subprocess
 import sys
 import time
 
-from coursekeeper.helm import nmea
+from coursekeeper.helm import nmea, traffic
 from coursekeeper.units import DEG
 
 RATE = 20.0
@@ -132,6 +132,14 @@ def feed(sock, dest, seconds: float):
     return rtts, k, send_late
 
 
+def stop(p: subprocess.Popen, sock: socket.socket) -> None:
+    """Kill the child if it is still there, wait for it, close the feeder's socket."""
+    if p.poll() is None:
+        p.kill()
+    p.wait()
+    sock.close()
+
+
 def run_pilot(seconds: float, sync: str, priority: str = "normal"):
     fport, pport = free_port(), free_port()
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -147,10 +155,7 @@ def run_pilot(seconds: float, sync: str, priority: str = "normal"):
         rtts, n, late = feed(sock, ("127.0.0.1", pport), seconds)
         out, err = p.communicate(timeout=seconds + 30)
     finally:
-        if p.poll() is None:
-            p.kill()
-        p.wait()
-        sock.close()
+        stop(p, sock)
     return rtts, n, json.loads(out)["loop"], late
 
 
@@ -212,17 +217,8 @@ def report(n_s, priority):
                 f"({t:.2f} {w[:-3]} {v:.1f})" for t, w, v in lp["outliers"][:8]))
 
 
-FLOOD = [nmea.frame(b) for b in (
-    "GPGGA,120000.00,5000.000,N,00100.000,E,1,08,0.9,10.0,M,47.0,M,,",
-    "GPGSV,3,1,11,01,40,083,46,02,17,308,41,12,07,344,39,14,22,228,45",
-    "GPGSA,A,3,01,02,12,14,,,,,,,,,1.8,0.9,1.5", "GPVTG,054.7,T,034.4,M,005.5,N,010.2,K,A",
-    "GPGLL,5000.000,N,00100.000,E,120000.00,A,A", "GPZDA,120000.00,16,12,2026,00,00",
-    "WIMWV,214.8,R,12.1,N,A", "SDDPT,12.3,0.5,", "SDDBT,40.3,f,12.3,M,6.7,F",
-    "YXMTW,12.4,C", "IIXDR,P,1.02,B,BARO,C,11.5,C,AIR", "GPGBS,120000.00,1.2,0.9,2.1,,,,",
-    "PGRME,2.3,M,3.1,M,3.9,M", "IIMWD,220.0,T,218.0,M,12.0,N,6.2,M",
-    "GPGST,120000.00,1.2,,,,1.1,0.9,2.0")] + [  # and sentences the pilot decodes
-    nmea.frame("GPRMC,120000.00,A,5000.000,N,00100.000,E,15.0,045.0,161226,,,A"),
-    nmea.vhw(7.7, 45 * DEG), nmea.hdg(43 * DEG, 2 * DEG), nmea.rot(0.0), nmea.rsa(0.0)] * 3
+#: the flood: half sentences the pilot decodes (speed, HDG, ROT, RSA), half it does not
+FLOOD = traffic.OTHER + traffic.DECODED * 3
 
 
 def flood_pilot(address: str, budget: int, seconds: float) -> None:
@@ -248,7 +244,7 @@ def flood_run(kind: str, budget: int, seconds: float, rate: float = 50_000.0) ->
     """Feed the child pilot ``rate`` lines/s for ``seconds``; the orders as the feeder saw them."""
     step = 0.01
     n = int(rate * step)
-    block = [FLOOD[i % len(FLOOD)] for i in range(n)]
+    block = traffic.block(n, FLOOD)
     if kind == "tcp":
         ls = socket.socket()
         ls.bind(("127.0.0.1", 0))
@@ -309,10 +305,7 @@ def flood_run(kind: str, budget: int, seconds: float, rate: float = 50_000.0) ->
             k += 1
         out, _ = p.communicate(timeout=seconds + 60)
     finally:
-        if p.poll() is None:
-            p.kill()
-        p.wait()
-        sock.close()
+        stop(p, sock)
     res = json.loads(out)
     win = [t for t in ror_t if t0 + 1.0 <= t <= t0 + seconds + 1.0]
     gaps = [b - a for a, b in zip(win, win[1:])]
@@ -327,7 +320,7 @@ def parse_vs_coalesce(n: int = 20000) -> tuple[float, float]:
     from coursekeeper.helm.realtime import Intake
 
     helm = build_helm("pid", "fuji", HelmConfig(rate_hz=10.0, monitor_source=None))
-    lines = [FLOOD[i % len(FLOOD)] for i in range(n)] + [nmea.hdt(45 * DEG)] * (n // 100)
+    lines = traffic.block(n, FLOOD) + [nmea.hdt(45 * DEG)] * (n // 100)
     w0 = time.perf_counter()
     for ln in lines:
         helm.feed(ln, 1.0)

@@ -19,7 +19,7 @@ from _lockstep import Lockstep
 
 from coursekeeper.cli import build_parser
 from coursekeeper.cli.pilot import _config, _meta, build_helm
-from coursekeeper.helm import nmea
+from coursekeeper.helm import nmea, traffic
 from coursekeeper.helm.realtime import FEED_BUDGET, Intake, RealTimeLoop, sentence_key
 from coursekeeper.helm.record import Recorder, load, orders, replay
 from coursekeeper.helm.simship import Fault, SimShip, serve
@@ -29,17 +29,6 @@ from coursekeeper.units import DEG
 
 PERIOD = 0.1  # s, the pilot at 10 Hz
 PARSE_COST = 40e-6  # s of ship time charged for each line the Helm parses
-# sentences the pilot does not steer by, as a busy multiplexer sends them
-FLOOD = [nmea.frame(b) for b in (
-    "GPGGA,120000.00,5000.000,N,00100.000,E,1,08,0.9,10.0,M,47.0,M,,",
-    "GPGSV,3,1,11,01,40,083,46,02,17,308,41,12,07,344,39,14,22,228,45",
-    "GPGSA,A,3,01,02,12,14,,,,,,,,,1.8,0.9,1.5", "GPVTG,054.7,T,034.4,M,005.5,N,010.2,K,A",
-    "GPGLL,5000.000,N,00100.000,E,120000.00,A,A", "GPZDA,120000.00,16,12,2026,00,00",
-    "WIMWV,214.8,R,12.1,N,A", "SDDPT,12.3,0.5,", "SDDBT,40.3,f,12.3,M,6.7,F",
-    "YXMTW,12.4,C", "IIXDR,P,1.02,B,BARO,C,11.5,C,AIR", "GPGBS,120000.00,1.2,0.9,2.1,,,,",
-    "PGRME,2.3,M,3.1,M,3.9,M", "IIMWD,220.0,T,218.0,M,12.0,N,6.2,M", "GPGST,120000.00,1.2,,,,1.1,0.9,2.0")]
-
-
 def free_port(kind: int) -> int:
     s = socket.socket(socket.AF_INET, kind)
     s.bind(("127.0.0.1", 0))
@@ -97,7 +86,7 @@ def flood(ls: Lockstep, tr: Transport, lines_per_s: float, duration: float,
     another computer, it sends what is due even when the pilot kept the clock busy."""
     step = 0.01
     n = int(lines_per_s * step)
-    block = [FLOOD[i % len(FLOOD)] for i in range(n)]
+    block = traffic.block(n)  # valid sentences the pilot does not steer by
     chunks = [b"".join(block[i:i + per_datagram]) for i in range(0, n, per_datagram)]
     sent, t_next = 0, step / 2
     while True:
