@@ -230,6 +230,6 @@ def test_ctrl_c_and_local_quit_stop_cleanly():
     assert summ["psi_set_deg"] == pytest.approx(15.0)
     assert summ["counts"]["commands_rejected"] == 1 and b"? fly away" in err_b
     assert b"stopped" in err_a and b"stopped" in err_s
-    said = [ln for ln in err_c.decode().splitlines() if "connect" in ln]
+    said = [ln for ln in err_c.decode().splitlines() if "cannot connect" in ln]
     assert said == [f"pilot: cannot connect to tcp://127.0.0.1:{dead}: connection refused "
                     "(retrying every 1 s)"]

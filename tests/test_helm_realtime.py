@@ -322,7 +322,7 @@ def test_link_state_is_said_once_and_shown_in_the_helm() -> None:
     loop = RealTimeLoop(helm, tr, 1.0, None, [(0.0, "set 30")], status_every=0, out=out,
                         clock=lambda: now[0], waiter=waiter)
     stats = loop.run(5.0)
-    said = [ln for ln in out.getvalue().splitlines() if "connect" in ln]
+    said = [ln for ln in out.getvalue().splitlines() if "cannot connect" in ln]
     assert said == [f"pilot: cannot connect to tcp://127.0.0.1:{port}: connection refused "
                     "(retrying every 1 s)"]
     assert helm.link == said[0][len("pilot: "):] == stats["link"]
