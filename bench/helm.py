@@ -333,7 +333,7 @@ def parse_vs_coalesce(n: int = 20000) -> tuple[float, float]:
 
 
 def flood_report(seconds: float) -> None:
-    from coursekeeper.helm.realtime import FEED_BUDGET
+    from coursekeeper.helm.realtime import FEED_PER_S
 
     parse, coal = parse_vs_coalesce()
     print(f"helm under a fast feed: 50 000 lines/s (half of them RMC VHW HDG ROT RSA the pilot "
@@ -345,7 +345,7 @@ def flood_report(seconds: float) -> None:
           "lines fed/tick max  read stage p50/p99 ms  dropped")
     for kind in ("tcp", "udp"):
         for name, budget in (("read-everything (before)", 10 ** 9),
-                             (f"bounded intake {FEED_BUDGET} (after)", FEED_BUDGET)):
+                             (f"bounded intake {FEED_PER_S // 10} (after)", FEED_PER_S // 10)):
             r = flood_run(kind, budget, seconds)
             lp = r["loop"]
             inp = lp["input"]

@@ -20,7 +20,7 @@ from _lockstep import Lockstep
 from coursekeeper.cli import build_parser
 from coursekeeper.cli.pilot import _config, _meta, build_helm
 from coursekeeper.helm import nmea, traffic
-from coursekeeper.helm.realtime import FEED_BUDGET, Intake, RealTimeLoop, sentence_key
+from coursekeeper.helm.realtime import FEED_PER_S, Intake, RealTimeLoop, sentence_key
 from coursekeeper.helm.record import Recorder, load, orders, replay
 from coursekeeper.helm.simship import Fault, SimShip, serve
 from coursekeeper.helm.transports import Transport, open_transport
@@ -114,7 +114,7 @@ def run_flood(tmp: Path, kind: str, lines_per_s: float, duration: float,
     rec = Recorder(tmp / f"{kind}.jsonl", _meta(args, _config(args)))
     loop = RealTimeLoop(helm, pilot_tr, 1.0, rec, [(0.0, "set 30")], status_every=0,
                         out=io.StringIO(), clock=ls.clock, waiter=ls.wait,
-                        feed_budget=FEED_BUDGET if feed_budget is None else feed_budget)
+                        feed_budget=feed_budget)
     sim = SimShip(get_ship("fuji"), psi0=0.0, faults=[Fault.parse(f) for f in faults])
     log = tmp / f"{kind}_sim.csv"
     parties: dict[str, Any] = {
@@ -156,6 +156,7 @@ def test_orders_keep_their_period_under_50000_lines_per_s(flooded: dict) -> None
     assert len([t for t in ot if 1.0 <= t < 8.0]) >= 69  # the loop's rate, 10 Hz, was kept
     # the parsing work per tick stayed bounded: at most the budget and its reserve
     inp = r["stats"]["input"]
+    assert inp["feed_budget"] == FEED_PER_S * PERIOD  # 256 lines a tick at 10 Hz, x1
     assert inp["fed_max_per_tick"] <= inp["feed_budget"] * 5 // 4
     # the heading was never declared lost while it was arriving
     assert not [a for a in r["summary"]["alarm_history"] if a[1] == "002" and a[2] == "raised"]

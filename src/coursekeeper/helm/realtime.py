@@ -18,6 +18,7 @@ from .transports import Transport, wait
 #: sentence ids of operator commands: kept in order (up to a budget), never coalesced
 COMMAND_IDS = (b"HTC", b"ACK", b"ACN")
 FEED_BUDGET = 256  #: lines handed to the Helm per tick at most (see :class:`Intake`)
+FEED_PER_S = 2560  #: the loop's default budget: lines per wall second (256 a tick at 10 Hz)
 COMMAND_BUDGET = 8  #: operator commands kept per hand-over when input is coalesced
 PENDING_CAP = 1 << 14  #: lines held between hand-overs before they are coalesced
 
@@ -184,7 +185,9 @@ class RealTimeLoop:
     waiter : callable (transports, timeout s) -> bool
         Blocks until one of the transports has data or the timeout passes
         (:func:`~coursekeeper.helm.transports.wait`).
-    feed_budget : lines per tick handed to the Helm at most.
+    feed_budget : lines per tick handed to the Helm at most; default :data:`FEED_PER_S`
+        lines per wall second of the period (at least 32), so that parsing takes a bounded
+        share of the period whatever the rate and the time factor.
     """
 
     def __init__(self, helm: Helm, transport: Transport, time_factor: float = 1.0,
@@ -192,7 +195,7 @@ class RealTimeLoop:
                  local_control: bool = False, status_every: float = 1.0,
                  sync: str = "heading", out: TextIO = sys.stderr,
                  clock: Callable[[], float] = time.monotonic, stats_after: float = 0.0,
-                 waiter: Waiter = wait, feed_budget: int = FEED_BUDGET):
+                 waiter: Waiter = wait, feed_budget: int | None = None):
         if not (0 < time_factor <= 100):
             raise ConfigError(f"--time-factor {time_factor}: accepted 0 < factor <= 100")
         if sync not in ("heading", "clock"):
@@ -207,6 +210,8 @@ class RealTimeLoop:
         self.out = out
         self.clock = clock
         self.waiter = waiter
+        if feed_budget is None:
+            feed_budget = max(32, round(FEED_PER_S * helm.cfg.dt / self.X))
         self.intake = Intake(feed_budget, cap=max(PENDING_CAP, feed_budget))
         self.reserve = max(1, feed_budget // 4)  # room always left for the read at a tick
         self.fed_max = 0  # most lines handed to the Helm in one tick period
