@@ -250,7 +250,8 @@ class UdpTransport(Transport):
                     h, p = _hostport(item, what)
                 else:
                     h, p = item, 0
-                self.accept.append((_resolve(h, p, socket.SOCK_DGRAM, what)[1][0], p or None))
+                ip = _resolve(h, p, socket.SOCK_DGRAM, f"{what}: accept=")[1][0]
+                self.accept.append((ip, p or None))
         self.link = (f"listening on udp-listen://{address.host}:{address.port}" if self.listen
                      else f"peer udp://{address.host}:{address.port}")
 
