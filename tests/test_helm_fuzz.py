@@ -9,8 +9,8 @@ import random
 import socket
 
 import pytest
-from _lockstep import Lockstep
 
+from _lockstep import Lockstep
 from coursekeeper.cli.pilot import build_helm
 from coursekeeper.helm import nmea
 from coursekeeper.helm.loop import HelmConfig

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import pytest
-from _lockstep import Lockstep
 
+from _lockstep import Lockstep
 from coursekeeper.cli import build_parser
 from coursekeeper.cli.pilot import _config, _meta, build_helm
 from coursekeeper.helm import nmea, traffic

@@ -1,7 +1,7 @@
-"""The real-time edge of the pilot: :class:`RealTimeLoop` runs a :class:`~coursekeeper.helm.loop.Helm`
-on a transport against a monotonic clock, timestamps what it reads, bounds the input work per
-tick (:class:`Intake`), times every stage and prints a status line; :func:`set_priority`
-raises the process's scheduling priority.
+"""The real-time edge of the pilot: :class:`RealTimeLoop` runs a
+:class:`~coursekeeper.helm.loop.Helm` on a transport against a monotonic clock, timestamps what
+it reads, bounds the input work per tick (:class:`Intake`), times every stage and prints a
+status line; :func:`set_priority` raises the process's scheduling priority.
 """
 from __future__ import annotations
 
