@@ -269,7 +269,7 @@ class RealTimeLoop:
             helm.feed(ln, t_ln)
         if dropped:
             if rec is not None:
-                rec.drop(t, dropped)
+                rec.dropped(t, dropped)
             helm.input_dropped(t, dropped)
         return len(batch)
 

@@ -7,7 +7,7 @@ ship model, loop settings), then one event per line, in the order they happened:
     {"t": 12.35, "k": "cmd", "s": "set 30"}                      a local operator command
     {"t": 12.35, "k": "tick"}                                    a tick of the loop
     {"t": 12.35, "k": "tx", "s": "$AGROR,-5.0,A,,,B*60\\r\\n"}   what that tick sent
-    {"t": 12.35, "k": "drop", "n": 4870}                         input lines dropped (overload)
+    {"t": 12.4, "k": "drop", "n": 250}                           input lines dropped (overload)
 
 Lines are stored as latin-1 text so that any byte (also corrupted input) survives.  Times are
 written with ``repr`` precision, so a replay hands the :class:`~coursekeeper.helm.loop.Helm`
@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
+from typing import Any
 
 from ..errors import ConfigError, DataError
 
@@ -26,7 +28,7 @@ FORMAT = "coursekeeper-nmea-record/1"
 class Recorder:
     """Writes a record.  ``meta``: a JSON-able dict of the pilot's settings."""
 
-    def __init__(self, path, meta: dict):
+    def __init__(self, path: str, meta: dict[str, Any]) -> None:
         try:
             self.f = open(path, "w", encoding="utf-8")
         except OSError as e:
@@ -35,39 +37,40 @@ class Recorder:
         self._write({"k": "meta", "format": FORMAT, **meta})
         self.n = 0
 
-    def _write(self, obj):
+    def _write(self, obj: dict[str, Any]) -> None:
         self.f.write(json.dumps(obj, separators=(",", ":")) + "\n")
 
-    def rx(self, t: float, line: bytes):
+    def rx(self, t: float, line: bytes) -> None:
         self._write({"t": t, "k": "rx", "s": line.decode("latin-1")})
         self.n += 1
 
-    def cmd(self, t: float, text: str):
+    def cmd(self, t: float, text: str) -> None:
         self._write({"t": t, "k": "cmd", "s": text})
 
-    def tick(self, t: float):
+    def tick(self, t: float) -> None:
         self._write({"t": t, "k": "tick"})
 
-    def drop(self, t: float, n: int) -> None:
-        self._write({"t": t, "k": "drop", "n": int(n)})
-
-    def tx(self, t: float, data: bytes):
+    def tx(self, t: float, data: bytes) -> None:
         self._write({"t": t, "k": "tx", "s": data.decode("latin-1")})
 
-    def flush(self):
+    def dropped(self, t: float, n: int) -> None:
+        """``n`` input lines the loop dropped (:meth:`Helm.input_dropped`)."""
+        self._write({"t": t, "k": "drop", "n": int(n)})
+
+    def flush(self) -> None:
         try:
             self.f.flush()
         except (OSError, ValueError):
             pass
 
-    def close(self):
+    def close(self) -> None:
         try:
             self.f.close()
         except OSError:
             pass
 
 
-def load(path) -> tuple[dict, list[dict]]:
+def load(path: str) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """``(meta, events)`` of a record; :class:`DataError` names the line that is wrong."""
     try:
         f = open(path, encoding="utf-8")
@@ -89,9 +92,10 @@ def load(path) -> tuple[dict, list[dict]]:
                     raise DataError(f"{path}:1: not a {FORMAT} file")
                 meta = ev
                 continue
-            if ev.get("k") not in ("rx", "cmd", "tick", "tx", "drop") or (
-                    ev["k"] not in ("tick", "drop") and not isinstance(ev.get("s"), str)) or (
-                    ev["k"] == "drop" and not isinstance(ev.get("n"), int)) or \
+            k = ev.get("k")
+            if k not in ("rx", "cmd", "tick", "tx", "drop") or (
+                    k in ("rx", "cmd", "tx") and not isinstance(ev.get("s"), str)) or (
+                    k == "drop" and not isinstance(ev.get("n"), int)) or \
                     not isinstance(ev.get("t"), (int, float)):
                 raise DataError(f"{path}:{i}: bad event {ln.strip()[:60]!r}")
             events.append(ev)
@@ -107,8 +111,10 @@ def orders(data: str | bytes) -> list[str]:
     return [ln for ln in data.split("\r\n") if ln[3:6] == "ROR"]
 
 
-def replay(events, helm, speed: float = 0.0, on_tx=None, clock=time.monotonic,
-           sleep=time.sleep) -> dict:
+def replay(events: list[dict[str, Any]], helm: Any, speed: float = 0.0,
+           on_tx: Callable[[float, bytes], object] | None = None,
+           clock: Callable[[], float] = time.monotonic,
+           sleep: Callable[[float], object] = time.sleep) -> dict[str, Any]:
     """Feed recorded ``events`` into ``helm`` and compare the rudder orders with the record.
 
     Parameters
@@ -126,13 +132,15 @@ def replay(events, helm, speed: float = 0.0, on_tx=None, clock=time.monotonic,
     if speed < 0:
         raise ConfigError(f"replay speed {speed}: must be >= 0")
     n_ticks = n_orders = n_rec = mism = 0
-    first = None
-    pending = None  # replayed output of the last tick, compared with the next tx event
+    first: tuple[float, list[str], list[str]] | None = None
+    pending: tuple[float, bytes] | None = None  # replayed output of the last tick, compared
+    # with the next tx event
     w0 = clock()
     t_first = events[0]["t"] if events else 0.0
 
-    def compare(rec_data):
+    def compare(rec_data: str) -> None:
         nonlocal mism, first, n_rec
+        assert pending is not None
         rec_o = orders(rec_data)
         n_rec += len(rec_o)
         got = orders(pending[1])
