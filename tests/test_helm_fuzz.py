@@ -87,6 +87,7 @@ def test_fuzz_helm_input_counts_every_rejection_and_keeps_steering():
     helm = make_helm()
     outcomes = {}
     n_fuzz, ticks_with_order, ticks = 0, 0, 0
+    first_order = None  # the tick of the first order (a first heading may need confirming)
     t = 0.0
     helm.command(0.0, "set 123.4")
     for k in range(3000):  # 300 s of a steady gyro at 10 Hz, 10 garbage lines per tick
@@ -100,7 +101,9 @@ def test_fuzz_helm_input_counts_every_rejection_and_keeps_steering():
             n_fuzz += 1
         out = helm.tick(t + 0.001)
         ticks += 1
-        ticks_with_order += any(s[3:6] == b"ROR" for s in out)
+        if any(s[3:6] == b"ROR" for s in out):
+            ticks_with_order += 1
+            first_order = k if first_order is None else first_order
     assert n_fuzz == 30000
     c = helm.counts
     assert c["rx"] == 30000 + 6000
@@ -109,7 +112,8 @@ def test_fuzz_helm_input_counts_every_rejection_and_keeps_steering():
         assert outcomes.get(reason, 0) == n  # what feed() said is what was counted
     assert helm.rejected["internal"] == 0  # every failure was a named NMEA rejection
     assert sum(helm.rejected.values()) > 15000
-    assert ticks_with_order == ticks  # steering never stopped
+    assert first_order is not None and first_order <= 3  # steering started at once
+    assert ticks_with_order == ticks - first_order  # and never stopped
     assert not helm.hs.failed and helm.mode_text == "AUTO"
     assert helm.psi_set == pytest.approx(123.4 * DEG)  # garbage commands did not move it
 
@@ -202,8 +206,9 @@ def test_fuzz_into_the_running_pilot_loop_over_udp():
     # steering went on: engaged on the first heading, an order on every tick since, and the
     # gyro was never declared lost while it was sending
     t_engage = next(t for t, e in s["events"] if "-> AUTO" in e)
-    assert t_engage < 0.2
-    assert c["orders"] >= c["ticks"] - 2 and n["orders"] >= c["orders"] - 2
+    assert t_engage <= 0.3 + 1e-9  # (a first heading may need two more to confirm it)
+    assert c["orders"] >= c["ticks"] - round(t_engage * 10) - 2
+    assert n["orders"] >= c["orders"] - 2
     assert c["ticks"] >= T * 10 - 2
     t_last = 0.1 * (n["valid"] - 1)  # the last heading sent
     assert [t for t, n_, e in s["alarm_history"] if n_ == "002" and e == "raised"] == [
