@@ -188,6 +188,7 @@ def test_long_run_with_out_is_refused_before_it_starts_naming_the_flag(tmp_path,
     """The one memory rule (engine.MAX_LOG_BYTES): a log that would not fit is refused at
     once, with the accepted range of --duration; without --out the run needs no log."""
     import time
+
     from coursekeeper import engine
     t0 = time.process_time()
     out = str(tmp_path / "o")
@@ -207,9 +208,9 @@ def test_long_run_with_out_is_refused_before_it_starts_naming_the_flag(tmp_path,
 
 
 def test_metrics_only_run_streams_the_same_metrics_and_final_state():
+    from coursekeeper.autopilots.registry import make_autopilot
     from coursekeeper.engine import Scenario, simulate
     from coursekeeper.metrics import compute_metrics
-    from coursekeeper.autopilots.registry import make_autopilot
     from coursekeeper.models import get_ship
     from coursekeeper.sensors import heading_sensor
     from coursekeeper.units import DEG

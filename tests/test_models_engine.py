@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from coursekeeper.autopilots import OpenLoop, StateFeedback, PID
+from coursekeeper.autopilots import PID, OpenLoop, StateFeedback
 from coursekeeper.engine import Scenario, simulate, simulate_batch
-from coursekeeper.models import Env, Nomoto1, SpeedLoss, SteeringLimits, get_ship, catalogue
+from coursekeeper.models import Env, Nomoto1, SpeedLoss, SteeringLimits, catalogue, get_ship
 from coursekeeper.sensors import Sensor, heading_sensor, rate_sensor
 from coursekeeper.steering import SteeringGear
 from coursekeeper.units import DEG, KNOT

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from coursekeeper.autopilots import OpenLoop
 from coursekeeper.cli import build_parser
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.helm.simship import SimShip
@@ -13,7 +14,6 @@ from coursekeeper.ops import ARRAY, SCALAR
 from coursekeeper.scenario import build
 from coursekeeper.sensors import Sensor
 from coursekeeper.steering import SteeringGear
-from coursekeeper.autopilots import OpenLoop
 from coursekeeper.units import DEG
 
 

@@ -15,7 +15,8 @@ from .models.base import CALM, ShipModel
 from .ops import ARRAY, SCALAR
 from .units import DEG
 
-CATALOGUE_KEYS = ("name", "model", "L_m", "U_m_s", "delta_max_deg", "delta_rate_max_deg_s", "source")
+CATALOGUE_KEYS = ("name", "model", "L_m", "U_m_s", "delta_max_deg", "delta_rate_max_deg_s",
+                  "source")
 
 
 class CheckError(CourseKeeperError, AssertionError):
@@ -39,7 +40,8 @@ def check_ship_model(ship: ShipModel) -> None:
     x0 = ship.initial_state(psi=0.3, r=0.001)
     if len(x0) != len(names):
         _fail(w, f"initial_state has {len(x0)} entries, state_names {len(names)}")
-    if x0[ship.i_psi] != 0.3 or x0[ship.i_r] != 0.001 or abs(x0[ship.i_u] - ship.U0) > 1e-12 * ship.U0 + 1e-12:
+    if (x0[ship.i_psi] != 0.3 or x0[ship.i_r] != 0.001
+            or abs(x0[ship.i_u] - ship.U0) > 1e-12 * ship.U0 + 1e-12):
         _fail(w, "initial_state does not put psi, r, u where i_psi, i_r, i_u say")
     d = 5 * DEG
     xd = ship.rhs(list(x0), d, CALM, SCALAR)
@@ -75,7 +77,9 @@ def _yaw_rate_after(ship, delta, T):
 
 
 def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
-    """Interface, determinism after reset, float/array agreement, and the steering sense."""
+    """Interface, determinism after reset, float/array agreement, the steering sense, and that a
+    law which says it does not need the true state (``needs_true_state = False``) steers the
+    same without it (as at the helm)."""
     from .autopilots.base import Measurement
 
     w = f"autopilot {getattr(ap, 'name', ap)!r}"
@@ -85,9 +89,9 @@ def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
         _fail(w, "internal_units must match internal_names")
     x = ship.initial_state(psi=5 * DEG)  # 5 deg to starboard of a set course 0
 
-    def run(ops, n=None):
-        meas = Measurement(5 * DEG, 0.0, 0.0, ship.U0, list(x) if n is None else
-                           [np.full(n, float(v)) for v in x])
+    def run(ops, n=None, true_state=True):
+        meas = Measurement(5 * DEG, 0.0, 0.0, ship.U0, None if not true_state else
+                           list(x) if n is None else [np.full(n, float(v)) for v in x])
         if n is not None:
             meas = Measurement(np.full(n, meas.psi), np.zeros(n), np.zeros(n), np.full(n, ship.U0),
                                meas.state)
@@ -97,7 +101,8 @@ def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
             out.append(ap.step(k * ap.dt, meas, 0.0))
             vals = ap.internal_values()
             if len(vals) != len(ap.internal_names):
-                _fail(w, f"internal_values() gives {len(vals)} values for {len(ap.internal_names)} names")
+                _fail(w, f"internal_values() gives {len(vals)} values for "
+                         f"{len(ap.internal_names)} names")
         return out
 
     a = run(SCALAR)
@@ -107,6 +112,8 @@ def check_autopilot(ap, ship: ShipModel, n_steps: int = 50) -> None:
         _fail(w, "two runs after reset() differ: the law keeps state across runs")
     if float(np.mean(a[-10:])) >= 0:
         _fail(w, "a ship 5 deg to starboard of its set course must get port (negative) rudder")
+    if not getattr(ap, "needs_true_state", False) and run(SCALAR, true_state=False) != a:
+        _fail(w, "needs_true_state is False but the orders change without the true state")
     if ap.vectorized:
         b = run(ARRAY, 3)
         for k, (u, v) in enumerate(zip(a, b)):

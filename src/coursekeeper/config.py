@@ -130,7 +130,8 @@ def ship_from_dict(d: dict, src: str = "ship"):
     missing = [k for k in need if k not in d]
     if missing:
         raise ConfigError(f"{src}: model {model!r} needs field(s) {', '.join(missing)}")
-    extra = [k for k in ("K_1_s", "T_s", "T1_s", "T2_s", "T3_s", "n1", "n3") if k in d and k not in need]
+    extra = [k for k in ("K_1_s", "T_s", "T1_s", "T2_s", "T3_s", "n1", "n3")
+             if k in d and k not in need]
     if extra:
         raise ConfigError(f"{src}: field(s) {', '.join(extra)} do not belong to model {model!r} "
                           f"(it takes {', '.join(need)})")
@@ -190,7 +191,8 @@ SEAWAY_FIELDS = ("sea_state", "Hs_m", "Tp_s", "wave_dir_deg", "wave_spectrum", "
                  "wave_method", "wave_components", "wave_gain", "wind_kn", "wind_dir_deg",
                  "gust_intensity", "gust_T_s", "current_sigma_kn")
 AUTOPILOT = {"name": F(str), "dt_s": F(float, 0, 100, "s", lo_open=True),
-             "wn_rad_s": F(float, 0, 10, "rad/s", lo_open=True), "zeta": F(float, 0, 10, lo_open=True),
+             "wn_rad_s": F(float, 0, 10, "rad/s", lo_open=True),
+             "zeta": F(float, 0, 10, lo_open=True),
              "W": F(list), "rho": F(float, 0, 1e9, lo_open=True), "integral": F(bool),
              "ref": F(bool),
              # course changes at a preset rate of turn / turning radius (not autopilot options)
@@ -229,7 +231,8 @@ def _pairs(src, section, key, v, lo_t=0.0):
     out = []
     for i, p in enumerate(v):
         if (not isinstance(p, list) or len(p) != 2 or
-                not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in p)):
+                not all(isinstance(x, (int, float)) and not isinstance(x, bool)
+                        and math.isfinite(x) for x in p)):
             raise ConfigError(f"{where}[{i}] = {p!r}: accepted a pair [t_s, value_deg] of numbers")
         out.append((float(p[0]), float(p[1])))
     ts = [t for t, _ in out]
@@ -374,7 +377,8 @@ def seaway_spec(e: dict, src: str = "environment") -> dict:
     for key, name, f in (("wave_dir_deg", "wave_dir", DEG), ("wind_kn", "wind", KNOT),
                          ("wind_dir_deg", "wind_dir", DEG), ("current_kn", "current", KNOT),
                          ("current_dir_deg", "current_dir", DEG), ("delta_w_deg", "delta_w", DEG),
-                         ("current_sigma_kn", "current_sigma", KNOT), ("jonswap_gamma", "gamma", 1.0),
+                         ("current_sigma_kn", "current_sigma", KNOT),
+                         ("jonswap_gamma", "gamma", 1.0),
                          ("wave_gain", "gain", 1.0), ("gust_intensity", "I_u", 1.0),
                          ("gust_T_s", "T_g", 1.0)):
         if key in e:

@@ -235,7 +235,8 @@ class Plant:
         """What the autopilot sees: the sensor samples, the rudder angle, the speed and the
         true state."""
         s = self.s
-        return Measurement(psi_m, r_m, s[self.n], self.ship.speed(s, self.ops), s)
+        u: Any = self.ship.speed(s, self.ops)   # a float, or an array over runs
+        return Measurement(psi_m, r_m, s[self.n], u, s)
 
 
 # ---- public entry points -------------------------------------------------------------------
@@ -419,7 +420,8 @@ def _runs_by_time(log: list, N: int) -> np.ndarray:
 
 def _has_array_params(*objs: Any) -> bool:
     for o in objs:
-        d = vars(o) if hasattr(o, "__dict__") else {f: getattr(o, f) for f in o.__dataclass_fields__}
+        d = (vars(o) if hasattr(o, "__dict__")
+             else {f: getattr(o, f) for f in o.__dataclass_fields__})
         for v in d.values():
             if isinstance(v, np.ndarray) and v.ndim == 1 and v.size > 1:
                 return True
@@ -459,7 +461,8 @@ def _run(ship: ShipModel, ap: Autopilot, sc: Scenario, seeds: Any, batch: bool,
     step, order, ap_step, log_every = plant._step, gear.order, ap.step, log.every
     new_meas = tuple.__new__   # Measurement(...) exactly, at half the cost of its __new__
     ivals: tuple = ()
-    dc = dcs = 0.0
+    dc: Any = 0.0
+    dcs: Any = 0.0
     tick = 0
     chunk = PROGRESS_STEPS if progress is not None else n_steps + 1
     for k0 in range(0, n_steps + 1, chunk):

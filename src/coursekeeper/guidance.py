@@ -17,7 +17,6 @@ from .errors import ConfigError
 from .ops import SCALAR
 from .units import DEG, wrap_pi
 
-
 #: a schedule entry is in force from ``t_i - SCHEDULE_EPS`` on (sample times are k * dt)
 SCHEDULE_EPS = 1e-9
 

@@ -13,8 +13,8 @@ the demo (one case) all call it, so a scenario means the same everywhere.  Its r
 * ``rudder`` (rad) or the file's ``rudder_table`` is an open-loop program, autopilot
   ``none``; no autopilot named: ``none`` with a rudder program, else ``pid``;
 * ``wave_filter`` is an option of ``lqg`` only; tuned to the known sea when there is one;
-* a preset rate of turn or turning radius (override, else the file's ``[autopilot]``) goes
-  into the autopilot (:func:`~coursekeeper.autopilots.turning.apply_turn_mode`).
+* a preset rate of turn or turning radius (override, else the file's ``[autopilot]``) is the
+  autopilot's ``turn_rate`` (:func:`~coursekeeper.autopilots.registry.make_autopilot`).
 
 What is accepted but means less than asked is returned as ``warnings`` (the CLI prints them
 on stderr); what cannot mean anything is a :class:`~coursekeeper.errors.ConfigError`.
@@ -243,12 +243,11 @@ def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: An
                  else f"{spec.config}: [autopilot] name =")
         raise ConfigError(f"{where} {name!r}: accepted {', '.join(AUTOPILOTS)}")
     try:
-        ap = make_autopilot(name, ship, opts)
+        return make_autopilot(name, ship, opts, turn_rate=_turn_rate(ship, spec, cfg))
     except ConfigError as e:
         if cfg is not None and spec.autopilot is None:
             raise ConfigError(f"{spec.config}: [autopilot] {e}") from None
         raise
-    return _turn_mode(ap, ship, spec, cfg)
 
 
 def _options(spec: Spec, cfg: ScenarioFile | None, name: str, seaway: Any) -> dict:
@@ -287,15 +286,15 @@ def _open_loop(spec: Spec, opts: dict, table: list, scenario: Scenario,
     return OpenLoop([t for t, _ in table], [d for _, d in table], dt=dt)
 
 
-def _turn_mode(ap: Autopilot, ship: ShipModel, spec: Spec, cfg: ScenarioFile | None) -> Autopilot:
-    """The preset rate of turn / turning radius of the overrides, else of the file."""
-    from .autopilots.turning import apply_turn_mode, turn_rate_of
+def _turn_rate(ship: ShipModel, spec: Spec, cfg: ScenarioFile | None) -> float | None:
+    """The preset rate of turn (rad/s) of the overrides' rate or radius, else of the file's
+    ``[autopilot]`` turn fields; None if none."""
+    from .autopilots.turning import turn_rate_of
 
     rate, radius = spec.turn_rate, spec.turn_radius
     if rate is None and radius is None and cfg is not None:
         rate, radius = cfg.turn
-    r_max = turn_rate_of(rate, radius, ship.U0)
-    return ap if r_max is None else apply_turn_mode(ap, ship, r_max)
+    return turn_rate_of(rate, radius, ship.U0)
 
 
 def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]) -> None:

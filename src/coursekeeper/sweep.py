@@ -333,7 +333,7 @@ def write_summary(res: SweepResult, out: Path) -> None:
     """``cells.csv`` (one row per cell, metric_stat columns), ``summary.md`` and figures."""
     out = Path(out)
     rows = []
-    for key, acc in res.per_cell.items():
+    for acc in res.per_cell.values():
         c = acc["cell"]
         row = {"autopilot": c["autopilot"], "ship": c["ship"], "sea_state": c["sea_state"],
                "heading_deg": c["heading_deg"], "n_runs": len(acc[METRICS[0]])}

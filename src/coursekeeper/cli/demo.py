@@ -83,14 +83,16 @@ def _case(ship_name, pilots, change_deg, duration, seed, d, tag, sea=None):
              if change_deg else f"{ship.name}: course keeping, {noise}")
     if sea is not None:
         title += f", sea state {sea[0]} from {sea[1]:g}°"
-    figs = [plot_runs(runs, d / f"{tag}.png", title), plot_tracks(runs, d / f"{tag}-track.png", title)]
+    figs = [plot_runs(runs, d / f"{tag}.png", title),
+            plot_tracks(runs, d / f"{tag}-track.png", title)]
     return ship, runs, table, figs
 
 
 def run(args):
     d = out_dir(args.out)
     cases = [("fuji", FUJI_PILOTS, 20.0, 400.0, None), ("fuji", FUJI_PILOTS, 90.0, 600.0, None),
-             ("mariner", MARINER_PILOTS, 90.0, 800.0, None), ("fuji", SEA_PILOTS, 0.0, 900.0, SEAWAY)]
+             ("mariner", MARINER_PILOTS, 90.0, 800.0, None),
+             ("fuji", SEA_PILOTS, 0.0, 900.0, SEAWAY)]
     if args.quick:
         cases = [(s, p, c, dur / 2, sea) for s, p, c, dur, sea in cases[:2]]
     summary = {}

@@ -7,15 +7,13 @@ Poles in 1/s, gains in SI (rad, rad/s).  Impossible designs exit 2 with one line
 """
 from __future__ import annotations
 
-import re
-
 import numpy as np
 
 from ..errors import ConfigError
 from .common import emit_json, float_in, float_list, int_in
 
 
-def register(sub):
+def register(sub) -> None:
     p = sub.add_parser("design", help="design controllers and observers (Lee: travel-time LQR, "
                                       "functional observer)",
                        description="Design Lee's travel-time LQR (Q = diag(1,0,0), R = rho) and "
@@ -45,16 +43,17 @@ def register(sub):
     common(q)
     q.add_argument("--order", type=int_in(1, 10, "--order"), required=True,
                    help="observer order p (1..n; n = full order)")
-    q.add_argument("--poles", type=float_list("--poles"), nargs="+", required=True,
+    q.add_argument("--poles", type=float_list("--poles", -POLE_MAX, unit=" 1/s"),
+                   nargs="+", required=True,
                    help="real observer poles in 1/s, comma- or space-separated, e.g. "
-                        "--poles -0.9,-0.5")
-    # let "-0.9,-0.5" count as a value, not an option (argparse only knows "-0.9")
-    if hasattr(q, "_negative_number_matcher"):
-        q._negative_number_matcher = _NEG_LIST
+                        f"--poles -0.9,-0.5 (accepted -{POLE_MAX:g} .. < 0; the design "
+                        "checks the sign)")
     q.set_defaults(func=run_observer)
 
 
-_NEG_LIST = re.compile(r"^-\d*\.?\d+(e-?\d+)?([,\s]+-?\d*\.?\d+(e-?\d+)?)*$")
+#: fastest observer pole accepted, 1/s: 10 x the rate of the autopilot's usual 0.1 s sample
+POLE_MAX = 100.0
+
 
 
 def _design(args, integral=False):

@@ -57,7 +57,8 @@ def add_run_flags(p):
                    help="rate-of-turn noise standard deviation")
     p.add_argument("--band", type=float_in(0, 90, "--band", lo_open=True), metavar="DEG",
                    default=1.0, help="settling band of the metrics (default 1 deg)")
-    p.add_argument("--config", metavar="scenario.toml", help="scenario file (README: Scenario files)")
+    p.add_argument("--config", metavar="scenario.toml",
+                   help="scenario file (README: Scenario files)")
     # the seaway and course-change modes (docs/seaway.md)
     add_seaway_flags(p, "compass; default from ahead")
     p.add_argument("--wave-filter", action="store_true",
@@ -90,7 +91,8 @@ def speed_dir(name):
         try:
             a, b = (float(x) for x in text.split(","))
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} {text!r}: accepted KN,DEG (two numbers)") from None
+            raise argparse.ArgumentTypeError(
+                f"{name} {text!r}: accepted KN,DEG (two numbers)") from None
         if not (0 <= a <= 150 and -360 <= b <= 360 and math.isfinite(a) and math.isfinite(b)):
             raise argparse.ArgumentTypeError(f"{name} {text!r}: accepted 0 <= KN <= 150, "
                                              "-360 <= DEG <= 360")

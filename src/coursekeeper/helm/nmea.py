@@ -18,7 +18,11 @@ which is the package's convention (positive rudder, positive starboard yaw rate)
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+import operator
+import re
+from collections.abc import Collection
+from functools import reduce
+from typing import Any, NamedTuple
 
 from pynmeagps import GET, NMEAMessage, NMEAReader
 
@@ -43,7 +47,7 @@ _RATE_UNIT = DEG / 60.0  # rad/s in one deg/min
 class NMEAError(DataError):
     """A line that is not a usable sentence; ``reason`` is one of :data:`REASONS`."""
 
-    def __init__(self, reason: str, message: str):
+    def __init__(self, reason: str, message: str) -> None:
         super().__init__(message)
         self.reason = reason
 
@@ -128,13 +132,26 @@ class AlarmAck(NamedTuple):
     number: str
 
 
+#: characters with a meaning in NMEA 0183 framing (IEC 61162-1 reserved characters)
+RESERVED = frozenset("$*,!\\^~")
+_UNSAFE = re.compile(r"[^\x20-\x7e]|[$*,!\\^~]")
+_NON_PRINTABLE = re.compile(rb"[^\x20-\x7e]")
+
+
 # ------------------------------------------------------------------ framing and checksum
+def _xor(body: bytes) -> int:
+    return reduce(operator.xor, body, 0)
+
+
 def checksum(body: str) -> str:
     """XOR of the characters between ``$`` and ``*``, two upper-case hex digits."""
-    c = 0
-    for ch in body.encode("ascii"):
-        c ^= ch
-    return f"{c:02X}"
+    return f"{_xor(body.encode('ascii')):02X}"
+
+
+def text_field(text: str) -> str:
+    """``text`` made safe for one field: every reserved character (``$ * , ! \\ ^ ~``) and
+    every character outside printable ASCII becomes a space."""
+    return _UNSAFE.sub(" ", text)
 
 
 def frame(body: str) -> bytes:
@@ -142,30 +159,35 @@ def frame(body: str) -> bytes:
     return f"${body}*{checksum(body)}\r\n".encode("ascii")
 
 
-def split(line: bytes, talkers=None) -> tuple[str, str, bytes]:
+def split(line: bytes | str, talkers: Collection[str] | None = None) -> tuple[str, str, bytes]:
     """Check length, framing, checksum and header; return ``(talker, msg_id, clean_line)``.
 
     Raises :class:`NMEAError` (reason ``overlong``, ``framing``, ``checksum``, ``talker`` or
-    ``unsupported``).  ``talkers``: accepted talker IDs (None: any).
+    ``unsupported``).  ``talkers``: accepted talker IDs (None: any).  Well-formed sentences
+    we do not use - encapsulated ones (``!AIVDM``, ``!AIVDO``), proprietary ``$P...`` ones with
+    any address length, and unknown identifiers - are ``unsupported``, not framing errors.
     """
     if isinstance(line, str):
         line = line.encode("latin-1", "replace")
     s = line.strip(b"\r\n \t\x00")
     if len(s) > MAX_LEN:
         raise NMEAError("overlong", f"sentence of {len(s)} characters (> {MAX_LEN})")
-    if len(s) < 10 or s[:1] != b"$":
-        raise NMEAError("framing", "no '$' start or too short")
+    if len(s) < 10 or s[:1] not in (b"$", b"!"):
+        raise NMEAError("framing", "no '$' or '!' start or too short")
     star = len(s) - 3
     if s[star:star + 1] != b"*" or s[-2] not in _HEX or s[-1] not in _HEX:
         raise NMEAError("framing", "no '*hh' checksum at the end")
     body = s[1:star]
-    c = 0
-    for ch in body:
-        if ch < 0x20 or ch > 0x7E:
-            raise NMEAError("framing", "non-printable character")
-        c ^= ch
+    if _NON_PRINTABLE.search(body):
+        raise NMEAError("framing", "non-printable character")
+    c = _xor(body)
     if c != int(s[-2:], 16):
         raise NMEAError("checksum", f"checksum {s[-2:].decode()} should be {c:02X}")
+    if s[:1] == b"!" or body[:1] == b"P":  # encapsulation or proprietary: never ours
+        addr = body.split(b",", 1)[0]
+        if not (2 <= len(addr) <= 9 and all(ch in _ADDR for ch in addr) and b"," in body):
+            raise NMEAError("framing", "bad address field")
+        raise NMEAError("unsupported", f"sentence {addr.decode()} not used")
     head = body[:6]
     if len(head) < 6 or head[5:6] != b"," or not all(ch in _ADDR for ch in head[:5]):
         raise NMEAError("framing", "bad address field")
@@ -178,7 +200,8 @@ def split(line: bytes, talkers=None) -> tuple[str, str, bytes]:
 
 
 # ------------------------------------------------------------------ decoding
-def _num(v, lo=-math.inf, hi=math.inf, what="field"):
+def _num(v: Any, lo: float = -math.inf, hi: float = math.inf,
+         what: str = "field") -> float | None:
     """A pynmeagps numeric field -> float or None (empty); out of range -> NMEAError."""
     if v == "" or v is None:
         return None
@@ -190,21 +213,23 @@ def _num(v, lo=-math.inf, hi=math.inf, what="field"):
     return x
 
 
-def _ch(v) -> str:
+def _ch(v: Any) -> str:
     return v if isinstance(v, str) else ""
 
 
-def _hdg_rad(x):
+def _hdg_rad(x: float | None) -> float | None:
     return None if x is None else (x % 360.0) * DEG
 
 
-def _signed_angle(m, field, status_field, what):
+def _signed_angle(m: Any, field: str, status_field: str,
+                  what: str) -> tuple[float | None, bool]:
     x = _num(getattr(m, field, ""), -90.0, 90.0, what)
-    valid = _ch(getattr(m, status_field, "")) == "A" and x is not None
-    return (x * DEG if valid else None), valid
+    if x is None or _ch(getattr(m, status_field, "")) != "A":
+        return None, False
+    return x * DEG, True
 
 
-def parse(line, talkers=None):
+def parse(line: bytes | str, talkers: Collection[str] | None = None) -> Any:
     """Decode one line into a sentence tuple (SI units).
 
     Parameters
@@ -231,15 +256,15 @@ def parse(line, talkers=None):
         raise NMEAError("field", f"{mid}: {type(e).__name__}: {e}") from None
 
 
-def _d_hdt(t, mid, m):
+def _d_hdt(t: str, mid: str, m: Any) -> Heading:
     return Heading(t, mid, _hdg_rad(_num(m.headingT, 0.0, 360.0, "heading")), "T")
 
 
-def _d_hdm(t, mid, m):
+def _d_hdm(t: str, mid: str, m: Any) -> Heading:
     return Heading(t, mid, _hdg_rad(_num(m.headingM, 0.0, 360.0, "heading")), "M")
 
 
-def _d_hdg(t, mid, m):
+def _d_hdg(t: str, mid: str, m: Any) -> Heading:
     h = _num(m.headingM, 0.0, 360.0, "heading")
     dev = _num(m.deviation, 0.0, 180.0, "deviation")
     var = _num(m.variation, 0.0, 180.0, "variation")
@@ -253,27 +278,28 @@ def _d_hdg(t, mid, m):
     return Heading(t, mid, _hdg_rad(h), "T")
 
 
-def _d_ths(t, mid, m):
+def _d_ths(t: str, mid: str, m: Any) -> Heading:
     h = _num(m.headt, 0.0, 360.0, "heading")
     ok = _ch(m.mi) in ("A", "E", "M", "S")
     return Heading(t, mid, _hdg_rad(h) if ok else None, "T")
 
 
-def _d_rot(t, mid, m):
+def _d_rot(t: str, mid: str, m: Any) -> RateOfTurn:
     x = _num(m.rot, -9999.0, 9999.0, "rate of turn")
-    valid = _ch(m.valid) == "A" and x is not None
-    return RateOfTurn(t, x * _RATE_UNIT if valid else None, valid)
+    if x is None or _ch(m.valid) != "A":
+        return RateOfTurn(t, None, False)
+    return RateOfTurn(t, x * _RATE_UNIT, True)
 
 
-def _d_rsa(t, mid, m):
+def _d_rsa(t: str, mid: str, m: Any) -> RudderAngle:
     return RudderAngle(t, *_signed_angle(m, "stbdangle", "stbdstatus", "rudder angle"))
 
 
-def _d_ror(t, mid, m):
+def _d_ror(t: str, mid: str, m: Any) -> RudderOrder:
     return RudderOrder(t, *_signed_angle(m, "stbdrudderorder", "stbdrudderstatus", "rudder order"))
 
 
-def _d_vhw(t, mid, m):
+def _d_vhw(t: str, mid: str, m: Any) -> Speed:
     v = _num(m.spdN, 0.0, 100.0, "speed")
     if v is None:
         k = _num(m.spdK, 0.0, 200.0, "speed")
@@ -281,13 +307,13 @@ def _d_vhw(t, mid, m):
     return Speed(t, mid, None if v is None else v * KNOT, True)
 
 
-def _d_rmc(t, mid, m):
+def _d_rmc(t: str, mid: str, m: Any) -> Speed:
     v = _num(m.spd, 0.0, 100.0, "speed")
-    ok = _ch(m.status) == "A" and v is not None
-    return Speed(t, mid, v * KNOT if ok else None, False)
+    ok = _ch(m.status) == "A"
+    return Speed(t, mid, v * KNOT if ok and v is not None else None, False)
 
 
-def _d_htx(t, mid, m):
+def _d_htx(t: str, mid: str, m: Any) -> HeadingControl:
     g = lambda f: getattr(m, f, "")
     ov = _ch(g("override"))
     rud = _num(g("cmdrudderang"), 0.0, 90.0, "rudder angle")
@@ -297,7 +323,7 @@ def _d_htx(t, mid, m):
     hd = _num(g("cmdheading"), 0.0, 360.0, "heading")
     lim = _num(g("cmdrudderlimit"), 0.0, 90.0, "rudder limit")
     ohl = _num(g("cmdoffheadinglimit"), 0.0, 180.0, "off-heading limit")
-    extra = {}
+    extra: dict[str, Any] = {}
     if mid == "HTD":
         extra = dict(vessel_heading=_hdg_rad(_num(g("vesselheading"), 0.0, 360.0, "heading")),
                      rudder_status=_ch(g("rudderstatus")),
@@ -311,12 +337,12 @@ def _d_htx(t, mid, m):
         _ch(g("status")), **extra)
 
 
-def _d_alr(t, mid, m):
+def _d_alr(t: str, mid: str, m: Any) -> Alarm:
     return Alarm(t, str(m.alarmnum), _ch(m.alarmcond) == "A", _ch(m.alarmstate) == "A",
                  str(m.alarmtext))
 
 
-def _d_alf(t, mid, m):
+def _d_alf(t: str, mid: str, m: Any) -> AlertState:
     rev = str(m.revisionctr)
     esc = str(m.escalationctr)
     return AlertState(t, str(m.alertid), _ch(m.alertstate), _ch(m.alertpriority),
@@ -324,7 +350,7 @@ def _d_alf(t, mid, m):
                       str(m.alerttxt))
 
 
-def _d_ack(t, mid, m):
+def _d_ack(t: str, mid: str, m: Any) -> AlarmAck:
     if mid == "ACN":
         if _ch(m.alertcmd) != "A":
             raise NMEAError("unsupported", f"ACN command {m.alertcmd!r} not used")
@@ -338,21 +364,23 @@ _DECODERS = {"HDT": _d_hdt, "HDM": _d_hdm, "HDG": _d_hdg, "THS": _d_ths, "ROT": 
 
 
 # ------------------------------------------------------------------ generation
-def _f(x, nd):
+def _f(x: float, nd: int) -> float:
     """Rounded float without a negative zero (pynmeagps writes ``str(float)``)."""
     return round(x, nd) + 0.0
 
 
-def _hdeg(psi):
+def _hdeg(psi: float) -> float:
     return _f((psi % TWO_PI) / DEG, 2) % 360.0
 
 
-def _opt(x, scale, nd):
+def _opt(x: float | None, scale: float, nd: int) -> float | str:
     return "" if x is None else _f(x / scale, nd)
 
 
-def _msg(talker, mid, **kw) -> bytes:
-    return NMEAMessage(talker, mid, GET, **kw).serialize()
+def _msg(talker: str, mid: str, **kw: object) -> bytes:
+    """The one place sentences are built: every text field passes :func:`text_field`."""
+    kw = {k: text_field(v) if isinstance(v, str) else v for k, v in kw.items()}
+    return NMEAMessage(text_field(talker), mid, GET, **kw).serialize()
 
 
 def hdt(psi: float, talker: str = "HE") -> bytes:
@@ -400,9 +428,10 @@ def vhw(u: float, psi: float | None = None, talker: str = "VW") -> bytes:
                 spdK=_f(u / KNOT * 1.852, 2), spdKu="K")
 
 
-def _htx(mid, talker, steer_mode, heading, override=False, rudder_angle=None,
-         turn_mode="N", rudder_limit=None, off_heading_limit=None, turn_rate=None,
-         status="C", **extra):
+def _htx(mid: str, talker: str, steer_mode: str, heading: float | None, override: bool = False,
+         rudder_angle: float | None = None, turn_mode: str = "N",
+         rudder_limit: float | None = None, off_heading_limit: float | None = None,
+         turn_rate: float | None = None, status: str = "C", **extra: Any) -> bytes:
     kw = dict(override="A" if override else "V",
               cmdrudderang=_opt(None if rudder_angle is None else abs(rudder_angle), DEG, 1),
               cmdrudderdir="" if rudder_angle is None else ("L" if rudder_angle < 0 else "R"),
@@ -417,14 +446,14 @@ def _htx(mid, talker, steer_mode, heading, override=False, rudder_angle=None,
     return _msg(talker, mid, **kw)
 
 
-def htc(heading: float | None, steer_mode: str = "H", talker: str = "II", **kw) -> bytes:
+def htc(heading: float | None, steer_mode: str = "H", talker: str = "II", **kw: Any) -> bytes:
     """Heading/track control command (rad inputs): ``steer_mode`` H heading, M manual, R rudder."""
     return _htx("HTC", talker, steer_mode, heading, **kw)
 
 
 def htd(heading: float | None, steer_mode: str, vessel_heading: float | None,
         rudder_at_limit: bool = False, off_heading: bool = False, talker: str = "AG",
-        **kw) -> bytes:
+        **kw: Any) -> bytes:
     """Heading/track control data (the pilot's status), ``'V'`` flags a reached limit."""
     return _htx("HTD", talker, steer_mode, heading, rudderstatus="V" if rudder_at_limit else "A",
                 offheadingstatus="V" if off_heading else "A", offtrackstatus="",
@@ -435,7 +464,7 @@ def alr(number: str, active: bool, acknowledged: bool, text: str, t_utc_s: float
         talker: str = "AG") -> bytes:
     """Alarm state.  ``t_utc_s``: seconds since midnight UTC (None: empty time field)."""
     from datetime import time as _time
-    tm = ""
+    tm: str | _time = ""
     if t_utc_s is not None:
         s = int(t_utc_s) % 86400
         tm = _time(s // 3600, (s // 60) % 60, s % 60)

@@ -1,4 +1,5 @@
-"""Autopilots of Borkowski's system and the registry factories ``kb``, ``fl-adaptive``, ``kb-hybrid``.
+"""Autopilots of Borkowski's system and the registry factories ``kb``, ``fl-adaptive``,
+``kb-hybrid``.
 
 * :class:`FLAutopilot` — the feedback-linearising adaptive autopilot alone (:mod:`.fl`);
 * :class:`KBHybrid` — knowledge base (:mod:`.controller`) + FL + switch (:mod:`.switching`),
@@ -17,11 +18,12 @@ import time
 
 import numpy as np
 
+from ..autopilots.base import Autopilot, Measurement, OpenLoop, Value
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
+from ..ops import SCALAR, Ops
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
-from ..autopilots.base import Autopilot, OpenLoop
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
 from .model import RBFYaw, WindowRLS, fit_rbf, yaw_model_of
@@ -76,10 +78,9 @@ class HeadingObserver:
 
 def _single_run_reset(ap, ops, n_runs, meas0, psi_set0):
     """Common start of a run of the (single-run) KB/FL autopilots: FL law at the ship's state."""
-    from ..ops import SCALAR
     if n_runs is not None:
         raise ConfigError(f"autopilot {ap.name!r} runs one ship at a time (not vectorised)")
-    Autopilot.reset(ap, ops or SCALAR, n_runs, meas0, psi_set0)
+    Autopilot.reset(ap, ops, n_runs, meas0, psi_set0)
     ap.law.reset(psi_set0 if meas0 is None else meas0.psi, 0.0 if meas0 is None else meas0.r)
 
 
@@ -103,7 +104,8 @@ class FLAutopilot(Autopilot):
             raise ConfigError(f"FL law step {law.h} s != autopilot dt {self.dt} s")
         self.law = law
 
-    def reset(self, ops=None, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         _single_run_reset(self, ops, n_runs, meas0, psi_set0)
         self._set = psi_set0
 
@@ -170,7 +172,8 @@ class KBHybrid(Autopilot):
         g = kb.grid
         q = g.dt / self.dt
         if abs(q - round(q)) > 1e-9 or round(q) < 1:
-            raise ConfigError(f"kb decision period {g.dt} s must be a whole multiple of dt {self.dt} s")
+            raise ConfigError(f"kb decision period {g.dt} s must be a whole multiple of dt "
+                              f"{self.dt} s")
         if abs(law.h - self.dt) > 1e-12:
             raise ConfigError(f"FL law step {law.h} s != autopilot dt {self.dt} s")
         if identify and prior is None:
@@ -193,7 +196,8 @@ class KBHybrid(Autopilot):
         self.adapt_fl_in_kb = bool(adapt_fl_in_kb)
         self.clock = clock
 
-    def reset(self, ops=None, n_runs=None, meas0=None, psi_set0=0.0):
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         _single_run_reset(self, ops, n_runs, meas0, psi_set0)
         self.ctl.set_kb(self.kb0)
         self.switch.reset()
@@ -204,10 +208,11 @@ class KBHybrid(Autopilot):
         self.k_now = int(INF)
         self.kmin = int(INF)
         self.rebuilds = 0
-        self.rebuild_s = []
-        self.switch_log = []          # (t, new mode, order before, order after)
+        self.rebuild_s: list[float] = []
+        self.switch_log: list[tuple] = []   # (t, new mode, order before, order after)
         self._last_rebuild_t = -math.inf
         if self.identify:
+            assert self.prior is not None, "identification starts from a prior model"
             self.idf = WindowRLS(self.prior, self.dt, window_s=self.kb0.grid.dt, p0=self.id_p0)
             self._built_from = self.prior.params().copy()
             self._kb_model = self.prior.copy()
@@ -224,7 +229,8 @@ class KBHybrid(Autopilot):
         if max(th_rel, b_rel) > self.rebuild_tol and t - self._last_rebuild_t >= self.rebuild_min_s:
             # validate on fresh data: the identified model must predict better than the KB's
             if len(self.idf._rows) < 10 or not (
-                    self.idf.residual(self.idf.model) < self.rebuild_gain * self.idf.residual(self._kb_model)):
+                    self.idf.residual(self.idf.model)
+                    < self.rebuild_gain * self.idf.residual(self._kb_model)):
                 return
             t0 = self.clock()
             g = self.kb0.grid
@@ -419,9 +425,11 @@ def _make_hybrid(ship, opts, name, rule, identify):
     law = _pop_law(ship, opts, gear, dt)
     kb, prior = _pop_kb(ship, opts, gear, law)
     ctl = _pop_ctl(opts)
-    sw = Switch(int(opts.pop("n_pr_lf", 5)), int(opts.pop("n_lf_pr", 5)),
-                int(opts.pop("k_close", 1)), opts.pop("rule", rule),
-                fl_progress=opts.pop("fl_progress", "predicted"))
+    # the switch's own defaults (the paper's counters) unless an option is given
+    sw_kw = {k: int(opts.pop(k)) for k in ("n_pr_lf", "n_lf_pr", "k_close") if k in opts}
+    if "fl_progress" in opts:
+        sw_kw["fl_progress"] = opts.pop("fl_progress")
+    sw = Switch(rule=opts.pop("rule", rule), **sw_kw)
     ident = bool(opts.pop("identify", identify))
     tol = float(opts.pop("rebuild_tol", 0.1))
     adapt = bool(opts.pop("adapt_fl_in_kb", False))

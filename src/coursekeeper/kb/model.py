@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ConfigError, DataError
+from ..models.norrbin import norrbin_H
 from ..units import DEG
 
 
@@ -57,7 +58,8 @@ class YawModel:
 
 @dataclass
 class NorrbinYaw(YawModel):
-    """Norrbin yaw model ``T r' + n3 r^3 + n1 r = K delta`` as ``f(r) + b delta``.
+    """Norrbin yaw model ``T r' + n3 r^3 + n1 r = K delta`` as ``f(r) + b delta``, with
+    ``f(r) = -H(r)/T`` from :func:`coursekeeper.models.norrbin.norrbin_H`.
 
     Parameters
     ----------
@@ -78,7 +80,7 @@ class NorrbinYaw(YawModel):
         self.b = self.K / self.T
 
     def f(self, r):
-        return -(self.n3 * r * r * r + self.n1 * r) / self.T
+        return -norrbin_H(r, self.n1, self.n3) / self.T
 
 
 def rbf_centres(r_span: float = 1.0 * DEG, m: int = 11) -> np.ndarray:
@@ -150,7 +152,8 @@ class RBFYaw(YawModel):
             eps = 0.05 * (self.centres[1] - self.centres[0])
             s_hi = (self._core(hi) - self._core(hi - eps)) / eps
             s_lo = (self._core(lo + eps) - self._core(lo)) / eps
-            out = out + np.where(r > hi, s_hi * (r - hi), 0.0) + np.where(r < lo, s_lo * (r - lo), 0.0)
+            out = (out + np.where(r > hi, s_hi * (r - hi), 0.0)
+                   + np.where(r < lo, s_lo * (r - lo), 0.0))
         return out
 
     def params(self) -> np.ndarray:
@@ -204,7 +207,8 @@ def window_regressors(r, delta, h: float, n_win: int, centres, sigma):
     xi = rbf_features(r, centres, sigma)
     # trapezoidal mean over each window via cumulative sums
     def wmean(a):
-        c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(0.5 * (a[1:] + a[:-1]), axis=0)])
+        c = np.concatenate([np.zeros((1,) + a.shape[1:]),
+                            np.cumsum(0.5 * (a[1:] + a[:-1]), axis=0)])
         return (c[n_win:] - c[:-n_win]) / n_win
     X = np.column_stack([wmean(xi), wmean(delta)])
     y = (r[n_win:] - r[:-n_win]) / (n_win * h)
