@@ -13,6 +13,7 @@ from ..engine import simulate
 from ..errors import ConfigError
 from ..metrics import compute_metrics
 from ..models import get_ship
+from ..results import fmt
 from ..scenario import Spec, build
 from ..units import DEG
 from .common import out_dir, write_json
@@ -38,9 +39,7 @@ def register(sub):
 
 
 def _fmt(v, width, spec):
-    if v is None or (isinstance(v, float) and v != v):
-        return f"{'never':>{width}}"
-    return f"{(int(v) if spec == 'd' else v):>{width}{spec}}"
+    return f"{fmt(v, spec):>{width}}"
 
 
 #: the seaway case: (sea state, direction the waves come from in deg)
@@ -83,7 +82,7 @@ def _case(ship_name, pilots, change_deg, duration, seed, d, tag, sea=None):
              if change_deg else f"{ship.name}: course keeping, {noise}")
     if sea is not None:
         title += f", sea state {sea[0]} from {sea[1]:g}°"
-    figs = [plot_runs(runs, d / f"{tag}.png", title),
+    figs = [plot_runs(runs, d / f"{tag}.png", title, measured=sea is not None),
             plot_tracks(runs, d / f"{tag}-track.png", title)]
     return ship, runs, table, figs
 

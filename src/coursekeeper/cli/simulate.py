@@ -14,6 +14,7 @@ from ..autopilots.registry import DESCRIPTIONS
 from ..engine import MAX_LOG_BYTES, check_log_size, max_log_duration, simulate
 from ..errors import ConfigError
 from ..metrics import compute_metrics
+from ..results import fmt, meta_for_people
 from ..scenario import Spec
 from ..scenario import build as build_scenario
 from ..units import DEG, KNOT, wrap_2pi
@@ -179,7 +180,7 @@ def run(args):
         d = out_dir(args.out)
         res.to_csv(d / "trajectory.csv")
         res.to_npz(d / "trajectory.npz")
-        write_json(d / "metrics.json", {"metrics": m, "final": final, "meta": res.meta})
+        write_json(d / "metrics.json", {"metrics": m, "final": final, "meta": meta_for_people(res.meta)})
         label = f"{ap.name} on {ship.name}"
         plot_runs({label: res}, d / "simulation.png", title=label)
         plot_tracks({label: res}, d / "track.png", title=label)
@@ -192,7 +193,7 @@ def run(args):
               f"rudder {f['delta_deg']:.2f} deg, speed {f['u_m_s']:.2f} m/s")
         for k in ("settling_s", "overshoot_deg", "heading_rms_deg", "rudder_rms_deg",
                   "rudder_travel_deg", "delta_T_s", "J"):
-            print(f"  {k:<18} {m[k]:.4g}")
+            print(f"  {k:<18} {fmt(m[k], '.4g')}")
         if args.out:
             print(f"  wrote {args.out}/trajectory.csv, trajectory.npz, metrics.json, "
                   "simulation.png, track.png")
