@@ -18,7 +18,7 @@ from ..errors import CourseKeeperError
 
 #: sub-command modules, in the order of ``coursekeeper --help``
 COMMANDS = ("demo", "ships", "simulate", "maneuver", "design", "identify", "reproduce", "kb",
-            "sweep", "sim_server", "pilot")
+            "sweep", "sim_server", "pilot", "commission")
 
 
 #: values that start with "-" but are numbers, not flags: -1, -.5, -1e9, -inf, -nan and

@@ -1,0 +1,281 @@
+"""``coursekeeper commission``: an automatic zig-zag at the helm, the Nomoto model identified
+from it, and a ship file for ``pilot --ship-model`` and ``simulate --ship`` (docs/helm.md,
+"Commissioning")."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from ..errors import ConfigError
+from ..units import DEG, KNOT
+from .common import float_in, int_in, to_json
+
+#: design speed of the holding autopilot when neither --speed-kn nor --ship-model is given
+DEFAULT_DESIGN_KN = 12.0
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser(
+        "commission", help="automatic zig-zag at the helm: identify the ship, write a ship file",
+        description="With the operator's consent, hold the present heading, run an a/b "
+                    "zig-zag around it in rudder mode over NMEA 0183 (HDT/ROT/RSA/VHW in, "
+                    "ROR out), identify Nomoto 1 and 2 with 95 %% intervals and write "
+                    "DIR/ship.toml, DIR/report.md and DIR/fit.png.  Aborts and returns to the "
+                    "initial heading on any alarm or beyond the off-heading limit (exit 1).")
+    p.add_argument("--connect", required=True, metavar="ADDRESS",
+                   help="udp://, udp-listen://, tcp://, tcp-listen://, serial:// (as pilot)")
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--L-m", dest="L_m", type=float_in(1.0, 500.0, "--L-m"), required=True,
+                   metavar="M", help="ship length between perpendiculars, m (written to the "
+                   "ship file; a zig-zag cannot measure it)")
+    p.add_argument("--speed-kn", type=float_in(0.5, 60.0, "--speed-kn"), metavar="KN",
+                   help="speed, kn (default: the VHW/RMC speed heard during the trial)")
+    p.add_argument("--rudder", type=float_in(1.0, 35.0, "--rudder"), default=10.0,
+                   metavar="DEG", help="zig-zag rudder angle a (default 10)")
+    p.add_argument("--heading", type=float_in(1.0, 45.0, "--heading"), metavar="DEG",
+                   help="zig-zag heading deviation b (default: = --rudder)")
+    p.add_argument("--reversals", type=int_in(1, 50, "--reversals"), default=6,
+                   help="rudder reversals before the program ends (default 6)")
+    p.add_argument("--off-limit", type=float_in(5.0, 90.0, "--off-limit"), default=30.0,
+                   metavar="DEG", help="abort beyond this deviation from the initial heading "
+                   "(default 30)")
+    p.add_argument("--max-trial-s", type=float_in(60.0, 1e5, "--max-trial-s"), default=1800.0,
+                   metavar="S", help="abort a zig-zag that has not finished in S ship seconds")
+    p.add_argument("--ship-model", metavar="NAME",
+                   help="design model of the autopilot that holds the heading and brings the "
+                   "ship back (a built-in ship or a ship file, e.g. an earlier commissioning); "
+                   "default: a conservative model from --L-m and the speed")
+    p.add_argument("--name", default="commissioned", help="ship name in the ship file")
+    p.add_argument("--yes", action="store_true",
+                   help="consent: run the zig-zag without asking (needed when standard input "
+                   "is not a terminal)")
+    p.add_argument("--rate", type=float_in(1.0, 50.0, "--rate"), default=10.0, metavar="HZ",
+                   help="loop rate, ship time (default 10)")
+    p.add_argument("--time-factor", type=float_in(0.0, 100.0, "--time-factor", lo_open=True),
+                   default=1.0, metavar="X", help="ship seconds per wall second (simulation)")
+    p.add_argument("--rudder-limit", type=float_in(1.0, 45.0, "--rudder-limit"),
+                   metavar="DEG", help="rudder-order limit (default: the design model's gear)")
+    p.add_argument("--heading-source", default="HDT", help="as pilot (default HDT)")
+    p.add_argument("--accept-commands", action=argparse.BooleanOptionalAction, default=None,
+                   help="obey HTC and ACK/ACN from the connection (as pilot: default on for "
+                   "serial://, off for network addresses)")
+    p.add_argument("--local-control", action="store_true",
+                   help="read pilot commands from standard input (standby aborts the program)")
+    p.add_argument("--status-every", type=float_in(0.0, 1e6, "--status-every"), default=1.0,
+                   metavar="S", help="status line every S wall seconds (0: none)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+def consent(args: argparse.Namespace, ask: Callable[[str], str] = input) -> None:
+    """``--yes``, or ``yes`` typed on a terminal; refused otherwise (one line, exit 2)."""
+    if args.yes:
+        return
+    if not sys.stdin.isatty():
+        raise ConfigError("commission steers the ship through a zig-zag: give --yes (standard "
+                          "input is not a terminal, so nobody can be asked)")
+    a = ask(f"commission: the pilot will steer a {args.rudder:g}/{args.heading or args.rudder:g} "
+            f"zig-zag on {args.connect}; a helmsman must be ready at the manual controls. "
+            "Type yes to start: ")
+    if a.strip().lower() != "yes":
+        raise ConfigError("commission: not confirmed; nothing done")
+
+
+def helm_config(args: argparse.Namespace) -> Any:
+    """The pilot's :class:`HelmConfig` with the pilot's defaults and our flags."""
+    from . import build_parser
+    from .pilot import _config
+
+    pa = build_parser().parse_args(["pilot", "--connect", args.connect])
+    pa.rate, pa.heading_source, pa.rudder_limit = args.rate, args.heading_source, \
+        args.rudder_limit
+    pa.accept_commands = args.accept_commands
+    return _config(pa)
+
+
+def build(args: argparse.Namespace) -> Any:
+    """The Helm (a PID on the design model) wrapped in the commissioning program."""
+    from ..autopilots.registry import make_autopilot
+    from ..helm.commission import Commissioning, ZigZagPlan, nominal_ship
+    from ..helm.loop import Helm
+    from ..models import get_ship
+
+    cfg = helm_config(args)
+    if args.ship_model:
+        design = get_ship(args.ship_model)
+    else:
+        U = (args.speed_kn or DEFAULT_DESIGN_KN) * KNOT
+        design = nominal_ship(args.L_m, U, (args.rudder_limit or 35.0) * DEG)
+    helm = Helm(make_autopilot("pid", design, {"dt": cfg.dt}), cfg, design)
+    plan = ZigZagPlan(rudder=args.rudder * DEG, heading=(args.heading or args.rudder) * DEG,
+                      reversals=args.reversals, off_limit=args.off_limit * DEG,
+                      max_trial_s=args.max_trial_s)
+    return Commissioning(helm, plan), design
+
+
+def execute(args: argparse.Namespace, transport: Any = None, clock: Callable[[], float]
+            = time.monotonic, waiter: Any = None, out: Any = sys.stderr) -> tuple[int, dict]:
+    """Run the program on ``transport`` (default: open ``--connect``), identify, write the
+    files.  Returns ``(exit status, result)``; the loop's clock and waiter are injectable."""
+    from ..helm.realtime import RealTimeLoop
+    from ..helm.transports import open_transport, wait
+    from .common import out_dir
+
+    d = out_dir(args.out)
+    comm, design = build(args)
+    tr = transport or open_transport(args.connect)
+    loop = RealTimeLoop(comm, tr, args.time_factor, None, (), args.local_control,
+                        args.status_every, "heading", out=out, clock=clock,
+                        waiter=waiter or wait)
+    comm.stop = lambda: setattr(loop, "stop", True)
+    print(f"commission: {args.rudder:g}/{args.heading or args.rudder:g} zig-zag on "
+          f"{args.connect}, holding with pid on {design.name}"
+          + ("; commands from the connection ACCEPTED" if comm.cfg.accept_commands else ""),
+          file=out, flush=True)
+    try:
+        stats = loop.run(None)
+    finally:
+        if transport is None:
+            tr.close()
+    pr = comm.program
+    if pr.phase != "done" and not pr.aborted:
+        pr.reason = f"interrupted in the {pr.phase} phase"
+    for t, e in pr.events:
+        print(f"commission: t={t:8.1f}s {e}", file=out, flush=True)
+    res: dict[str, Any] = {
+        "aborted": pr.aborted, "reason": pr.reason, "returned": pr.returned,
+        "initial_heading_deg": None if pr.psi0 is None else pr.psi0 / DEG % 360,
+        "reversals": pr.n_reversals, "max_deviation_deg": pr.max_dev / DEG,
+        "trial_s": _trial_s(pr), "warnings": [],
+        "events": pr.events, "summary": comm.summary(), "loop": stats}
+    if pr.aborted:
+        (d / "report.md").write_text(_abort_report(args, res))
+        res["report"] = str(d / "report.md")
+        print(f"commission: aborted: {pr.reason}; no ship file written", file=out, flush=True)
+        return 1, res
+    res.update(_identify(args, pr, d, res))
+    print(f"commission: wrote {res['ship_file']}, {res['report']}", file=out, flush=True)
+    return 0, res
+
+
+def _trial_s(pr: Any) -> float | None:
+    """Length of the zig-zag (ship s): start to end, or to the last sample if it stopped."""
+    if pr.t_start is None:
+        return None
+    end = pr.t_end if pr.t_end is not None else (pr.samples[-1].t if pr.samples else pr.t_start)
+    return end - pr.t_start
+
+
+def _identify(args: argparse.Namespace, pr: Any, d: Path, base: dict) -> dict:
+    from ..autopilots.registry import make_autopilot
+    from ..helm.commission import FILE_KEYS, determined, identify
+    from ..identification import plot_fit, ship_toml
+    from ..models import load_ship
+
+    U = None if args.speed_kn is None else args.speed_kn * KNOT
+    c = identify(pr, args.L_m, U, args.name, (args.rudder_limit or 35.0) * DEG)
+    png = plot_fit(c.fit, d / "fit.png")
+    path = d / "ship.toml"
+    src = (f"commissioning zig-zag {args.rudder:g}/{args.heading or args.rudder:g} on "
+           f"{args.connect} (output error, order {c.fit.order}, rms "
+           f"{c.fit.rmse_psi / DEG:.3g} deg)")
+    path.write_text(ship_toml(c.fit, args.name, args.L_m, c.U, steering=c.ship.steering,
+                              source=src))
+    back = load_ship(path)  # the file must read back and steer
+    make_autopilot("pid", back, {"dt": 1.0 / args.rate})
+    model = {FILE_KEYS[k]: v for k, v in c.fit.model_parameters().items()}
+    ci = {FILE_KEYS[k]: list(c.fit.ci95[k]) for k in c.fit.model_parameters()}
+    fits = {}
+    for f in (c.fit1, c.fit2):
+        if f is not None:
+            fits[str(f.order)] = {
+                "model": {FILE_KEYS[k]: v for k, v in f.model_parameters().items()},
+                "ci95": {FILE_KEYS[k]: list(f.ci95[k]) for k in f.model_parameters()},
+                "determined": {FILE_KEYS[k]: v for k, v in determined(f).items()},
+                "T_equiv_s": f.T_equiv, "T_equiv_ci95": list(f.T_equiv_ci95),
+                "rmse_deg": f.rmse_psi / DEG, "explained_variance": dict(f.explained)}
+    res = {"model": model, "ci95": ci, "order": c.fit.order, "fits": fits,
+           "U_kn": c.U / KNOT, "L_m": args.L_m,
+           "rudder_rate_deg_s": None if c.rudder_rate is None else c.rudder_rate / DEG,
+           "pid": {"Kp": c.pid.Kp, "Kd_s": c.pid.Kd, "Ki_1_s": c.pid.Ki},
+           "lqr": {"W": c.lqr.W.tolist(), "rho": c.rho,
+                   "closed_loop_poles": [[p.real, p.imag] for p in c.lqr.poles]},
+           "warnings": c.warnings, "ship_file": str(path), "fit_png": str(png),
+           "report": str(d / "report.md")}
+    (d / "report.md").write_text(_report(args, pr, c, {**base, **res}, back.name))
+    return res
+
+
+def _abort_report(args: argparse.Namespace, res: dict) -> str:
+    ev = "\n".join(f"| {t:.1f} | {e} |" for t, e in res["events"])
+    return (f"# Commissioning on {args.connect}: ABORTED\n\n"
+            f"Reason: **{res['reason']}**.  Back on the initial heading: {res['returned']}.  "
+            f"Largest deviation {res['max_deviation_deg']:.1f} deg, {res['reversals']} "
+            "reversals.  No ship file was written.\n\n| t [s] | event |\n|---|---|\n" + ev + "\n")
+
+
+def _report(args: argparse.Namespace, pr: Any, c: Any, res: dict, name: str) -> str:
+    f = c.fit
+    rows = []
+    for o, fd in res["fits"].items():
+        for k, v in fd["model"].items():
+            lo, hi = fd["ci95"][k]
+            rows.append(f"| {o} | {k} | {v:.5g} | [{lo:.5g}, {hi:.5g}] | "
+                        f"{'yes' if fd['determined'][k] else 'no'} |")
+        rows.append(f"| {o} | T_equiv_s | {fd['T_equiv_s']:.5g} | "
+                    f"[{fd['T_equiv_ci95'][0]:.5g}, {fd['T_equiv_ci95'][1]:.5g}] | |")
+    w = "\n".join(f"- {x}" for x in c.warnings) or "- none"
+    pid = res["pid"]
+    lq = res["lqr"]
+    poles = ", ".join(f"{re:.4g}{im:+.4g}j" if abs(im) > 1e-12 else f"{re:.4g}"
+                      for re, im in lq["closed_loop_poles"])
+    a, b = args.rudder, args.heading or args.rudder
+    return f"""# Commissioning of {name}
+
+Zig-zag {a:g}/{b:g} around {res['initial_heading_deg']:.1f} deg on {args.connect}:
+{pr.n_reversals} reversals in {res['trial_s']:.1f} s (ship time), largest deviation
+{res['max_deviation_deg']:.1f} deg; back on the initial heading: {pr.returned}.
+Speed {res['U_kn']:.2f} kn, L = {args.L_m:g} m (given).  Rudder rate seen:
+{'n/a' if res['rudder_rate_deg_s'] is None else f"{res['rudder_rate_deg_s']:.2f} deg/s"}.
+
+![measured and fitted heading, rudder and rate](fit.png)
+
+## Model (95 % intervals; "determined": half width at most 25 % of the value)
+
+| order | parameter | estimate | 95 % | determined |
+|---|---|---|---|---|
+{chr(10).join(rows)}
+
+Written to `ship.toml`: order {f.order}.  Use it with
+`coursekeeper pilot --ship-model {Path(res['ship_file']).name}` and
+`coursekeeper simulate --ship {Path(res['ship_file']).name}`.
+
+## Designs on this model
+
+- PID (Fossen's rule, as `pilot --autopilot pid`): Kp = {pid['Kp']:.4g}, Kd = {pid['Kd_s']:.4g}
+  s, Ki = {pid['Ki_1_s']:.4g} 1/s.
+- Travel-time LQR (Lee eqs 14-19), rho = {lq['rho']:g} (Lee's FUJI value: a zig-zag does not
+  measure the speed loss; the ship file has no `[speed_loss]`, so the LQR family at the helm
+  needs it added from a speed-loss trial): W = {', '.join(f'{x:.4g}' for x in lq['W'])};
+  closed-loop poles {poles} 1/s.
+
+## Warnings
+
+{w}
+"""
+
+
+def run(args: argparse.Namespace) -> int:
+    consent(args)
+    code, res = execute(args)
+    if args.json:
+        keep = ("model", "ci95", "order", "trial_s", "warnings", "ship_file", "aborted",
+                "reason", "returned", "initial_heading_deg", "reversals", "max_deviation_deg",
+                "fits", "U_kn", "L_m", "rudder_rate_deg_s", "pid", "lqr", "report", "fit_png")
+        print(to_json({k: res.get(k) for k in keep}))
+    if code:
+        print(f"error: commission aborted: {res['reason']}", file=sys.stderr)
+    return code
