@@ -19,6 +19,7 @@ from coursekeeper.models import get_ship, load_ship
 from coursekeeper.units import DEG
 
 PSI0 = 30.0  # deg, the ship's heading when the commissioning starts
+RATE = 5.0  # Hz, the ship's sensors and the pilot (ship time; half the steps of 10 Hz)
 
 
 def _port() -> int:
@@ -30,9 +31,10 @@ def _port() -> int:
 
 
 def commission(tmp: Path, ship: str, flags: Sequence[str] = (), faults: Sequence[str] = (),
-               seed: int = 1) -> dict:
+               seed: int = 1, rate: float = RATE) -> dict:
     """Run ``commission`` against ``SimShip(ship)`` (gyro 0.05 deg, rate gyro 0.01 deg/s of
-    noise, heading PSI0) until the program ends; the result, the exit status, the ship's log."""
+    noise, heading PSI0; sensors and pilot at ``rate``) until the program ends; the result,
+    the exit status, the ship's log."""
     pp, sp = _port(), _port()
     ship_tr = open_transport(f"udp-listen://127.0.0.1:{sp}?send=127.0.0.1:{pp}")
     pilot_tr = open_transport(f"udp://127.0.0.1:{sp}?bind=127.0.0.1:{pp}")
@@ -42,7 +44,7 @@ def commission(tmp: Path, ship: str, flags: Sequence[str] = (), faults: Sequence
     out = tmp / "out"
     args = build_parser().parse_args(["commission", "--connect", f"udp://127.0.0.1:{sp}",
                                       "--out", str(out), "--yes", "--status-every", "0",
-                                      *flags])
+                                      "--rate", f"{rate:g}", *flags])
     sim = SimShip(get_ship(ship), psi0=PSI0 * DEG, faults=[Fault.parse(f) for f in faults],
                   seed=seed)
     done = [False]
@@ -55,7 +57,7 @@ def commission(tmp: Path, ship: str, flags: Sequence[str] = (), faults: Sequence
             ls.links.clear()  # what the ship sends now is for nobody
 
     log = tmp / "sim.csv"
-    parties = {"ship": lambda: serve(sim, ship_tr, 10.0, 1.0, 1e9, log,
+    parties = {"ship": lambda: serve(sim, ship_tr, rate, 1.0, 1e9, log,
                                      clock=lambda: 1e12 if done[0] else ls.clock(),
                                      waiter=ls.wait),
                "pilot": pilot}
@@ -70,20 +72,21 @@ def commission(tmp: Path, ship: str, flags: Sequence[str] = (), faults: Sequence
 
 @pytest.fixture(scope="module")
 def fuji(tmp_path_factory: Any) -> dict:
-    return commission(tmp_path_factory.mktemp("fuji"), "fuji", ["--L-m", "125"])
+    return commission(tmp_path_factory.mktemp("fuji"), "fuji", ["--L-m", "125", "--reversals", "4"])
 
 
 @pytest.fixture(scope="module")
 def mariner(tmp_path_factory: Any) -> dict:
     return commission(tmp_path_factory.mktemp("mariner"), "mariner",
-                      ["--L-m", "160.93", "--reversals", "4"])
+                      ["--L-m", "160.93", "--reversals", "2"])
 
 
 def test_fuji_commissioning_recovers_lee_model(fuji: dict) -> None:
     r = fuji["res"]
     assert fuji["code"] == 0 and not r["aborted"] and r["returned"]
-    print({k: r[k] for k in ("model", "ci95", "order", "trial_s", "U_kn")}, r["fits"])
-    assert r["reversals"] == 6 and r["max_deviation_deg"] < 30
+    assert {"model", "ci95", "trial_s", "warnings", "ship_file"} <= set(r)
+    assert r["order"] == 2 and set(r["model"]) == {"K_1_s", "T1_s", "T2_s", "T3_s"}
+    assert r["reversals"] == 4 and r["max_deviation_deg"] < 30
     f2 = r["fits"]["2"]
     for k, true in (("K_1_s", 0.16), ("T1_s", 10.0), ("T2_s", 4.0), ("T3_s", 6.0)):
         lo, hi = f2["ci95"][k]
@@ -94,10 +97,24 @@ def test_fuji_commissioning_recovers_lee_model(fuji: dict) -> None:
 
 
 def test_mariner_commissioning_says_what_it_determines(mariner: dict) -> None:
+    """The Mariner is nonlinear (strong cubic yaw damping): a 10/10 zig-zag identifies the
+    linear model of the swing it made, not the straight-ahead linearisation K, T1, T2, T3 =
+    0.185 1/s, 118, 7.8, 18.5 s.  The fit must reproduce the trial, say that its intervals are
+    too narrow (coloured residuals), and give an effective gain between the straight-ahead
+    one and the steady-turn gain r_ss(10 deg) / 10 deg of the nonlinear ship."""
     r = mariner["res"]
-    assert mariner["code"] == 0 and not r["aborted"]
-    print({k: r[k] for k in ("model", "ci95", "order", "trial_s", "U_kn")}, r["fits"])
-    assert False
+    assert mariner["code"] == 0 and not r["aborted"] and r["returned"]
+    assert r["reversals"] == 2
+    f1, f2 = r["fits"]["1"], r["fits"]["2"]
+    assert f2["explained_variance"]["psi"] >= 0.99 and f2["rmse_deg"] < f1["rmse_deg"]
+    assert not f1["intervals_valid"] and not f2["intervals_valid"]
+    assert any("residuals are strongly correlated" in w for w in r["warnings"])
+    ship = get_ship("mariner")
+    k_ss = ship.steady_turn_rate(10 * DEG) / (10 * DEG)
+    K_lin, T1_lin = ship.nomoto2()[:2]
+    assert k_ss < f1["model"]["K_1_s"] < K_lin
+    lo, hi = f2["ci95"]["T1_s"]
+    assert not lo <= T1_lin <= hi  # the straight-ahead T1 is not what a 10/10 determines
 
 
 def test_ship_file_loads_designs_and_steers(fuji: dict, tmp_path: Path) -> None:

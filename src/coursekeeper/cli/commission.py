@@ -171,7 +171,7 @@ def _trial_s(pr: Any) -> float | None:
 
 def _identify(args: argparse.Namespace, pr: Any, d: Path, base: dict) -> dict:
     from ..autopilots.registry import make_autopilot
-    from ..helm.commission import FILE_KEYS, determined, identify
+    from ..helm.commission import FILE_KEYS, determined, identify, intervals_valid
     from ..identification import plot_fit, ship_toml
     from ..models import load_ship
 
@@ -196,7 +196,8 @@ def _identify(args: argparse.Namespace, pr: Any, d: Path, base: dict) -> dict:
                 "ci95": {FILE_KEYS[k]: list(f.ci95[k]) for k in f.model_parameters()},
                 "determined": {FILE_KEYS[k]: v for k, v in determined(f).items()},
                 "T_equiv_s": f.T_equiv, "T_equiv_ci95": list(f.T_equiv_ci95),
-                "rmse_deg": f.rmse_psi / DEG, "explained_variance": dict(f.explained)}
+                "rmse_deg": f.rmse_psi / DEG, "explained_variance": dict(f.explained),
+                "intervals_valid": intervals_valid(f)}
     res = {"model": model, "ci95": ci, "order": c.fit.order, "fits": fits,
            "U_kn": c.U / KNOT, "L_m": args.L_m,
            "rudder_rate_deg_s": None if c.rudder_rate is None else c.rudder_rate / DEG,
@@ -225,6 +226,9 @@ def _report(args: argparse.Namespace, pr: Any, c: Any, res: dict, name: str) -> 
             lo, hi = fd["ci95"][k]
             rows.append(f"| {o} | {k} | {v:.5g} | [{lo:.5g}, {hi:.5g}] | "
                         f"{'yes' if fd['determined'][k] else 'no'} |")
+        if not fd["intervals_valid"]:
+            rows.append(f"| {o} | (intervals too narrow: the residuals are coloured, lag-1 "
+                        "autocorrelation over 0.5 - model error or disturbance) | | | |")
         rows.append(f"| {o} | T_equiv_s | {fd['T_equiv_s']:.5g} | "
                     f"[{fd['T_equiv_ci95'][0]:.5g}, {fd['T_equiv_ci95'][1]:.5g}] | |")
     w = "\n".join(f"- {x}" for x in c.warnings) or "- none"

@@ -175,7 +175,7 @@ class ZigZagProgram:
                                                       for n in real))
         if m is None:
             if self.phase == "zigzag" or self._engaged:
-                return self.abort(t, "no valid heading")
+                return self.abort(t, "no valid heading (002 HEADING SENSOR FAIL)")
             return None
         if self.phase == "hold":
             if not self._engaged:
@@ -323,6 +323,12 @@ def determined(fit: Any, rel: float = 0.25) -> dict[str, bool]:
         out[k] = bool(math.isfinite(lo) and math.isfinite(hi) and (lo > 0 or hi < 0)
                       and 0.5 * (hi - lo) <= rel * abs(v))
     return out
+
+
+def intervals_valid(fit: Any) -> bool:
+    """The 95 % intervals assume white residuals: False when a channel's lag-1
+    autocorrelation exceeds 0.5 (the fit's own warning: model error or coloured noise)."""
+    return max(abs(v) for v in fit.lag1.values()) <= 0.5
 
 
 #: ship-file keys of the model parameters (README, "Ship files")
