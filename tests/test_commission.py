@@ -137,6 +137,8 @@ def test_ship_file_loads_designs_and_steers(fuji: dict, tmp_path: Path) -> None:
     assert helm.ap.Kp == pytest.approx(r["pid"]["Kp"], rel=1e-4)
     assert main(["simulate", "--ship", str(path), "--autopilot", "pid", "--course-change",
                  "20", "--duration", "60", "--out", str(tmp_path / "sim")]) == 0
+    assert main(["sim-server", "--ship", str(path), "--listen", f"udp://127.0.0.1:{_port()}",
+                 "--duration", "1", "--time-factor", "20", "--status-every", "0"]) == 0
     text = (fuji["out"] / "report.md").read_text()
     assert "fit.png" in text and "Kp =" in text and "W =" in text
     assert (fuji["out"] / "fit.png").stat().st_size > 10_000
@@ -166,3 +168,39 @@ def test_no_consent_without_a_terminal(tmp_path: Path, capsys: Any) -> None:
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--yes" in err
     assert not (tmp_path / "o").exists()
+
+
+def _in_zigzag() -> tuple[Any, Any, float]:
+    """A program held on 0.5 rad until steady, then in its zig-zag (rudder +10 deg ordered)."""
+    from coursekeeper.autopilots.base import Measurement
+    from coursekeeper.helm.commission import ZigZagPlan, ZigZagProgram
+
+    pr = ZigZagProgram(ZigZagPlan(), 0.1)
+    m = Measurement(0.5, 0.0, 0.0, 7.0)
+    assert pr.step(0.0, m, "STANDBY", None, []) == "auto"
+    t, cmd = 0.1, None
+    while pr.phase == "hold":
+        cmd = pr.step(t, m, "AUTO", 0.5, [], order=0.0)
+        t += 0.1
+    assert cmd == "rudder 10.000" and 5.0 <= t <= 5.3 and pr.psi0 == 0.5
+    return pr, m, t
+
+
+def test_the_operator_taking_control_stops_the_program_without_a_return() -> None:
+    pr, m, t = _in_zigzag()
+    assert pr.step(t, m, "RUDDER", None, [], order=10 * DEG) is None
+    assert pr.step(t + 0.1, m, "STANDBY", None, [], order=None) is None
+    assert pr.phase == "done" and pr.operator and "operator" in pr.reason
+    assert pr.psi0 == 0.5  # no 'auto' was commanded: the operator's standby stands
+
+
+def test_rudder_not_following_aborts_only_when_it_lasts() -> None:
+    pr, m, t = _in_zigzag()
+    k = 0
+    while k * 0.1 < 2.9:  # the gear starting to move: flagged for a moment, no abort
+        assert pr.step(t + k * 0.1, m, "RUDDER", None, ["007"], order=10 * DEG) is None
+        k += 1
+    assert pr.phase == "zigzag"
+    cmd = pr.step(t + 3.0, m, "RUDDER", None, ["007"], order=10 * DEG)
+    assert cmd == f"auto {0.5 / DEG:.3f}" and "007 RUDDER NOT FOLLOWING" in pr.reason
+    assert pr.phase == "return" and not pr.operator
