@@ -187,3 +187,26 @@ def test_rudder_follow_flags_a_stuck_rudder_not_a_moving_one():
     hits = [t for t in series(0, 10) if rf.update(t, 10 * DEG, 2 * DEG)]  # stuck at 2 deg
     assert hits and 2.7 <= hits[0] <= 3.1
     assert not rf.update(10.0, 3 * DEG, 2 * DEG)  # order within tolerance again
+
+
+def test_rudder_follow_starts_its_window_again_at_an_order_step():
+    """A zig-zag reversal (+10 -> -10 deg) with a gear at 2.5 deg/s is no alarm: the rudder's
+    standstill at +10 before the step says nothing about following the new order.  A rudder
+    stuck after the step is flagged one window after the step; an order that drifts away in
+    small steps from a stuck rudder is still flagged (no reset by small changes)."""
+    rf = al.RudderFollow()
+    t_step = 10.0
+
+    def rudder(t):  # at +10 deg until the step, then towards -10 at the gear's 2.5 deg/s
+        return 10.0 if t < t_step else max(-10.0, 10.0 - 2.5 * (t - t_step))
+
+    hits = [t for t in series(0, 20) if rf.update(t, (10.0 if t < t_step else -10.0) * DEG,
+                                                   rudder(t) * DEG)]
+    assert hits == []
+    rf = al.RudderFollow()
+    hits = [t for t in series(0, 20) if rf.update(t, (10.0 if t < t_step else -10.0) * DEG,
+                                                   10.0 * DEG)]  # stuck at +10 deg
+    assert hits and t_step + 2.7 <= hits[0] <= t_step + 3.1
+    rf = al.RudderFollow()
+    hits = [t for t in series(0, 20) if rf.update(t, 0.5 * t * DEG, 0.0)]  # 0.05 deg a tick
+    assert hits and hits[0] <= 9.1  # beyond the 3 deg tolerance at 6 s, flagged a window on

@@ -328,19 +328,27 @@ class RudderFollow:
     """The rudder does not follow the order: ``|rudder - order| > tolerance`` while the rudder
     has moved less than ``min_move`` towards the order over the last ``window`` seconds (a
     stuck gear, a jammed rudder, a drive that ignores ROR).  A gear moving at its rate is never
-    flagged, however far it has to go."""
+    flagged, however far it has to go.  The window starts again when the order steps by more
+    than ``tolerance`` from one update to the next (a zig-zag reversal, a new RUDDER order):
+    the rudder's movement before the step says nothing about whether it follows the new one."""
 
     def __init__(self, tolerance: float = 3 * DEG, window: float = 3.0,
                  min_move: float = 0.5 * DEG):
         self.tol, self.window, self.min_move = tolerance, window, min_move
-        self.hist: list[tuple[float, float]] = []  # (t, rudder)
+        self.hist: list[tuple[float, float]] = []  # (t, rudder) since the window's start
         self.active = False
+        self._last_order: float | None = None
 
     def update(self, t: float, order: float | None, rudder: float | None) -> bool:
         if order is None or rudder is None:
             self.hist.clear()
             self.active = False
+            self._last_order = None
             return False
+        if self._last_order is not None and abs(order - self._last_order) > self.tol:
+            self.hist.clear()  # a step of the order: judge the movement from here on
+            self.active = False
+        self._last_order = order
         self.hist.append((t, rudder))
         while self.hist and self.hist[0][0] < t - self.window - 1e-9:
             self.hist.pop(0)
