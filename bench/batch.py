@@ -10,8 +10,8 @@ import sys
 import time
 
 import numpy as np
-
 from workload import plain_loop, scenario, ship_and_pilot
+
 from coursekeeper.engine import simulate_batch
 from coursekeeper.metrics import compute_metrics
 

@@ -57,7 +57,8 @@ def wave_filter():
 
 
 def log_tables():
-    from test_kb_tables_region import inner_unvisited, log_tables as make
+    from test_kb_tables_region import inner_unvisited
+    from test_kb_tables_region import log_tables as make
 
     for n in (1500, 3000):
         (tb, loose, ref), s = timed(lambda: make(n))

@@ -7,8 +7,8 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
 from workload import plain_loop, pvs_pattern_loop, scenario, ship_and_pilot
+
 from coursekeeper.engine import simulate
 
 N_STEPS = 36_000

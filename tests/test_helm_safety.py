@@ -8,7 +8,6 @@ import sys
 
 import pytest
 from pynmeagps import NMEAReader
-from test_helm_loop import Rig
 
 from coursekeeper.autopilots.base import Autopilot
 from coursekeeper.cli.pilot import accept_commands_default, build_helm, config_from_meta
@@ -20,6 +19,7 @@ from coursekeeper.helm.eventlog import KEEP
 from coursekeeper.helm.loop import Helm, HelmConfig
 from coursekeeper.models import get_ship
 from coursekeeper.units import DEG
+from test_helm_loop import Rig
 
 
 class Recording(Autopilot):

@@ -17,13 +17,20 @@ from scipy.signal import lsim  # noqa: E402
 
 from coursekeeper import maneuvers as M  # noqa: E402
 from coursekeeper.cli import main  # noqa: E402
+from coursekeeper.config import load_ship  # noqa: E402
 from coursekeeper.engine import Scenario, simulate_batch  # noqa: E402
 from coursekeeper.errors import DataError  # noqa: E402
-from coursekeeper.identification import (fit_nomoto, fit_norrbin, linear_response,  # noqa: E402
-                                         log_from_result, nomoto_matrices,
-                                         norrbin_time_constant, read_log, read_spiral,
-                                         spiral_points)
-from coursekeeper.config import load_ship  # noqa: E402
+from coursekeeper.identification import (  # noqa: E402
+    fit_nomoto,
+    fit_norrbin,
+    linear_response,
+    log_from_result,
+    nomoto_matrices,
+    norrbin_time_constant,
+    read_log,
+    read_spiral,
+    spiral_points,
+)
 from coursekeeper.models import get_ship  # noqa: E402
 from coursekeeper.sensors import Sensor  # noqa: E402
 from coursekeeper.units import DEG  # noqa: E402

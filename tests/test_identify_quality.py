@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from coursekeeper.cli import main
-from coursekeeper.identification import (MIN_EXPLAINED, TrialLog, fit_nomoto,
-                                         simulate_nomoto)
+from coursekeeper.identification import MIN_EXPLAINED, TrialLog, fit_nomoto, simulate_nomoto
 from coursekeeper.units import DEG
 
 

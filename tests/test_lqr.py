@@ -6,8 +6,14 @@ import numpy as np
 import pytest
 
 from coursekeeper.autopilots.registry import make_autopilot
-from coursekeeper.design.lqr import (design_model, lqr, lqr_for_ship, quadratic_cost,
-                                     travel_time_increase, travel_time_lqr)
+from coursekeeper.design.lqr import (
+    design_model,
+    lqr,
+    lqr_for_ship,
+    quadratic_cost,
+    travel_time_increase,
+    travel_time_lqr,
+)
 from coursekeeper.engine import Scenario, simulate
 from coursekeeper.errors import ConfigError, DesignError
 from coursekeeper.models import Env, get_ship, lee_state_space

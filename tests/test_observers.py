@@ -8,8 +8,12 @@ from coursekeeper.autopilots.lqr import LQRFullState, LQRObserver
 from coursekeeper.autopilots.registry import make_autopilot
 from coursekeeper.design.kalman import kalman_continuous, kalman_discrete
 from coursekeeper.design.lqr import design_model, quadratic_cost, travel_time_lqr
-from coursekeeper.design.observers import (companion, functional_observer, inoue_coefficients,
-                                           luenberger)
+from coursekeeper.design.observers import (
+    companion,
+    functional_observer,
+    inoue_coefficients,
+    luenberger,
+)
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.errors import ConfigError, DesignError
 from coursekeeper.models import get_ship, lee_state_space

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from coursekeeper.autopilots import PID
 from coursekeeper.cli import main
 from coursekeeper.engine import Scenario, simulate
 from coursekeeper.models import get_ship
-from coursekeeper.autopilots import PID
 from coursekeeper.results import MISSING, SimResult, fmt, is_heading, load_csv, meta_for_people
 from coursekeeper.units import DEG, KNOT
 

@@ -8,9 +8,16 @@ from coursekeeper.autopilots.registry import make_autopilot
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.environment.current import Current
 from coursekeeper.environment.seaway import Seaway
-from coursekeeper.environment.waves import (G, WaveField, WaveYaw,
-                                            encounter_frequency, jonswap, pierson_moskowitz,
-                                            sea_state, sea_state_of)
+from coursekeeper.environment.waves import (
+    G,
+    WaveField,
+    WaveYaw,
+    encounter_frequency,
+    jonswap,
+    pierson_moskowitz,
+    sea_state,
+    sea_state_of,
+)
 from coursekeeper.environment.wind import Wind, WindAreas, apparent_wind, blendermann
 from coursekeeper.errors import ConfigError
 from coursekeeper.models import get_ship
@@ -209,6 +216,7 @@ def test_apparent_wind_follows_the_actual_heading():
     """The engine hands the plant state to the seaway: the wind moment is the one on the
     ship's actual heading and speed, and equals the set-course value when they coincide."""
     import math as _m
+
     from coursekeeper.environment.seaway import Seaway
     from coursekeeper.environment.wind import Wind, apparent_wind, blendermann
     from coursekeeper.models import get_ship

@@ -10,8 +10,17 @@ from scipy import stats
 from coursekeeper.cli import main
 from coursekeeper.errors import DataError
 from coursekeeper.models import get_ship
-from coursekeeper.trials import (TrialPoint, fit_files, fit_speed_loss, read_log, read_summary,
-                                 simulate_trials, synthetic_trials, write_log, write_summary)
+from coursekeeper.trials import (
+    TrialPoint,
+    fit_files,
+    fit_speed_loss,
+    read_log,
+    read_summary,
+    simulate_trials,
+    synthetic_trials,
+    write_log,
+    write_summary,
+)
 from coursekeeper.units import DEG, KNOT
 
 DATA = Path(__file__).resolve().parent.parent / "src" / "coursekeeper" / "data"

@@ -15,9 +15,8 @@ from __future__ import annotations
 
 import math
 
-from .common import emit_json
-
 from ..units import DEG, KNOT
+from .common import emit_json
 
 
 def register(sub):

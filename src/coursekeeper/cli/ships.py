@@ -6,7 +6,6 @@ from ..results import round_for_people
 from ..units import KNOT
 from .common import emit_json
 
-
 #: catalogue keys converted from SI for people: rounded (30, not 29.999999999999996)
 _PEOPLE_SUFFIXES = ("_deg", "_deg_s", "_kn")
 

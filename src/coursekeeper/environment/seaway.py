@@ -29,8 +29,7 @@ from ..ops import ARRAY, SCALAR
 from ..units import DEG
 from .current import Current
 from .waves import WaveField, WaveYaw
-from .wind import WindAreas, Wind, apparent_wind, blendermann, rudder_moment_per_rad
-
+from .wind import Wind, WindAreas, apparent_wind, blendermann, rudder_moment_per_rad
 
 _OPS = {False: SCALAR, True: ARRAY}
 
