@@ -32,15 +32,18 @@ def main():
     print(f"batch: {n_runs} runs x {N_STEPS} steps, metrics only")
     print(f"  engine batch   {n_runs * N_STEPS / t_b / 1e6:8.2f} M run-steps/s  ({t_b:.2f} s)")
     print(f"  plain loop     {N_STEPS / t_r / 1e6:8.3f} M run-steps/s  (run after run)")
-    print(f"  speed-up {n_runs * N_STEPS / t_b / (N_STEPS / t_r):.0f}x   (goal >= 10 M run-steps/s)")
+    print(f"  speed-up {n_runs * N_STEPS / t_b / (N_STEPS / t_r):.0f}x   "
+          "(goal >= 10 M run-steps/s)")
     # agreement with the plain loop on the same noise
     b = simulate_batch(ship, ap, sc, seeds=range(n_ref))
-    worst = max(float(np.max(np.abs(b["psi"][i] - np.asarray(refs[i]["psi"])))) for i in range(n_ref))
+    worst = max(float(np.max(np.abs(b["psi"][i] - np.asarray(refs[i]["psi"]))))
+                for i in range(n_ref))
     mb = compute_metrics(b)
     assert np.allclose(mb["J"], m["J"][:n_ref], rtol=1e-12)
     print(f"  agreement: max |psi_batch - psi_plain| = {worst:.2e} rad over {n_ref} runs; "
           f"metrics-only J == full-log J")
-    print(f"  mean heading RMS {np.mean(m['heading_rms_deg']):.3f} deg, mean J {np.mean(m['J']):.4f}")
+    print(f"  mean heading RMS {np.mean(m['heading_rms_deg']):.3f} deg, "
+          f"mean J {np.mean(m['J']):.4f}")
     assert worst < 1e-9
 
 

@@ -46,7 +46,7 @@ def wave_filter():
     from test_wave_filter import wave_filter_comparison
 
     for dur, seeds in ((600.0, (1, 2, 3)), (900.0, (1, 2, 3)), (900.0, (1, 2, 3, 4, 5, 6))):
-        out, s = timed(lambda: wave_filter_comparison(dur, seeds))
+        out, s = timed(lambda dur=dur, seeds=seeds: wave_filter_comparison(dur, seeds))
         wf, lqg, pid = out["wf"], out["lqg"], out["pid"]
         h = wf["heading_rms_deg"] / min(lqg["heading_rms_deg"], pid["heading_rms_deg"])
         a = wf["rudder_travel_deg"] / lqg["rudder_travel_deg"]
@@ -61,7 +61,7 @@ def log_tables():
     from test_kb_tables_region import log_tables as make
 
     for n in (1500, 3000):
-        (tb, loose, ref), s = timed(lambda: make(n))
+        (tb, loose, ref), s = timed(lambda n=n: make(n))
         have = tb.log_count > 0
         inner = inner_unvisited(tb)
         err = np.max(np.abs(tb.R[inner] - ref.R[inner])) / DEG
@@ -77,12 +77,12 @@ def nomoto_passes():
                   steering=SteeringLimits(35 * DEG, 5 * DEG, 1.0))
     unst = log_from_result(M.zigzag(s_u, 20 * DEG, 5 * DEG).result)
     for passes in (1, 3):
-        fit, s = timed(lambda: fit_nomoto(first, 2, passes=passes))
+        fit, s = timed(lambda passes=passes: fit_nomoto(first, 2, passes=passes))
         says = any("the data are first order" in w for w in fit.warnings)
         print(f"order-2 fit of first-order data, {passes} pass(es): T_equiv {fit.T_equiv:.5f} s "
               f"(8 +- 0.1 %), K {fit.K:.6f}, warns 'first order': "
               f"{verdict(says and abs(fit.T_equiv / 8 - 1) < 1e-3)}; {s:.1f} s")
-        fit, s = timed(lambda: fit_nomoto(unst, 2, passes=passes))
+        fit, s = timed(lambda passes=passes: fit_nomoto(unst, 2, passes=passes))
         worst = max(abs(fit[k] / v - 1) for k, v in zip(("K", "T1", "T2", "T3"), s_u.nomoto2()))
         print(f"order-2 fit of a course-unstable ship, {passes} pass(es): worst relative error "
               f"{worst:.2e} (< 0.02): {verdict(worst < 0.02)}; {s:.1f} s")
@@ -90,7 +90,7 @@ def nomoto_passes():
 
 def coarse_steps():
     for dt in (0.5, 0.1):
-        zz, s = timed(lambda: M.zigzag(get_ship("tanker"), 10 * DEG, dt=dt))
+        zz, s = timed(lambda dt=dt: M.zigzag(get_ship("tanker"), 10 * DEG, dt=dt))
         print(f"tanker 10/10 zig-zag, dt {dt}: no second overshoot {np.isnan(zz.overshoot2)}, "
               f"IMO fails {not zz.imo['overshoot2_10_10'].passed}; {s:.1f} s")
         t0 = time.perf_counter()
@@ -98,7 +98,8 @@ def coarse_steps():
         for c in catalogue():
             ship = get_ship(c["name"])
             tc = M.turning_circle(ship, dt=dt)
-            rows.append(f"{c['name']} {tc.advance / ship.L_m:.2f}/{tc.tactical_diameter / ship.L_m:.2f}")
+            rows.append(f"{c['name']} {tc.advance / ship.L_m:.2f}/"
+                        f"{tc.tactical_diameter / ship.L_m:.2f}")
         print(f"turning circles, dt {dt} (advance / tactical diameter in L): {', '.join(rows)}; "
               f"{time.perf_counter() - t0:.1f} s")
 
@@ -119,7 +120,8 @@ def reproductions(full):
                 extra = (f": eq 30 on the linear plant within {max(eq30):.2f} % "
                          f"(step {res['readings']['ideal_step_s']:g} s)")
             if "mean_improvement_pct" in res:
-                extra = f": mean improvement {res['mean_improvement_pct']['1deg']:.1f} % (1 deg band)"
+                extra = (f": mean improvement {res['mean_improvement_pct']['1deg']:.1f} % "
+                         "(1 deg band)")
             print(f"reproduce {name}: {s:.1f} s{extra}")
 
 

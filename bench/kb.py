@@ -45,12 +45,13 @@ def main():
     print(f"{'grid':24s} {'shape':>16s} {'nodes':>9s} {'tables ms':>9s} {'fast ms':>8s} "
           f"{'plain ms':>9s} {'speed-up':>8s} {'ns/node':>8s} {'equal':>6s}")
     for name, g in GRIDS.items():
-        t_tab, tb = best_of(lambda: build_tables(MODEL, g, GEAR), 3)
-        t_fast, fast = best_of(lambda: build_region(tb), 5)
-        t_plain, plain = best_of(lambda: build_region_plain(tb), 1)
+        t_tab, tb = best_of(lambda g=g: build_tables(MODEL, g, GEAR), 3)
+        t_fast, fast = best_of(lambda tb=tb: build_region(tb), 5)
+        t_plain, plain = best_of(lambda tb=tb: build_region_plain(tb), 1)
         eq = np.array_equal(fast, plain)
-        print(f"{name:24s} {str(g.shape):>16s} {g.nodes:9d} {1e3 * t_tab:9.1f} {1e3 * t_fast:8.1f} "
-              f"{1e3 * t_plain:9.0f} {t_plain / t_fast:7.0f}x {1e9 * t_fast / g.nodes:8.1f} {str(eq):>6s}")
+        print(f"{name:24s} {str(g.shape):>16s} {g.nodes:9d} {1e3 * t_tab:9.1f} "
+              f"{1e3 * t_fast:8.1f} {1e3 * t_plain:9.0f} {t_plain / t_fast:7.0f}x "
+              f"{1e9 * t_fast / g.nodes:8.1f} {str(eq):>6s}")
         if not eq:
             raise SystemExit("fast and plain builders disagree")
 
@@ -69,14 +70,14 @@ def main():
             dec = ctl.decide(r, e, d)
             rules[dec.rule] = rules.get(dec.rule, 0) + 1
 
-        def all_states():
+        def all_states(ctl=ctl):
             for r, e, d in zip(rs, es, ds):
                 ctl.decide(r, e, d)
         dt = best_of(all_states, 3)[0] / n
         # the worst rule (K* needs the second step): time it alone
         kst = [(r, e, d) for r, e, d in zip(rs, es, ds) if ctl.decide(r, e, d).rule == "K*"][:500]
 
-        def kstar_states():
+        def kstar_states(ctl=ctl, kst=kst):
             for r, e, d in kst:
                 ctl.decide(r, e, d)
         dks = best_of(kstar_states, 3)[0] / max(1, len(kst))

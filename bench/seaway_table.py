@@ -35,8 +35,8 @@ def cell(ship, ss, seeds=range(8), duration=1200.0):
     sc = Scenario(duration=duration, dt=0.1, disturbance=sw,
                   heading_sensor=Sensor(sigma=0.05 * DEG), log_every=5)
     lq = {"rho": RHO[ship.name]} if ship.name in RHO else {}
-    aps = [("PID", "pid", {}), ("LQR (integral)", "lqr-observer" if ship.model != "nomoto2" else "lqr",
-                                {"integral": True, **lq}),
+    lqr = "lqr-observer" if ship.model != "nomoto2" else "lqr"
+    aps = [("PID", "pid", {}), ("LQR (integral)", lqr, {"integral": True, **lq}),
            ("LQG (integral)", "lqg", {"integral": True, **lq}),
            ("LQG + wave filter", "lqg", {"wave_filter": True, "wave_omega": f.w0,
                                          "wave_lambda": f.lam,
@@ -53,7 +53,8 @@ def cell(ship, ss, seeds=range(8), duration=1200.0):
                          heading_rms_deg=float(np.mean(m["heading_rms_deg"])),
                          rudder_rms_deg=float(np.mean(m["rudder_rms_deg"])),
                          rudder_std_deg=float(np.mean(np.std(d, axis=1))) / DEG,
-                         rudder_travel_deg_per_h=float(np.mean(m["rudder_travel_deg"])) * 3600 / duration))
+                         rudder_travel_deg_per_h=float(np.mean(m["rudder_travel_deg"]))
+                         * 3600 / duration))
     return rows
 
 
@@ -66,7 +67,8 @@ def main(names):
         for ss in (3, 4, 5, 6):
             t0 = time.time()
             for r in cell(ship, ss):
-                print(f"| {r['ship']} | {r['ss']} | {r['wave_yaw_std_deg']:.2f} | {r['autopilot']} | "
+                print(f"| {r['ship']} | {r['ss']} | {r['wave_yaw_std_deg']:.2f} | "
+                      f"{r['autopilot']} | "
                       f"{r['heading_rms_deg']:.3f} | {r['rudder_rms_deg']:.2f} | "
                       f"{r['rudder_std_deg']:.3f} | {r['rudder_travel_deg_per_h']:.0f} |")
             print(f"<!-- {nm} SS{ss}: {time.time() - t0:.1f} s -->", file=sys.stderr)

@@ -28,16 +28,18 @@ def main():
     ship, ap = ship_and_pilot()
     t_eng, res = best_of(lambda: simulate(ship, ap, sc, seed=1))
     t_ref, ref = best_of(lambda: plain_loop(N_STEPS, seed=1))
-    worst = max(float(np.max(np.abs(res[k] - np.asarray(ref[k])))) for k in ("psi", "r", "delta", "delta_c"))
+    worst = max(float(np.max(np.abs(res[k] - np.asarray(ref[k]))))
+                for k in ("psi", "r", "delta", "delta_c"))
     pos = max(float(np.max(np.abs(res[k] - np.asarray(ref[k])))) for k in ("x", "y"))
     print(f"single: FUJI, state feedback, noise, RK4 0.1 s, {N_STEPS} steps, log every step")
     print(f"  engine      {N_STEPS / t_eng:10.0f} steps/s  ({t_eng * 1e6 / N_STEPS:.2f} us/step)")
     print(f"  plain loop  {N_STEPS / t_ref:10.0f} steps/s  ({t_ref * 1e6 / N_STEPS:.2f} us/step)")
     print(f"  ratio engine/plain = {t_ref / t_eng:.2f}  (goal >= 0.5)")
     for n in (3_600, N_STEPS):
-        t_pvs, _ = best_of(lambda: pvs_pattern_loop(n, seed=1), n=1)
+        t_pvs, _ = best_of(lambda n=n: pvs_pattern_loop(n, seed=1), n=1)
         print(f"  PVS-pattern loop ({n} steps: numpy 6-vectors, Euler, np.vstack log) "
-              f"{n / t_pvs:8.0f} steps/s -> engine is {N_STEPS / t_eng / (n / t_pvs):.1f}x per step "
+              f"{n / t_pvs:8.0f} steps/s -> engine is "
+              f"{N_STEPS / t_eng / (n / t_pvs):.1f}x per step "
               f"(goal >= 4x)")
     print(f"  agreement: max |diff| psi, r, delta, delta_c = {worst:.2e} rad; x, y = {pos:.2e} m")
     assert worst < 1e-9 and pos < 1e-6, "engine and plain loop disagree"

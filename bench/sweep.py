@@ -18,10 +18,11 @@ from coursekeeper.sweep import SweepSpec, run_sweep  # noqa: E402
 
 def main():
     n = int(sys.argv[1]) if len(sys.argv) > 1 else 10_000
-    spec = SweepSpec(name="bench", autopilots=("state-feedback",), ships=("fuji",), duration_s=360.0,
-                     dt_s=0.1, seeds=n, runs_per_task=max(1, n // 8), course_change_deg=40.0,
-                     course_change_t_s=0.0)
-    print(f"sweep: {n} runs x 3600 steps (FUJI, state feedback, noise), tasks of {spec.runs_per_task} runs")
+    spec = SweepSpec(name="bench", autopilots=("state-feedback",), ships=("fuji",),
+                     duration_s=360.0, dt_s=0.1, seeds=n, runs_per_task=max(1, n // 8),
+                     course_change_deg=40.0, course_change_t_s=0.0)
+    print(f"sweep: {n} runs x 3600 steps (FUJI, state feedback, noise), "
+          f"tasks of {spec.runs_per_task} runs")
     results = {}
     for label, workers in (("serial, no Dask", 0), ("Dask, 1 worker", 1), ("Dask, 2 workers", 2)):
         with tempfile.TemporaryDirectory() as d:
@@ -36,7 +37,8 @@ def main():
         for k in base.per_cell:
             assert np.array_equal(base.per_cell[k]["J"], r.per_cell[k]["J"]), label
     w1, w2 = results["Dask, 1 worker"], results["Dask, 2 workers"]
-    print(f"  scaling 1 -> 2 workers: {w1.wall_s / w2.wall_s:.2f}x   (goal >= 16 M run-steps/s on 2 cores)")
+    print(f"  scaling 1 -> 2 workers: {w1.wall_s / w2.wall_s:.2f}x   "
+          "(goal >= 16 M run-steps/s on 2 cores)")
     print("  agreement: per-run J identical in all three")
 
 

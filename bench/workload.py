@@ -26,7 +26,8 @@ W = (0.5, 0.586, 12.35)
 def scenario(n_steps: int) -> Scenario:
     dt = 0.1
     T = n_steps * dt
-    changes = tuple((600.0 * k, (40.0 if k % 2 == 0 else -40.0) * DEG) for k in range(int(T // 600) + 1))
+    changes = tuple((600.0 * k, (40.0 if k % 2 == 0 else -40.0) * DEG)
+                    for k in range(int(T // 600) + 1))
     return Scenario(duration=T, dt=dt, course_changes=changes,
                     heading_sensor=heading_sensor(0.5), rate_sensor=rate_sensor(0.05))
 
@@ -78,8 +79,8 @@ def plain_loop(n_steps: int, seed: int):
         k3 = f(*s, dc)
         s = [a + h * b for a, b in zip((psi, r, x3, u, x, y, d), k3)]
         k4 = f(*s, dc)
-        psi, r, x3, u, x, y, d = [a + h / 6 * (b + 2 * (c + dd) + e_)
-                                  for a, b, c, dd, e_ in zip((psi, r, x3, u, x, y, d), k1, k2, k3, k4)]
+        psi, r, x3, u, x, y, d = [a + h / 6 * (b + 2 * (c + dd) + e_) for a, b, c, dd, e_
+                                  in zip((psi, r, x3, u, x, y, d), k1, k2, k3, k4)]
     return dict(zip(("psi", "psi_set", "r", "delta", "delta_c", "u", "x", "y"), log))
 
 

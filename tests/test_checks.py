@@ -18,7 +18,8 @@ PILOTS = [a for a in AUTOPILOTS if a not in ("none", "kb", "kb-hybrid")]
 
 
 # full-state lqr needs the design model's states in the plant: not the 3-DOF Mariner
-COMBOS = [(a, s) for a in PILOTS for s in ("fuji", "fuji1", "mariner") if (a, s) != ("lqr", "mariner")]
+COMBOS = [(a, s) for a in PILOTS for s in ("fuji", "fuji1", "mariner")
+          if (a, s) != ("lqr", "mariner")]
 
 
 @pytest.mark.parametrize("ap_name,ship_name", COMBOS)
@@ -42,6 +43,7 @@ def test_checkers_catch_a_wrong_rudder_sign():
         def rhs(self, x, delta, env, ops):
             return super().rhs(x, -delta, env, ops)
 
-    b = Backwards("b", ship.K, ship.T, ship.L_m, ship.U0, ship.steering, ship.speed_loss, source="x")
+    b = Backwards("b", ship.K, ship.T, ship.L_m, ship.U0, ship.steering, ship.speed_loss,
+                  source="x")
     with pytest.raises(CheckError, match="starboard"):
         check_ship_model(b)

@@ -51,11 +51,14 @@ def test_scenario_file_runs(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("patch,match", [
-    (("duration_s = 120", "duration_s = -5"), r"s.toml: \[scenario\] duration_s = -5: accepted a number > 0"),
+    (("duration_s = 120", "duration_s = -5"),
+     r"s.toml: \[scenario\] duration_s = -5: accepted a number > 0"),
     (("sigma_deg = 0.5", "sigma_deg = 'x'"), r"\[sensors.heading\] sigma_deg = 'x'"),
     (("seed = 3", "seed = 3\nspeed = 5"), r"\[scenario\] unknown field\(s\) speed; accepted:"),
-    (("course_changes = [[0, 0], [10, 25]]", "course_changes = [[0, 0], [10]]"), r"course_changes\[1\]"),
-    (("delta_max_deg = 30", "delta_max_deg = 120"), r"\[steering\] delta_max_deg = 120: accepted a number > 0 and <= 90"),
+    (("course_changes = [[0, 0], [10, 25]]", "course_changes = [[0, 0], [10]]"),
+     r"course_changes\[1\]"),
+    (("delta_max_deg = 30", "delta_max_deg = 120"),
+     r"\[steering\] delta_max_deg = 120: accepted a number > 0 and <= 90"),
     (("seed = 3", "seed = 1.5"), r"seed = 1.5: accepted an integer"),
 ])
 def test_bad_scenario_fields_are_named(tmp_path, patch, match):
@@ -71,14 +74,15 @@ def test_toml_syntax_error_names_file(tmp_path):
 
 
 def test_user_ship_file(tmp_path, capsys):
-    p = _write(tmp_path, 'name = "mine"\nmodel = "nomoto1"\nL_m = 80\nU_kn = 12\nK_1_s = 0.1\nT_s = 15\n'
-               '[speed_loss]\nK2 = 1.5\n', "mine.toml")
+    p = _write(tmp_path, 'name = "mine"\nmodel = "nomoto1"\nL_m = 80\nU_kn = 12\nK_1_s = 0.1\n'
+               'T_s = 15\n[speed_loss]\nK2 = 1.5\n', "mine.toml")
     ship = load_ship(p)
     assert ship.K == 0.1 and ship.speed_loss.K2 == 1.5
     assert main(["simulate", "--ship", str(p), "--rudder", "5", "--duration", "300", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["final"]["r_deg_s"] == pytest.approx(0.1 * 5, rel=1e-3)  # K delta in deg/s
-    bad = _write(tmp_path, 'name = "m"\nmodel = "nomoto1"\nL_m = 80\nU_kn = 12\nK_1_s = 0.1\n', "bad.toml")
+    bad = _write(tmp_path, 'name = "m"\nmodel = "nomoto1"\nL_m = 80\nU_kn = 12\nK_1_s = 0.1\n',
+                 "bad.toml")
     with pytest.raises(ConfigError, match=r"bad.toml: model 'nomoto1' needs field\(s\) T_s"):
         load_ship(bad)
 
@@ -111,7 +115,8 @@ def test_ships_json_contract(capsys):
      "--duration 1e+07 s at --dt 0.1 s is 1e+08 steps: accepted at most 5e+07 steps"),
 ])
 def test_bad_cli_input_one_line_no_traceback(argv, match):
-    p = subprocess.run([sys.executable, "-m", "coursekeeper", *argv], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "coursekeeper", *argv], capture_output=True,
+                       text=True)
     assert p.returncode == 2
     assert match in p.stderr
     assert "Traceback" not in p.stderr
@@ -137,7 +142,8 @@ def test_readme_scenario_and_ship_examples_parse(tmp_path):
 def test_example_files_run(capsys):
     from pathlib import Path
     ex = Path(__file__).resolve().parents[1] / "examples"
-    assert main(["simulate", "--config", str(ex / "scenario.toml"), "--duration", "120", "--json"]) == 0
+    assert main(["simulate", "--config", str(ex / "scenario.toml"), "--duration", "120",
+                 "--json"]) == 0
     assert main(["simulate", "--ship", str(ex / "myship.toml"), "--course-change", "30",
                  "--duration", "200", "--json"]) == 0
 
@@ -150,7 +156,8 @@ def test_scenario_autopilot_options_pass_through_and_unknown_ones_are_named(tmp_
     capsys.readouterr()
     bad = _write(tmp_path, base.format(extra="foo = 1\n"), "bad.toml")
     assert main(["simulate", "--config", str(bad)]) == 2
-    assert "bad.toml: [autopilot] autopilot 'lqr-observer' does not take option(s) foo" in capsys.readouterr().err
+    assert ("bad.toml: [autopilot] autopilot 'lqr-observer' does not take option(s) foo"
+            in capsys.readouterr().err)
 
 
 def test_demo_quick_runs_and_writes_figures(tmp_path, capsys):
@@ -159,7 +166,8 @@ def test_demo_quick_runs_and_writes_figures(tmp_path, capsys):
     assert "pid" in out and "settle [s]" in out
     m = json.loads((tmp_path / "d" / "metrics.json").read_text())
     for case in m.values():
-        assert case["pid"]["overshoot_deg"] < 1.0  # every case has a PID row, no significant overshoot
+        # every case has a PID row, no significant overshoot
+        assert case["pid"]["overshoot_deg"] < 1.0
     assert (tmp_path / "d" / "fuji-20deg.png").stat().st_size > 0
 
 

@@ -109,7 +109,7 @@ def test_reproduce_lee_quick(tmp_path):
     # Fig 2: the simulated spiral of the linear model is r = K delta
     assert res["fig2"]["slope_1_s"] == pytest.approx(0.16, rel=1e-4)
     # eq 30 on the linear plant: predicted and simulated Delta J agree (O(step) = 0.04 s)
-    for law, m in res["ideal_linear"].items():
+    for m in res["ideal_linear"].values():
         if "dJ_predicted_eq30_s" in m:
             assert m["dJ_simulated_s"] == pytest.approx(m["dJ_predicted_eq30_s"], rel=0.03)
     # Fig 7b, literal reading: rate noise reaches only the full-state law

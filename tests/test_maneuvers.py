@@ -114,7 +114,9 @@ def reference_zigzag(ship, rudder, heading, t_end=200.0):
     t0, z0, ts, ys, sw = 0.0, [0.0, 0.0, 0.0], [], [], []
     while t0 < t_end and len(sw) < 3:
         level = heading if order[0] > 0 else -heading
-        ev = lambda t, z: z[0] - level
+
+        def ev(t, z, level=level):
+            return z[0] - level
         ev.terminal = True
         sol = solve_ivp(f, (t0, t_end), z0, events=ev, rtol=1e-10, atol=1e-12, max_step=0.02)
         ts.append(sol.t)

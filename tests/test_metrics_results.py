@@ -23,7 +23,8 @@ def test_metrics_match_independent_numpy(run):
     r, m = run, compute_metrics(run)
     t, e, d, u = r.t, wrap_pi(r["psi"] - r["psi_set"]), r["delta"], r["u"]
     T = t[-1] - t[0]
-    assert m["heading_rms_deg"] == pytest.approx(np.sqrt(np.trapezoid(e**2, t) / T) / DEG, rel=1e-12)
+    assert m["heading_rms_deg"] == pytest.approx(np.sqrt(np.trapezoid(e**2, t) / T) / DEG,
+                                                 rel=1e-12)
     assert m["rudder_rms_deg"] == pytest.approx(np.sqrt(np.trapezoid(d**2, t) / T) / DEG, rel=1e-12)
     assert m["J"] == pytest.approx(0.5 * np.trapezoid(e**2 + 4.0 * d**2, t), rel=1e-12)
     U0 = get_ship("fuji").U0
@@ -121,7 +122,8 @@ def test_batch_metrics_only_equal_single_run_metrics():
 def test_overshoot_and_settling_on_known_signal():
     t = np.arange(0, 100.1, 0.1)
     psi_set = np.where(t >= 10, 20 * DEG, 0.0)
-    psi = np.where(t < 10, 0.0, 20 * DEG * (1 - np.exp(-(t - 10) / 10)) + 3 * DEG * np.sin(np.pi * (t - 10) / 40) * (t < 50))
+    psi = np.where(t < 10, 0.0, 20 * DEG * (1 - np.exp(-(t - 10) / 10))
+                   + 3 * DEG * np.sin(np.pi * (t - 10) / 40) * (t < 50))
     res = SimResult(t, {"psi": psi, "psi_set": psi_set, "delta": 0 * t, "u": 0 * t + 7.0},
                     {}, {"scenario": {"course_changes": [(0.0, 0.0), (10.0, 20 * DEG)]}, "U0": 7.0})
     m = compute_metrics(res)
@@ -140,7 +142,8 @@ def test_csv_and_npz_round_trip(run, tmp_path):
     assert back.meta["seed"] == 4
     run.to_csv(tmp_path / "r.csv")
     header = (tmp_path / "r.csv").read_text().splitlines()[1].split(",")
-    for col in ("t_s", "psi_deg", "psi_set_deg", "r_deg_s", "delta_deg", "delta_c_deg", "u_m_s", "x_m", "y_m"):
+    for col in ("t_s", "psi_deg", "psi_set_deg", "r_deg_s", "delta_deg", "delta_c_deg", "u_m_s",
+                "x_m", "y_m"):
         assert col in header
     c = load_csv(tmp_path / "r.csv")
     np.testing.assert_allclose(c["r"], run["r"], rtol=1e-9, atol=1e-15)

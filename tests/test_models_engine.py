@@ -100,7 +100,8 @@ def test_steering_gear_limits():
     rate = np.diff(res["delta"]) / np.diff(res.t)
     assert rate.min() >= -2.5 * DEG * (1 + 1e-9)
     assert res["delta"].min() >= -35 * DEG - 1e-9
-    # 35 -> -30 deg at 2.5 deg/s takes 26 s (SOLAS asks <= 28 s); the exponential tail adds ~1 T_delta
+    # 35 -> -30 deg at 2.5 deg/s takes 26 s (SOLAS asks <= 28 s); the exponential tail adds
+    # ~1 T_delta
     t30 = res.t[np.argmax(res["delta"] <= -30 * DEG)]
     assert 26.0 <= t30 <= 26.0 + 1.1
 
@@ -138,7 +139,8 @@ def test_same_seed_same_numbers_other_seed_other_numbers():
     sc = Scenario(duration=100.0, heading_sensor=heading_sensor(0.5), rate_sensor=rate_sensor(0.05),
                   course_changes=((0.0, 10 * DEG),))
     ap = StateFeedback([0.5, 0.586, 12.35])
-    a, b, c = simulate(ship, ap, sc, seed=7), simulate(ship, ap, sc, seed=7), simulate(ship, ap, sc, seed=8)
+    a, b = simulate(ship, ap, sc, seed=7), simulate(ship, ap, sc, seed=7)
+    c = simulate(ship, ap, sc, seed=8)
     np.testing.assert_array_equal(a["delta"], b["delta"])
     assert not np.array_equal(a["delta"], c["delta"])
 
@@ -196,7 +198,8 @@ def test_catalogue_contract():
     names = {c["name"] for c in cat}
     assert {"fuji", "frigate", "mariner"} <= names
     for c in cat:
-        for k in ("name", "model", "L_m", "U_m_s", "delta_max_deg", "delta_rate_max_deg_s", "source"):
+        for k in ("name", "model", "L_m", "U_m_s", "delta_max_deg", "delta_rate_max_deg_s",
+                  "source"):
             assert k in c, (c["name"], k)
         assert c["source"]
 
@@ -205,7 +208,8 @@ def test_log_states_gives_the_full_state_consistent_with_the_model():
     """x3 of Lee's realisation, logged, satisfies r' = a22 r + x3 + b2 delta (eq 16)."""
     ship = get_ship("fuji")
     res = simulate(ship, StateFeedback([0.5, 0.586, 12.35]),
-                   Scenario(duration=60.0, dt=0.01, course_changes=((0.0, 10 * DEG),), log_states=True))
+                   Scenario(duration=60.0, dt=0.01, course_changes=((0.0, 10 * DEG),),
+                            log_states=True))
     x3, r, d, t = res["state.x3"], res["r"], res["delta"], res.t
     A, B, _ = ship.state_space()
     rdot = np.gradient(r, t)
@@ -221,7 +225,8 @@ class _WaveYaw:
         self.seeds = seeds
 
     def env(self, k, t):
-        return Env(delta_w=1 * DEG, psi_w=2 * DEG * math.sin(0.6 * t), r_w=1.2 * DEG * math.cos(0.6 * t))
+        return Env(delta_w=1 * DEG, psi_w=2 * DEG * math.sin(0.6 * t),
+                   r_w=1.2 * DEG * math.cos(0.6 * t))
 
 
 def test_time_varying_disturbance_reaches_model_and_sensors_only_as_documented():

@@ -119,7 +119,8 @@ def test_estimation_error_decays_at_the_chosen_poles_continuous():
     def f(t, s):
         x, z = s[:3], s[3:]
         u = delta(t)
-        return np.concatenate([A @ x + B[:, 0] * u, o.D @ z + o.E[:, 0] * (C @ x)[0] + o.F[:, 0] * u])
+        return np.concatenate([A @ x + B[:, 0] * u,
+                               o.D @ z + o.E[:, 0] * (C @ x)[0] + o.F[:, 0] * u])
 
     x0, z0 = np.array([0.2, 0.01, -0.003]), np.array([0.5, -1.0])
     ts = np.linspace(0, 30, 61)

@@ -166,7 +166,8 @@ def test_beam_wind_needs_rudder_and_current_drifts():
     for name in ("fuji", "mariner"):
         ship = get_ship(name)
         ap = make_autopilot("pid", ship, {})
-        sw = Seaway(ship, wind=Wind(30 * KNOT, 90 * DEG, I_u=0.0), current=Current(2 * KNOT, 90 * DEG))
+        sw = Seaway(ship, wind=Wind(30 * KNOT, 90 * DEG, I_u=0.0),
+                    current=Current(2 * KNOT, 90 * DEG))
         res = simulate(ship, ap, Scenario(duration=900.0, dt=0.1, disturbance=sw))
         calm = simulate(ship, ap, Scenario(duration=900.0, dt=0.1))
         d_end = np.mean(res["delta"][-1000:] - calm["delta"][-1000:])

@@ -47,7 +47,8 @@ def test_scenario_file_builds_seaway_wave_filter_and_turn_mode(tmp_path):
     sw = sc.disturbance
     assert isinstance(sw, Seaway)
     assert sw.waves.dir_from == pytest.approx(45 * DEG) and sw.wind.V == pytest.approx(20 * KNOT)
-    assert sw.current.V == pytest.approx(1.5 * KNOT) and sw.current.dir_to == pytest.approx(90 * DEG)
+    assert sw.current.V == pytest.approx(1.5 * KNOT)
+    assert sw.current.dir_to == pytest.approx(90 * DEG)
     assert ap.w0 == pytest.approx(sw.wave_filter.w0)        # tuned to the sea
     assert ap.ref.r_max == pytest.approx(0.4 * DEG)
 

@@ -49,7 +49,8 @@ def test_serial_and_dask_give_identical_numbers(tmp_path):
     for k in a.per_cell:
         for m in S.METRICS:
             np.testing.assert_array_equal(a.per_cell[k][m], b.per_cell[k][m])
-    assert (tmp_path / "dask" / "cells.csv").read_text() == (tmp_path / "serial" / "cells.csv").read_text()
+    assert ((tmp_path / "dask" / "cells.csv").read_text()
+            == (tmp_path / "serial" / "cells.csv").read_text())
 
 
 def test_a_task_equals_single_runs(tmp_path):
@@ -105,10 +106,12 @@ def test_truncated_task_file_is_run_again(tmp_path):
 
 
 @pytest.mark.parametrize("patch,match", [
-    (('autopilots = ["pid", "lqr"]', 'autopilots = ["pid", "nope"]'), r"\[grid\] autopilots = 'nope': accepted"),
+    (('autopilots = ["pid", "lqr"]', 'autopilots = ["pid", "nope"]'),
+     r"\[grid\] autopilots = 'nope': accepted"),
     (('ships = ["fuji"]', 'ships = []'), r"\[grid\] ships is empty"),
     (("seeds = 6", "seeds = 0"), r"\[sweep\] seeds = 0: accepted"),
-    (('ships = ["fuji"]', 'ships = ["fuji"]\nsea_states = [12]'), r"sea_states = 12: accepted integers 0..9"),
+    (('ships = ["fuji"]', 'ships = ["fuji"]\nsea_states = [12]'),
+     r"sea_states = 12: accepted integers 0..9"),
 ])
 def test_bad_sweep_files(tmp_path, patch, match):
     with pytest.raises(ConfigError, match=match):
@@ -116,8 +119,11 @@ def test_bad_sweep_files(tmp_path, patch, match):
 
 
 def test_sea_states_and_headings_make_cells_with_waves(tmp_path):
-    spec = _spec(tmp_path, SPEC.replace('ships = ["fuji"]', 'ships = ["fuji"]\nsea_states = [0, 5]\nheadings_deg = [0, 180]')
-                 .replace('autopilots = ["pid", "lqr"]', 'autopilots = ["pid"]').replace("seeds = 6", "seeds = 3"))
+    text = (SPEC.replace('ships = ["fuji"]',
+                         'ships = ["fuji"]\nsea_states = [0, 5]\nheadings_deg = [0, 180]')
+            .replace('autopilots = ["pid", "lqr"]', 'autopilots = ["pid"]')
+            .replace("seeds = 6", "seeds = 3"))
+    spec = _spec(tmp_path, text)
     res = S.run_sweep(spec, tmp_path / "o", workers=0, progress=False)
     calm = res.per_cell["pid__fuji__ss0__h0"]["rudder_travel_deg"]
     rough = res.per_cell["pid__fuji__ss5__h0"]["rudder_travel_deg"]

@@ -101,7 +101,8 @@ def test_summary_with_log_distance_and_duration(tmp_path):
 
 @pytest.mark.parametrize("text, msg", [
     ("kind,delta_rms_deg,u_kn\nspiral,5,14\n", r"t\.csv:1: missing column u0_kn"),
-    ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,five,15,14\n", r"t\.csv:2: field delta_rms_deg = 'five'"),
+    ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,five,15,14\n",
+     r"t\.csv:2: field delta_rms_deg = 'five'"),
     ("kind,delta_rms_deg,u0_kn,u_kn\nturn,5,15,14\n", r"t\.csv:2: field kind = 'turn'"),
     ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,5,0,14\n", r"t\.csv:2: field u0_kn = 0 must be > 0"),
     ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,5,15\n", r"t\.csv:2: 3 fields"),

@@ -23,7 +23,8 @@ def test_wrap_range_and_scalar_array_agree():
     w = wrap_pi(x)
     assert np.all(w >= -math.pi) and np.all(w < math.pi)
     np.testing.assert_allclose(np.cos(w), np.cos(x), atol=1e-12)
-    assert all(wrap_pi(float(v)) == pytest.approx(float(u), abs=1e-12) for v, u in zip(x[::50], w[::50]))
+    assert all(wrap_pi(float(v)) == pytest.approx(float(u), abs=1e-12)
+               for v, u in zip(x[::50], w[::50]))
     assert np.all((wrap_2pi(x) >= 0) & (wrap_2pi(x) < 2 * math.pi))
 
 

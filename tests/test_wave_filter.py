@@ -68,7 +68,8 @@ def test_kalman_error_covariance_matches_riccati():
 
 
 def _sea(ship, ss, seed_wind=20):
-    return Seaway(ship, WaveField.from_sea_state(ss, dir_from=45 * DEG), Wind(seed_wind * KNOT, 60 * DEG))
+    return Seaway(ship, WaveField.from_sea_state(ss, dir_from=45 * DEG),
+                  Wind(seed_wind * KNOT, 60 * DEG))
 
 
 def wave_filter_comparison(duration=600.0, seeds=(1, 2, 3)):
@@ -120,11 +121,12 @@ def test_rate_turn_reference_holds_rate_and_does_not_overshoot():
     psi, r = np.array(psi), np.array(r)
     assert np.max(np.abs(r)) <= 0.5 * DEG + 1e-12
     assert np.max(psi) <= 60 * DEG + 1e-9 and psi[-1] == pytest.approx(60 * DEG, abs=1e-12)
-    assert np.count_nonzero(np.abs(r - 0.5 * DEG) < 1e-12) * 0.1 > 100   # ~ 110 s at the preset rate
+    # ~ 110 s at the preset rate
+    assert np.count_nonzero(np.abs(r - 0.5 * DEG) < 1e-12) * 0.1 > 100
     # arrays over runs give the same numbers
     refb = RateTurn(0.5 * DEG, 0.05 * DEG)
     refb.reset(np.zeros(3), ops=ARRAY)
-    for k in range(3000):
+    for _ in range(3000):
         pb, _, _ = refb.step(np.array([60 * DEG, -30 * DEG, 60 * DEG]), 0.1)
     assert pb[0] == psi[-1] and pb[1] == pytest.approx(-30 * DEG)
 

@@ -174,7 +174,8 @@ class SimResult:
         path = Path(path)
         names, cols = self.columns_for_people()
         with open(path, "w", newline="") as fh:
-            fh.write("# coursekeeper trajectory; meta: " + json.dumps(self.meta, default=str) + "\n")
+            fh.write("# coursekeeper trajectory; meta: "
+                     + json.dumps(self.meta, default=str) + "\n")
             w = csv.writer(fh)
             w.writerow(names)
             for row in zip(*cols):

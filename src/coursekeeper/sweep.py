@@ -38,7 +38,8 @@ STATS = ("mean", "std", "p05", "p50", "p95")
 
 SWEEP_SCHEMA = {
     "name": F(str), "duration_s": F(float, 0, 1e6, "s", lo_open=True),
-    "dt_s": F(float, 0, 10, "s", lo_open=True), "autopilot_dt_s": F(float, 0, 100, "s", lo_open=True),
+    "dt_s": F(float, 0, 10, "s", lo_open=True),
+    "autopilot_dt_s": F(float, 0, 100, "s", lo_open=True),
     "seeds": F(int, 1, 10**8), "seed_base": F(int, 0, 2**62),
     "runs_per_task": F(int, 1, 10**6),
     "course_change_deg": F(float, -180, 180, "deg"), "course_change_t_s": F(float, 0, 1e6, "s"),
@@ -100,10 +101,12 @@ def read_sweep(path) -> SweepSpec:
     ship_names = {c["name"] for c in catalogue()}
     kw = dict(s)
     for key, check in (("autopilots", lambda v: isinstance(v, str) and v in AUTOPILOTS),
-                       ("ships", lambda v: isinstance(v, str) and (v in ship_names or v.endswith(".toml"))),
-                       ("sea_states", lambda v: isinstance(v, int) and not isinstance(v, bool) and 0 <= v <= 9),
-                       ("headings_deg", lambda v: isinstance(v, (int, float)) and not isinstance(v, bool)
-                        and -360 <= v <= 360)):
+                       ("ships", lambda v: isinstance(v, str)
+                        and (v in ship_names or v.endswith(".toml"))),
+                       ("sea_states", lambda v: isinstance(v, int) and not isinstance(v, bool)
+                        and 0 <= v <= 9),
+                       ("headings_deg", lambda v: isinstance(v, (int, float))
+                        and not isinstance(v, bool) and -360 <= v <= 360)):
         if key not in g:
             continue
         vals = g[key]
@@ -111,7 +114,8 @@ def read_sweep(path) -> SweepSpec:
             raise ConfigError(f"{src}: [grid] {key} is empty")
         bad = [v for v in vals if not check(v)]
         if bad:
-            accepted = {"autopilots": ", ".join(AUTOPILOTS), "ships": "built-in names or .toml files",
+            accepted = {"autopilots": ", ".join(AUTOPILOTS),
+                        "ships": "built-in names or .toml files",
                         "sea_states": "integers 0..9 (WMO sea-state code)",
                         "headings_deg": "numbers in [-360, 360]"}[key]
             raise ConfigError(f"{src}: [grid] {key} = {bad[0]!r}: accepted {accepted}")
@@ -326,7 +330,8 @@ def cell_stats(values: np.ndarray) -> dict:
         return {**{s: math.nan for s in STATS}, "n_nan": int(v.size)}
     p05, p50, p95 = np.percentile(fin, [5, 50, 95])
     return {"mean": float(fin.mean()), "std": float(fin.std(ddof=1)) if fin.size > 1 else 0.0,
-            "p05": float(p05), "p50": float(p50), "p95": float(p95), "n_nan": int(v.size - fin.size)}
+            "p05": float(p05), "p50": float(p50), "p95": float(p95),
+            "n_nan": int(v.size - fin.size)}
 
 
 def write_summary(res: SweepResult, out: Path) -> None:
@@ -350,22 +355,27 @@ def write_summary(res: SweepResult, out: Path) -> None:
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
     figs = _plots(rows, out)
     sp = res.spec
+    speed = (f", {res.run_steps / res.wall_s / 1e6:.2f} M run-steps/s."
+             if res.wall_s > 0 and res.run_steps else ".")
     lines = [f"# Sweep {sp.name}", "",
              f"{len(rows)} cells x {sp.seeds} seeds (from {sp.seed_base}), {sp.duration_s:g} s at "
-             f"{sp.dt_s:g} s; course change {sp.course_change_deg:g} deg at {sp.course_change_t_s:g} s; "
-             f"gyro noise {sp.heading_sigma_deg:g} deg, rate noise {sp.rate_sigma_deg_s:g} deg/s.", "",
+             f"{sp.dt_s:g} s; course change {sp.course_change_deg:g} deg at "
+             f"{sp.course_change_t_s:g} s; "
+             f"gyro noise {sp.heading_sigma_deg:g} deg, "
+             f"rate noise {sp.rate_sigma_deg_s:g} deg/s.", "",
              f"Tasks run now: {res.tasks_run}, reused from earlier runs: {res.tasks_reused}; "
-             f"wall time {res.wall_s:.1f} s"
-             + (f", {res.run_steps / res.wall_s / 1e6:.2f} M run-steps/s." if res.wall_s > 0 and res.run_steps else "."),
+             f"wall time {res.wall_s:.1f} s" + speed,
              "", "Mean ± std over the runs of each cell (p95 in brackets); settling into a "
              f"{sp.band_deg:g} deg band (runs that never settle are counted, not averaged).", "",
-             "| autopilot | ship | sea state | heading deg | runs | heading RMS deg | rudder RMS deg | "
+             "| autopilot | ship | sea state | heading deg | runs | heading RMS deg | "
+             "rudder RMS deg | "
              "rudder travel deg | ΔT s | settling s | overshoot deg |",
              "|---|---|---|---|---|---|---|---|---|---|---|"]
     f2 = lambda r, k: f"{r[k + '_mean']:.3g} ± {r[k + '_std']:.2g} [{r[k + '_p95']:.3g}]"
     for r in rows:
         never = f" ({r['settling_s_n_nan']} never)" if r["settling_s_n_nan"] else ""
-        lines.append(f"| {r['autopilot']} | {r['ship']} | {r['sea_state']} | {r['heading_deg']:g} | "
+        lines.append(f"| {r['autopilot']} | {r['ship']} | {r['sea_state']} | "
+                     f"{r['heading_deg']:g} | "
                      f"{r['n_runs']} | {f2(r, 'heading_rms_deg')} | {f2(r, 'rudder_rms_deg')} | "
                      f"{f2(r, 'rudder_travel_deg')} | {f2(r, 'delta_T_s')} | "
                      f"{f2(r, 'settling_s')}{never} | {f2(r, 'overshoot_deg')} |")

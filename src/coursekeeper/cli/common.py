@@ -130,7 +130,8 @@ def float_list(name: str = "list", lo: float | None = None, hi: float | None = N
         try:
             vals = [float(x) for x in s.replace(" ", "").split(",") if x != ""]
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} {s!r}: expected comma-separated numbers") from None
+            raise argparse.ArgumentTypeError(
+                f"{name} {s!r}: expected comma-separated numbers") from None
         if not vals:
             raise argparse.ArgumentTypeError(f"{name} {s!r}: empty")
         for v in vals:

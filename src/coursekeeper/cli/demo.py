@@ -25,7 +25,8 @@ FUJI_PILOTS = ("pid", "state-feedback", "lqr", "lqr-observer", "lqg")
 MARINER_PILOTS = ("pid", "fl-adaptive", "kb-hybrid")
 COLUMNS = (("settling_s", "settle [s]", 11, ".1f"), ("overshoot_deg", "overshoot°", 11, ".2f"),
            ("heading_rms_deg", "ψ rms°", 9, ".2f"), ("rudder_rms_deg", "δ rms°", 9, ".2f"),
-           ("rudder_travel_deg", "δ travel°", 10, ".0f"), ("rudder_reversals", "reversals", 10, "d"),
+           ("rudder_travel_deg", "δ travel°", 10, ".0f"),
+           ("rudder_reversals", "reversals", 10, "d"),
            ("delta_T_s", "ΔT [s]", 9, ".2f"), ("J", "J", 9, ".3f"))
 
 

@@ -28,7 +28,8 @@ def register(sub) -> None:
     b.add_argument("--from-log", metavar="FILE", help="recorded trajectory (.csv or .npz)")
     b.add_argument("--out", required=True, metavar="FILE.npz")
     b.add_argument("--check", action="store_true", help="also run the cube invariant checks")
-    b.add_argument("--json", action="store_true", help="print nodes, k_max, finite_fraction, build_s")
+    b.add_argument("--json", action="store_true",
+                   help="print nodes, k_max, finite_fraction, build_s")
     b.set_defaults(func=run_build)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -99,7 +100,8 @@ def run_build(args) -> int:
         emit_json(out)
     else:
         print(f"wrote {args.out}: {out['nodes']} nodes, k_max {out['k_max']}, "
-              f"finite {100 * out['finite_fraction']:.1f} %, cube built in {1000 * out['build_s']:.0f} ms")
+              f"finite {100 * out['finite_fraction']:.1f} %, "
+              f"cube built in {1000 * out['build_s']:.0f} ms")
         for w in warn:
             print(f"warning: {w}")
     return 0

@@ -10,7 +10,8 @@ from .common import emit_json, out_dir
 
 PAPERS = {
     "lee": ("coursekeeper.reproduce.lee", "Lee, optimal steering for minimum travel time"),
-    "borkowski": ("coursekeeper.reproduce.borkowski", "Borkowski, adaptive knowledge-base course keeping"),
+    "borkowski": ("coursekeeper.reproduce.borkowski",
+                  "Borkowski, adaptive knowledge-base course keeping"),
 }
 
 

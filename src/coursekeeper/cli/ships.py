@@ -32,7 +32,8 @@ def run(args) -> int:
     if args.json:
         emit_json(cat)
         return 0
-    hdr = f"{'name':<18} {'model':<12} {'L [m]':>7} {'U [kn]':>7} {'δmax°':>6} {'δ̇max°/s':>8}  description"
+    hdr = (f"{'name':<18} {'model':<12} {'L [m]':>7} {'U [kn]':>7} {'δmax°':>6} "
+           f"{'δ̇max°/s':>8}  description")
     print(hdr)
     print("-" * len(hdr))
     for c in cat:

@@ -180,7 +180,8 @@ def run(args):
         d = out_dir(args.out)
         res.to_csv(d / "trajectory.csv")
         res.to_npz(d / "trajectory.npz")
-        write_json(d / "metrics.json", {"metrics": m, "final": final, "meta": meta_for_people(res.meta)})
+        write_json(d / "metrics.json",
+                   {"metrics": m, "final": final, "meta": meta_for_people(res.meta)})
         label = f"{ap.name} on {ship.name}"
         plot_runs({label: res}, d / "simulation.png", title=label)
         plot_tracks({label: res}, d / "track.png", title=label)

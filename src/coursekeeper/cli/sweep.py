@@ -28,10 +28,11 @@ _HOSTPORT = re.compile(r"^(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>
 
 
 def register(sub) -> None:
-    p = sub.add_parser("sweep", help="Monte-Carlo sweep on Dask: autopilots x ships x sea states x seeds",
-                       description="Run a grid of cells (autopilot, ship, sea state, heading), each "
-                                   "over many seeds, as vectorised batches on a Dask cluster.  "
-                                   "Finished tasks are kept in OUT/tasks; a rerun resumes.")
+    p = sub.add_parser(
+        "sweep", help="Monte-Carlo sweep on Dask: autopilots x ships x sea states x seeds",
+        description="Run a grid of cells (autopilot, ship, sea state, heading), each "
+                    "over many seeds, as vectorised batches on a Dask cluster.  "
+                    "Finished tasks are kept in OUT/tasks; a rerun resumes.")
     p.add_argument("file", metavar="SWEEP.toml", help="sweep file (README: Sweep files)")
     p.add_argument("--workers", type=int_in(0, 256, "--workers"), default=2,
                    help="local Dask worker processes (default 2; 0 = run in this process)")
@@ -110,7 +111,8 @@ def run(args) -> int:
             if progress:  # end the progress bar's line before any message
                 sys.stderr.write("\n")
             raise
-    rate = f", {res.run_steps / res.wall_s / 1e6:.2f} M run-steps/s" if res.run_steps and res.wall_s else ""
+    rate = (f", {res.run_steps / res.wall_s / 1e6:.2f} M run-steps/s"
+            if res.run_steps and res.wall_s else "")
     print(f"{len(res.per_cell)} cells: {res.tasks_run} tasks run, {res.tasks_reused} reused, "
           f"{res.wall_s:.1f} s{rate}")
     print(f"wrote {d / 'cells.csv'}, {d / 'summary.md'}")

@@ -34,7 +34,8 @@ class Current:
         if not (V >= 0 and math.isfinite(V)) or not (sigma >= 0) or not (T_c > 0):
             raise ConfigError(f"current V = {V} m/s, sigma = {sigma}, T_c = {T_c}: need V >= 0, "
                               "sigma >= 0, T_c > 0")
-        self.V, self.dir_to, self.sigma, self.T_c = float(V), float(dir_to), float(sigma), float(T_c)
+        self.V, self.dir_to = float(V), float(dir_to)
+        self.sigma, self.T_c = float(sigma), float(T_c)
         self._c, self._s = math.cos(self.dir_to), math.sin(self.dir_to)
 
     def start(self, seeds, dt: float):

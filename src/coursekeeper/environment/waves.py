@@ -206,7 +206,8 @@ class ShapingFilter:
     def psd(self, w):
         """One-sided output spectrum ``|h(jw)|^2 / pi`` (unit^2 s/rad)."""
         w = np.asarray(w, dtype=float)
-        return (self.K_w * w) ** 2 / ((self.w0 ** 2 - w * w) ** 2 + (2 * self.lam * self.w0 * w) ** 2) / math.pi
+        den = (self.w0 ** 2 - w * w) ** 2 + (2 * self.lam * self.w0 * w) ** 2
+        return (self.K_w * w) ** 2 / den / math.pi
 
     def state_space(self):
         A = np.array([[0.0, 1.0], [-self.w0 ** 2, -2.0 * self.lam * self.w0]])

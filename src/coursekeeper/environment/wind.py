@@ -162,7 +162,8 @@ class Wind:
         if not (V >= 0 and math.isfinite(V)) or not (0 <= I_u <= 1) or not (T_g > 0):
             raise ConfigError(f"wind V = {V} m/s, I_u = {I_u}, T_g = {T_g} s: need V >= 0, "
                               "0 <= I_u <= 1, T_g > 0")
-        self.V, self.dir_from, self.I_u, self.T_g = float(V), float(dir_from), float(I_u), float(T_g)
+        self.V, self.dir_from = float(V), float(dir_from)
+        self.I_u, self.T_g = float(I_u), float(T_g)
 
     def start(self, seeds, dt: float):
         self.batch = np.ndim(seeds) != 0

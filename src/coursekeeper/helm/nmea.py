@@ -9,8 +9,9 @@ Sentences in (to the pilot): heading ``HDT`` (true), ``HDG``/``HDM`` (magnetic),
 rate of turn ``ROT``; rudder angle ``RSA``; speed ``VHW``/``RMC``; heading/track control
 command ``HTC``; alarm acknowledgement ``ACK`` (0183 v3) or ``ACN`` (v4, command ``A``).
 Sentences out (from the pilot): rudder order ``ROR``, heading/track control data ``HTD``,
-alarms ``ALR`` (0183 v3) and/or alerts ``ALF`` (v4 / IEC 61162-1 ed. 5).  The simulated ship sends ``HDT``, ``HDG``, ``ROT``, ``RSA``, ``VHW`` and reads
-``ROR``.  pynmeagps has every one of these; nothing is hand-decoded beyond the frame.
+alarms ``ALR`` (0183 v3) and/or alerts ``ALF`` (v4 / IEC 61162-1 ed. 5).  The simulated
+ship sends ``HDT``, ``HDG``, ``ROT``, ``RSA``, ``VHW`` and reads ``ROR``.  pynmeagps has every
+one of these; nothing is hand-decoded beyond the frame.
 
 Sign conventions (IEC 61162-1): ROT, RSA and ROR are negative when the bow turns to port,
 which is the package's convention (positive rudder, positive starboard yaw rate).
