@@ -200,7 +200,7 @@ def nomoto_matrices(K, T1, T2=0.0, T3=0.0):
     return A, B
 
 
-def foh_matrices(A, B, h):
+def foh_matrices(A, B, h) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(Ad, Bd, M)`` of ``x' = A x + B u`` (single input) for an input linear between
     samples: ``xi_{k+1} = Ad xi_k + Bd u_k`` in the state ``xi = x - M u``.
 
@@ -629,17 +629,17 @@ def fit_nomoto(log: TrialLog, order: int = 2, bias: bool = True, passes: int = 3
                          f"widths {100 * rel[0]:.0f} % and {100 * rel[1]:.0f} %): the pole "
                          "-1/T2 nearly cancels the zero -1/T3 (Tzeng & Chen 1999); "
                          "T1 + T2 - T3 is the well-determined combination")
-        g = np.zeros(p)
-        g[2], g[3] = 1.0, -1.0
-        d23, h23 = th[2] - th[3], tq * math.sqrt(max(float(g @ cov @ g), 0.0))
+        grad = np.zeros(p)   # of T2 - T3 with respect to the parameters
+        grad[2], grad[3] = 1.0, -1.0
+        d23, h23 = th[2] - th[3], tq * math.sqrt(max(float(grad @ cov @ grad), 0.0))
         big = max(abs(th[2]), abs(th[3]))
         if abs(d23) <= h23 or abs(d23) < 0.01 * big or big < 0.01 * abs(th[1]):
             warns.append(f"T2 = {th[2]:.3g} s, T3 = {th[3]:.3g} s (T2 - T3 95 % half width "
                          f"{h23:.2g} s): the pole cancels the zero or both are negligible, the "
                          "data are first order (use --order 1)")
-        g = np.zeros(p)
-        g[1], g[3] = 1.0, -1.0
-        d13, h13 = th[1] - th[3], tq * math.sqrt(max(float(g @ cov @ g), 0.0))
+        grad = np.zeros(p)   # of T1 - T3
+        grad[1], grad[3] = 1.0, -1.0
+        d13, h13 = th[1] - th[3], tq * math.sqrt(max(float(grad @ cov @ grad), 0.0))
         if th[3] > 0 and (abs(d13) <= h13 or abs(d13) < CANCEL_REL * max(abs(th[1]), abs(th[3]))):
             warns.append(f"T1 = {th[1]:.3g} s and T3 = {th[3]:.3g} s nearly cancel (a pole-zero "
                          f"cancellation: T1 - T3 = {d13:.2g} s, 95 % half width {h13:.2g} s): "
@@ -660,9 +660,9 @@ def fit_nomoto(log: TrialLog, order: int = 2, bias: bool = True, passes: int = 3
     rmse_psi = float(np.sqrt(np.mean(e_psi ** 2)))
     rmse_r = None if e_r is None else float(np.sqrt(np.mean(e_r ** 2)))
     explained = {"psi": _explained(e_psi, log.psi)}
-    if has_r:
+    if e_r is not None and log.r is not None:   # has_r
         explained["r"] = _explained(e_r, log.r)
-    best_ch = max(explained, key=explained.get)
+    best_ch = max(explained, key=lambda ch: explained[ch])
     if explained[best_ch] < WARN_EXPLAINED:
         warns.append(EXPLAINS_NOTHING.format(
             pct=100 * max(explained[best_ch], 0.0),
@@ -740,7 +740,7 @@ class NorrbinFit:
     rmse_delta: float
     delta: np.ndarray = field(repr=False)
     r: np.ndarray = field(repr=False)
-    cov_a: np.ndarray = field(repr=False, default=None)
+    cov_a: np.ndarray | None = field(repr=False, default=None)
     source: str = ""
 
     @property
@@ -779,8 +779,7 @@ def fit_norrbin(delta, r, offset: bool = True, source: str = "") -> NorrbinFit:
                         f"least {k + 1}")
     if np.ptp(r) <= 0:
         raise DataError(f"{source or 'spiral'}: every point has the same yaw rate")
-    X = [r, r ** 3] + ([-np.ones(r.size)] if offset else [])
-    X = np.column_stack(X)
+    X = np.column_stack([r, r ** 3] + ([-np.ones(r.size)] if offset else []))
     coef, *_ = np.linalg.lstsq(X, delta, rcond=None)
     res = delta - X @ coef
     dof = delta.size - k

@@ -12,6 +12,7 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -74,7 +75,7 @@ def meta_for_people(meta: dict) -> dict:
     ``..._deg`` (heading) or ``..._deg_s`` (rate), the constant environment a named table.
     """
     def conv(d: dict, unit: str | None = None) -> dict:
-        out = {}
+        out: dict[str, Any] = {}
         for k, v in d.items():
             if isinstance(v, dict):
                 out[k] = conv(v, _SENSOR_PEOPLE.get(k))

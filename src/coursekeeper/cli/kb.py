@@ -80,6 +80,7 @@ def run_build(args) -> int:
         tables = tables_from_log(res.t, res["psi"], res["r"], res["delta"], res["delta_c"], grid,
                                  gear, fill_model=fill, source=f"log {args.from_log}")
         meta["from_log"] = str(args.from_log)
+        assert tables.log_count is not None   # tables_from_log counts the samples per bin
         meta["log_bins"] = int(np.sum(tables.log_count > 0))
     else:
         tables = build_tables(ship_model(ship, gear), grid, gear, source=f"model of {ship.name}")

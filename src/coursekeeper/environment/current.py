@@ -54,7 +54,6 @@ class Current:
         while self._k < k:
             self._g = self._a * self._g + self._b * self._nz.next()
             self._k += 1
-        v = np.maximum(self.V + self._g, 0.0)
-        if not self.batch:
-            v = float(v[0])
+        vs = np.maximum(self.V + self._g, 0.0)
+        v: float | np.ndarray = vs if self.batch else float(vs[0])
         return v * self._c, v * self._s

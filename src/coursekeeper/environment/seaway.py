@@ -91,7 +91,7 @@ class Seaway:
 
     def reset(self, seeds, dt: float, n_steps: int):
         self.batch = np.ndim(seeds) != 0
-        self.n = len(seeds) if self.batch else None
+        self.n = len(seeds) if self.batch else 1   # runs
         for part in (self.wave_yaw, self.wind, self.current):
             if part is not None:
                 part.start(seeds, dt)
@@ -116,7 +116,8 @@ class Seaway:
                 self.wave_yaw.set_heading(c, k)
                 self._wave_course = c
             psi_w, r_w = self.wave_yaw.at(k)
-        cx = cy = 0.0
+        cx: float | np.ndarray = 0.0
+        cy: float | np.ndarray = 0.0
         if self.current is not None:
             cx, cy = self.current.velocity(k)
             if self.batch and np.ndim(cx) == 0:

@@ -444,7 +444,7 @@ class WaveYaw:
         self.batch = np.ndim(seeds) != 0
         self.seeds = [int(s) for s in (seeds if self.batch else [seeds])]
         self.beta, self.filter = self._beta0, self._filter0
-        self._old = None
+        self._old: tuple[float, _Phasors] | None = None   # the bank being faded out
         if self.field.Hs == 0:
             self._mode = "calm"
             return

@@ -48,14 +48,14 @@ class Env(NamedTuple):
         superposition), so the autopilot sees the waves and the log keeps the LF heading.
     """
 
-    delta_w: float = 0.0
-    cx: float = 0.0
-    cy: float = 0.0
-    X_w: float = 0.0
-    Y_w: float = 0.0
-    N_w: float = 0.0
-    psi_w: float = 0.0
-    r_w: float = 0.0
+    delta_w: Value = 0.0
+    cx: Value = 0.0
+    cy: Value = 0.0
+    X_w: Value = 0.0
+    Y_w: Value = 0.0
+    N_w: Value = 0.0
+    psi_w: Value = 0.0
+    r_w: Value = 0.0
 
 
 CALM = Env()
