@@ -1,4 +1,5 @@
-"""The one wrapping rule, used by every heading error and metric (style.md §4)."""
+"""The one wrapping rule, used by every heading error and metric (docs/architecture.md,
+"Units at the edges")."""
 import math
 
 import numpy as np

@@ -282,8 +282,6 @@ def _propagate(Ad, Bd, M, u, x0):
 
 #: parameter names of the fits, by order (SI: 1/s, s, rad, rad, rad/s, rad/s^2)
 PARAMS = {1: ("K", "T", "b", "psi0", "r0"), 2: ("K", "T1", "T2", "T3", "b", "psi0", "r0", "rdot0")}
-UNITS = {"K": "1/s", "T": "s", "T1": "s", "T2": "s", "T3": "s", "b": "rad", "psi0": "rad",
-         "r0": "rad/s", "rdot0": "rad/s^2"}
 
 
 def simulate_nomoto(theta, order, t, delta):

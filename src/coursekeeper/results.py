@@ -1,4 +1,5 @@
-"""Simulation results: named signals with SI units and metadata; CSV (for people) and NPZ (SI).
+"""Simulation results: named signals with SI units and metadata; CSV (for people) and NPZ (SI);
+JSON for results of any kind (:func:`to_json`, :func:`write_json`).
 
 Like python-control's ``TimeResponseData``: ``res["psi"]`` is an array (rad); ``res.t`` the
 time (s); ``res.units["psi"] == "rad"``.  In batch mode every signal has shape
@@ -32,6 +33,37 @@ _HEADING_SUFFIXES = ("psi_d", "psi_ref", "psi_hat")
 #: How a missing value (NaN) is written: JSON ``null``; text, Markdown and CSV for people
 #: ``n/a`` (pandas and numpy.genfromtxt read it as NaN; :func:`load_csv` too).
 MISSING = "n/a"
+
+
+def _clean(o: Any) -> Any:
+    if isinstance(o, dict):
+        return {str(k): _clean(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_clean(v) for v in o]
+    if isinstance(o, np.ndarray):
+        return _clean(o.tolist())
+    if isinstance(o, (np.floating, float)):
+        f = float(o)
+        return f if math.isfinite(f) else None
+    if isinstance(o, (np.integer,)):
+        return int(o)
+    if isinstance(o, (np.bool_,)):
+        return bool(o)
+    if isinstance(o, complex):
+        return [o.real, o.imag]
+    return o
+
+
+def to_json(obj: Any) -> str:
+    """JSON text of ``obj`` (indent 2); numpy types converted, NaN/inf written as ``null``."""
+    return json.dumps(_clean(obj), indent=2, allow_nan=False)
+
+
+def write_json(path: str | Path, obj: Any) -> Path:
+    """Write ``obj`` as JSON (:func:`to_json`) to ``path``; returns the path."""
+    path = Path(path)
+    path.write_text(to_json(obj) + "\n")
+    return path
 
 
 def is_heading(name: str) -> bool:

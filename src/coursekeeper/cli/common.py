@@ -2,49 +2,19 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
 from pathlib import Path
-
-import numpy as np
+from typing import Any, TextIO
 
 from ..errors import ConfigError
+from ..results import to_json, write_json  # noqa: F401  (the sub-commands import them here)
 
 
-def _clean(o):
-    if isinstance(o, dict):
-        return {str(k): _clean(v) for k, v in o.items()}
-    if isinstance(o, (list, tuple)):
-        return [_clean(v) for v in o]
-    if isinstance(o, np.ndarray):
-        return _clean(o.tolist())
-    if isinstance(o, (np.floating, float)):
-        f = float(o)
-        return f if math.isfinite(f) else None
-    if isinstance(o, (np.integer,)):
-        return int(o)
-    if isinstance(o, (np.bool_,)):
-        return bool(o)
-    if isinstance(o, complex):
-        return [o.real, o.imag]
-    return o
-
-
-def to_json(obj) -> str:
-    """JSON text; numpy types converted, NaN/inf written as null."""
-    return json.dumps(_clean(obj), indent=2, allow_nan=False)
-
-
-def emit_json(obj, file=None) -> None:
+def emit_json(obj: Any, file: TextIO | None = None) -> None:
+    """Print ``obj`` as JSON (:func:`coursekeeper.results.to_json`) on stdout or ``file``."""
     print(to_json(obj), file=file or sys.stdout)
-
-
-def write_json(path, obj) -> Path:
-    path = Path(path)
-    path.write_text(to_json(obj) + "\n")
-    return path
 
 
 def out_dir(path) -> Path:

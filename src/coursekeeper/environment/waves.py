@@ -79,8 +79,6 @@ SEA_STATES = {
     8: (9.0, 14.0, 11.5, 16.4),
     9: (14.0, float("inf"), 14.0, 20.0),
 }
-SEA_STATE_NAMES = ("calm (glassy)", "calm (rippled)", "smooth", "slight", "moderate", "rough",
-                   "very rough", "high", "very high", "phenomenal")
 
 
 def sea_state(code: int) -> tuple[float, float]:

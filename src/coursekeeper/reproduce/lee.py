@@ -359,7 +359,7 @@ def run(out_dir, quick: bool = False, progress=None) -> dict:
         "table1": table1, "fig2": fig2,
         "fig7a": case_a, "fig7b": case_b, "fig7b_heading": case_h, "ideal_linear": case_i,
     }
-    from ..cli.common import write_json
+    from ..results import write_json
     write_json(out / "results.json", results)
     _report(out / "report.md", rows, results, d, d_int, d_int_def, observers,
             time.perf_counter() - t_start)
