@@ -1,12 +1,12 @@
 # Two commands do everything on a fresh machine:
 #   make demo   - create .venv, install, run `coursekeeper demo` on built-in defaults
-#   make test   - create .venv, install, run the test suite
+#   make test   - create .venv, install, run the linters (make lint) and the test suite
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo lint test bench clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -17,7 +17,12 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/coursekeeper demo --out out/demo
 
-test: $(STAMP)
+# ruff and mypy read their configuration from pyproject.toml (100 columns; files = src)
+lint: $(STAMP)
+	$(BIN)/ruff check src tests bench
+	$(BIN)/mypy
+
+test: $(STAMP) lint
 	OPENBLAS_NUM_THREADS=1 MPLBACKEND=Agg $(BIN)/python -m pytest
 
 bench: $(STAMP)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from .errors import ConfigError
 from .guidance import one_course_change
-from .models.base import Env, SpeedLoss, SteeringLimits
+from .models.base import Env, ShipModel, SpeedLoss, SteeringLimits
 from .sensors import Sensor
 from .steering import SteeringGear
 from .units import DEG, KNOT
@@ -151,9 +151,62 @@ def ship_from_dict(d: dict, src: str = "ship"):
         raise ConfigError(f"{src}: {e}") from None
 
 
-def load_ship(path):
-    """A user ship from a TOML file."""
-    return ship_from_dict(read_toml(path), str(path))
+#: fields of a ship file that takes a built-in ship (``model = "mariner"``, any built-in name)
+BUILTIN_FILE_FIELDS = ("name", "model", "source", "description", "delta_max_deg",
+                       "delta_rate_max_deg_s", "T_delta_s")
+
+
+def load_ship(path: str | Path) -> ShipModel:
+    """A user ship from a TOML file (``coursekeeper.models.get_ship`` takes its path too).
+
+    ``model`` is a parametric model (``nomoto1``, ``nomoto2``, ``norrbin``, with its
+    coefficients: :func:`ship_from_dict`), or the name of a built-in ship (``mariner``,
+    ``tanker``, ``fuji``, ...; see ``coursekeeper ships``) whose equations and coefficients are
+    taken as they are; such a file may set ``name``, ``source``, ``description`` and the
+    steering gear ``delta_max_deg``, ``delta_rate_max_deg_s``, ``T_delta_s`` (default: the
+    built-in ship's).
+
+    Returns
+    -------
+    ShipModel
+        A fresh model; a bad file raises :class:`~coursekeeper.errors.ConfigError` naming the
+        file and the field.
+    """
+    from .models import PARAMETRIC_MODELS, builtin_names
+
+    d = read_toml(path)
+    src = str(path)
+    model = d.get("model")
+    if isinstance(model, str) and model not in PARAMETRIC_MODELS:
+        names = builtin_names()
+        if model not in names:
+            raise ConfigError(f"{src}: model = {model!r}: accepted {', '.join(PARAMETRIC_MODELS)} "
+                              f"(with coefficients) or a built-in ship {', '.join(names)}")
+        return _builtin_from_dict(d, src)
+    return ship_from_dict(d, src)
+
+
+def _builtin_from_dict(d: dict, src: str) -> ShipModel:
+    """A built-in ship (``d["model"]``) with the file's name and steering gear."""
+    from .models import get_ship
+
+    extra = sorted(k for k in d if k not in BUILTIN_FILE_FIELDS)
+    if extra:
+        raise ConfigError(f"{src}: field(s) {', '.join(extra)} do not apply to the built-in ship "
+                          f"{d['model']!r} (it takes {', '.join(BUILTIN_FILE_FIELDS)})")
+    d = check_table(src, "", d, {k: SHIP_SCHEMA[k] for k in BUILTIN_FILE_FIELDS})
+    ship = get_ship(d["model"])
+    st = ship.steering
+    steering = SteeringLimits(d.get("delta_max_deg", st.delta_max / DEG) * DEG,
+                              d.get("delta_rate_max_deg_s", st.delta_rate_max / DEG) * DEG,
+                              d.get("T_delta_s", st.T_delta))
+    name = d.get("name", ship.name)
+    steering.check(f"{src}: ship {name!r}")
+    ship.name = name
+    ship.steering = steering
+    ship.source = d.get("source", f"{ship.source}; steering gear from {src}")
+    ship.description = d.get("description", ship.description)
+    return ship
 
 
 # ---- scenarios -----------------------------------------------------------------------------

@@ -8,9 +8,10 @@ Per plant step it hands the engine an :class:`~coursekeeper.models.base.Env`:
   equivalent rudder ``delta_w = N_w / N_delta`` for the 1-DOF models (:mod:`.wind`);
 * ``cx, cy`` - the current (:mod:`.current`).
 
-Relative directions (encounter angle, apparent wind) are taken for the ship on its *nominal*
-course at its nominal speed: the set course of the schedule at time ``t`` (the disturbance
-does not see the ship's state: ``env(k, t)`` has no state argument).  At a set-course change
+The engine hands the disturbance the plant state (``uses_state = True``: ``env(k, t, x)``), so
+the wind is the apparent wind on the ship's actual heading and speed.  The waves' encounter
+angle is taken for the ship on its *nominal* course at its nominal speed, the set course of the
+schedule at time ``t`` (without a state, ``env(k, t)``, the wind is too).  At a set-course change
 the waves are met at the new angle from that instant (:meth:`WaveYaw.set_heading`: the
 sinusoids keep their phases, so the record stays continuous).
 

@@ -92,56 +92,21 @@ def _load_optional():
 
 #: models a ship file describes by its coefficients (:func:`coursekeeper.config.ship_from_dict`)
 PARAMETRIC_MODELS = ("nomoto1", "nomoto2", "norrbin")
-#: fields of a ship file that takes a built-in ship (``model = "mariner"``, any built-in name)
-BUILTIN_FILE_FIELDS = ("name", "model", "source", "description", "delta_max_deg",
-                       "delta_rate_max_deg_s", "T_delta_s")
+def builtin_names() -> list[str]:
+    """The names of the built-in ships, sorted (``coursekeeper ships`` lists them)."""
+    _load_optional()
+    return sorted(BUILTIN)
 
 
 def load_ship(path: Any) -> ShipModel:
-    """A user ship from a TOML file.
+    """A user ship from a TOML file: :func:`coursekeeper.config.load_ship`.
 
-    ``model`` is a parametric model (``nomoto1``, ``nomoto2``, ``norrbin``, with its
-    coefficients), or the name of a built-in ship (``mariner``, ``tanker``, ``fuji``, ...; see
-    ``coursekeeper ships``) whose equations and coefficients are taken as they are; such a file
-    may set ``name``, ``source``, ``description`` and the steering gear ``delta_max_deg``,
-    ``delta_rate_max_deg_s``, ``T_delta_s`` (default: the built-in ship's).
+    Files belong to :mod:`coursekeeper.config` (docs/architecture.md, "Layers"); this name is
+    kept so that :func:`get_ship` takes a path.
     """
-    from ..config import read_toml, ship_from_dict
+    from ..config import load_ship as load_file
 
-    d = read_toml(path)
-    src = str(path)
-    model = d.get("model")
-    _load_optional()
-    if isinstance(model, str) and model not in PARAMETRIC_MODELS:
-        if model not in BUILTIN:
-            raise ConfigError(f"{src}: model = {model!r}: accepted {', '.join(PARAMETRIC_MODELS)} "
-                              f"(with coefficients) or a built-in ship "
-                              f"{', '.join(sorted(BUILTIN))}")
-        return _builtin_from_dict(d, src)
-    return ship_from_dict(d, src)
-
-
-def _builtin_from_dict(d: dict, src: str) -> ShipModel:
-    """A built-in ship (``d["model"]``) with the file's name and steering gear."""
-    from ..config import SHIP_SCHEMA, check_table
-
-    extra = sorted(k for k in d if k not in BUILTIN_FILE_FIELDS)
-    if extra:
-        raise ConfigError(f"{src}: field(s) {', '.join(extra)} do not apply to the built-in ship "
-                          f"{d['model']!r} (it takes {', '.join(BUILTIN_FILE_FIELDS)})")
-    d = check_table(src, "", d, {k: SHIP_SCHEMA[k] for k in BUILTIN_FILE_FIELDS})
-    ship = BUILTIN[d["model"]]()
-    st = ship.steering
-    steering = SteeringLimits(d.get("delta_max_deg", st.delta_max / DEG) * DEG,
-                              d.get("delta_rate_max_deg_s", st.delta_rate_max / DEG) * DEG,
-                              d.get("T_delta_s", st.T_delta))
-    name = d.get("name", ship.name)
-    steering.check(f"{src}: ship {name!r}")
-    ship.name = name
-    ship.steering = steering
-    ship.source = d.get("source", f"{ship.source}; steering gear from {src}")
-    ship.description = d.get("description", ship.description)
-    return ship
+    return load_file(path)
 
 
 def get_ship(name: str) -> ShipModel:
@@ -152,7 +117,7 @@ def get_ship(name: str) -> ShipModel:
     try:
         return BUILTIN[name]()
     except KeyError:
-        raise ConfigError(f"unknown ship {name!r}; built-in ships: {', '.join(sorted(BUILTIN))} "
+        raise ConfigError(f"unknown ship {name!r}; built-in ships: {', '.join(builtin_names())} "
                           "(or a path to a ship .toml file)") from None
 
 
@@ -164,4 +129,4 @@ def catalogue() -> list[dict]:
 
 __all__ = ["CALM", "Env", "ShipModel", "SpeedLoss", "SteeringLimits", "Nomoto1", "Nomoto2",
            "Norrbin", "lee_state_space", "frigate_parameters", "get_ship", "catalogue",
-           "register", "BUILTIN", "load_ship", "PARAMETRIC_MODELS"]
+           "register", "BUILTIN", "builtin_names", "load_ship", "PARAMETRIC_MODELS"]

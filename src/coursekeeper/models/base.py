@@ -21,6 +21,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..ops import Ops
+from ..steering import check_gear
 from ..units import DEG
 
 #: a value of one run (float) or of a batch (numpy array of shape ``(n_runs,)``)
@@ -105,14 +106,9 @@ class SteeringLimits:
 
     def check(self, who: str) -> None:
         """Raise :class:`ConfigError` naming ``who`` (e.g. ``ship 'fuji'``) if a value is out
-        of range: ``0 < delta_max <= 90 deg``, ``delta_rate_max > 0``, ``T_delta > 0``."""
-        if not (0 < self.delta_max <= math.pi / 2):
-            raise ConfigError(f"{who}: delta_max = {self.delta_max / DEG:g} deg: "
-                              "accepted 0 < delta_max <= 90 deg")
-        if not (self.delta_rate_max > 0):
-            raise ConfigError(f"{who}: delta_rate_max must be > 0 deg/s")
-        if not (self.T_delta > 0):
-            raise ConfigError(f"{who}: T_delta must be > 0 s")
+        of range: ``0 < delta_max <= 90 deg``, ``delta_rate_max > 0``, ``T_delta > 0`` (the one
+        check of gear data, :func:`coursekeeper.steering.check_gear`)."""
+        check_gear(self.delta_max, self.delta_rate_max, self.T_delta, where=f"{who}: steering")
 
 
 @dataclass(frozen=True)
