@@ -8,9 +8,16 @@ from coursekeeper.autopilots.registry import make_autopilot
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.environment.current import Current
 from coursekeeper.environment.seaway import Seaway
-from coursekeeper.environment.waves import (G, WaveField, WaveYaw,
-                                            encounter_frequency, jonswap, pierson_moskowitz,
-                                            sea_state, sea_state_of)
+from coursekeeper.environment.waves import (
+    G,
+    WaveField,
+    WaveYaw,
+    encounter_frequency,
+    jonswap,
+    pierson_moskowitz,
+    sea_state,
+    sea_state_of,
+)
 from coursekeeper.environment.wind import Wind, WindAreas, apparent_wind, blendermann
 from coursekeeper.errors import ConfigError
 from coursekeeper.models import get_ship
@@ -159,7 +166,8 @@ def test_beam_wind_needs_rudder_and_current_drifts():
     for name in ("fuji", "mariner"):
         ship = get_ship(name)
         ap = make_autopilot("pid", ship, {})
-        sw = Seaway(ship, wind=Wind(30 * KNOT, 90 * DEG, I_u=0.0), current=Current(2 * KNOT, 90 * DEG))
+        sw = Seaway(ship, wind=Wind(30 * KNOT, 90 * DEG, I_u=0.0),
+                    current=Current(2 * KNOT, 90 * DEG))
         res = simulate(ship, ap, Scenario(duration=900.0, dt=0.1, disturbance=sw))
         calm = simulate(ship, ap, Scenario(duration=900.0, dt=0.1))
         d_end = np.mean(res["delta"][-1000:] - calm["delta"][-1000:])
@@ -209,6 +217,7 @@ def test_apparent_wind_follows_the_actual_heading():
     """The engine hands the plant state to the seaway: the wind moment is the one on the
     ship's actual heading and speed, and equals the set-course value when they coincide."""
     import math as _m
+
     from coursekeeper.environment.seaway import Seaway
     from coursekeeper.environment.wind import Wind, apparent_wind, blendermann
     from coursekeeper.models import get_ship

@@ -34,7 +34,8 @@ class Current:
         if not (V >= 0 and math.isfinite(V)) or not (sigma >= 0) or not (T_c > 0):
             raise ConfigError(f"current V = {V} m/s, sigma = {sigma}, T_c = {T_c}: need V >= 0, "
                               "sigma >= 0, T_c > 0")
-        self.V, self.dir_to, self.sigma, self.T_c = float(V), float(dir_to), float(sigma), float(T_c)
+        self.V, self.dir_to = float(V), float(dir_to)
+        self.sigma, self.T_c = float(sigma), float(T_c)
         self._c, self._s = math.cos(self.dir_to), math.sin(self.dir_to)
 
     def start(self, seeds, dt: float):
@@ -53,7 +54,6 @@ class Current:
         while self._k < k:
             self._g = self._a * self._g + self._b * self._nz.next()
             self._k += 1
-        v = np.maximum(self.V + self._g, 0.0)
-        if not self.batch:
-            v = float(v[0])
+        vs = np.maximum(self.V + self._g, 0.0)
+        v: float | np.ndarray = vs if self.batch else float(vs[0])
         return v * self._c, v * self._s

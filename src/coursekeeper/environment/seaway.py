@@ -8,9 +8,10 @@ Per plant step it hands the engine an :class:`~coursekeeper.models.base.Env`:
   equivalent rudder ``delta_w = N_w / N_delta`` for the 1-DOF models (:mod:`.wind`);
 * ``cx, cy`` - the current (:mod:`.current`).
 
-Relative directions (encounter angle, apparent wind) are taken for the ship on its *nominal*
-course at its nominal speed: the set course of the schedule at time ``t`` (the disturbance
-does not see the ship's state: ``env(k, t)`` has no state argument).  At a set-course change
+The engine hands the disturbance the plant state (``uses_state = True``: ``env(k, t, x)``), so
+the wind is the apparent wind on the ship's actual heading and speed.  The waves' encounter
+angle is taken for the ship on its *nominal* course at its nominal speed, the set course of the
+schedule at time ``t`` (without a state, ``env(k, t)``, the wind is too).  At a set-course change
 the waves are met at the new angle from that instant (:meth:`WaveYaw.set_heading`: the
 sinusoids keep their phases, so the record stays continuous).
 
@@ -29,8 +30,7 @@ from ..ops import ARRAY, SCALAR
 from ..units import DEG
 from .current import Current
 from .waves import WaveField, WaveYaw
-from .wind import WindAreas, Wind, apparent_wind, blendermann, rudder_moment_per_rad
-
+from .wind import Wind, WindAreas, apparent_wind, blendermann, rudder_moment_per_rad
 
 _OPS = {False: SCALAR, True: ARRAY}
 
@@ -92,7 +92,7 @@ class Seaway:
 
     def reset(self, seeds, dt: float, n_steps: int):
         self.batch = np.ndim(seeds) != 0
-        self.n = len(seeds) if self.batch else None
+        self.n = len(seeds) if self.batch else 1   # runs
         for part in (self.wave_yaw, self.wind, self.current):
             if part is not None:
                 part.start(seeds, dt)
@@ -117,7 +117,8 @@ class Seaway:
                 self.wave_yaw.set_heading(c, k)
                 self._wave_course = c
             psi_w, r_w = self.wave_yaw.at(k)
-        cx = cy = 0.0
+        cx: float | np.ndarray = 0.0
+        cy: float | np.ndarray = 0.0
         if self.current is not None:
             cx, cy = self.current.velocity(k)
             if self.batch and np.ndim(cx) == 0:
