@@ -34,7 +34,7 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*a, **kw)
         self._negative_number_matcher = _NEGATIVE
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str):
         self.exit(2, f"error: {one_line_usage_error(message)} (see {self.prog} --help)\n")
 
 

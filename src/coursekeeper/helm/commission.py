@@ -126,6 +126,7 @@ class ZigZagProgram:
         return self._return(t)
 
     def _return(self, t: float) -> str:
+        assert self.psi0 is not None  # returning needs an initial heading (abort checks)
         self.phase, self._t_return, self._steady_since = "return", t, None
         self._say(t, f"returning to the initial heading {self.psi0 / DEG % 360:.1f} deg")
         return f"auto {self.psi0 / DEG % 360:.3f}"
@@ -139,6 +140,7 @@ class ZigZagProgram:
         if self.phase == "done":
             return None
         if self.phase == "return":
+            assert self.psi0 is not None and self._t_return is not None  # set by _return
             if m is not None and abs(wrap_pi(m.psi - self.psi0)) <= p.return_band \
                     and abs(m.r) <= 5 * p.steady_rate:
                 self._steady_since = t if self._steady_since is None else self._steady_since
@@ -188,12 +190,14 @@ class ZigZagProgram:
                 self._steady_since = None
             if self._steady_since is None or t - self._steady_since < p.steady_s:
                 return None
+            assert self.psi0 is not None  # taken from AUTO's preset heading above
             self.phase, self.t_start = "zigzag", t
             self._zz = ZigZagPilot(p.rudder, p.heading, p.first, self.dt)
             self._zz.reset(meas0=m._replace(psi=self.psi0))
             self._say(t, f"zig-zag {p.rudder / DEG:g}/{p.heading / DEG:g} started around "
                       f"{self.psi0 / DEG % 360:.1f} deg")
         # zig-zag
+        assert self.psi0 is not None and self.t_start is not None
         dev = wrap_pi(m.psi - self.psi0)
         self.max_dev = max(self.max_dev, abs(dev))
         if abs(dev) > p.off_limit:
@@ -297,11 +301,12 @@ def trial_log(program: ZigZagProgram, source: str = "commissioning zig-zag") -> 
     dt = program.dt
     n = int(math.floor((t[-1] - t[0]) / dt + 1e-9)) + 1
     tg = t[0] + dt * np.arange(n)
-    lerp = lambda y: None if y is None else np.interp(tg, t, y)  # noqa: E731
+    lerp = lambda y: np.interp(tg, t, y)  # noqa: E731
     u = np.interp(tg, tu, us) if us.size else None
     cols = {"psi": "HDT (heading source)", "delta": "RSA" if has_rsa else "ROR (orders)",
             "r": "ROT" if has_r else None}
-    return TrialLog(tg - tg[0], lerp(psi), lerp(delta), lerp(r), u, source, cols), notes
+    return (TrialLog(tg - tg[0], lerp(psi), lerp(delta), None if r is None else lerp(r), u,
+                     source, cols), notes)
 
 
 def rudder_rate(log: Any) -> float | None:
@@ -385,7 +390,8 @@ def identify(program: ZigZagProgram, L_m: float, U: float | None = None,
     model chosen by :func:`choose`, the ship, and the PID (Fossen's rule) and travel-time LQR
     (Lee eqs 14-19, ``rho`` = :data:`~coursekeeper.metrics.RHO_NO_SPEED_LOSS`: a zig-zag does
     not measure the speed loss) designed on it.  ``U`` (m/s): the speed; default the mean of
-    the speed heard at the start of the zig-zag (the approach speed, as a trial reports it).  Raises DataError when no model explains the data."""
+    the speed heard at the start of the zig-zag (the approach speed, as a trial reports it).
+    Raises DataError when no model explains the data."""
     from ..autopilots.pid import PID
     from ..design.lqr import lqr_for_ship
     from ..errors import DataError

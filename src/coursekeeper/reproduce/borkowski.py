@@ -192,7 +192,7 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     ``progress``: optional callable taking one line of text, called as each stage starts
     (the CLI prints these lines on stderr).
     """
-    from ..cli.common import write_json
+    from ..results import write_json
     n_stages = 3 if quick else 4
     stage = stages(progress, n_stages, clock)
     out = Path(out_dir)
