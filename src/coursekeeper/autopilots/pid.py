@@ -33,6 +33,30 @@ KI_DIVISOR = 10.0
 R_MAX_FRACTION = 0.7
 
 
+def fossen_gains(K: float, T: float, wn: float | None = None,
+                 zeta: float = 1.0) -> tuple[float, float, float, float]:
+    """``(Kp, Kd, Ki, wn)`` by Fossen's pole placement on the Nomoto-1 model ``K, T``
+    (§15.3.4): ``Kp = T wn^2/K``, ``Kd = (2 zeta wn T - 1)/K``, ``Ki = wn Kp/10``.
+
+    ``wn`` None: ``clip(4/|T|, 0.03, 0.1)`` rad/s, raised if needed so that ``Kd >= 0``.  A
+    course-unstable model (``T < 0``) places the poles of ``K/(s(Ts+1))`` with ``|K|, |T|``.
+    """
+    if wn is None:
+        wn = min(0.1, max(0.03, 4.0 / abs(T)))
+        if T > 0:
+            wn = max(wn, 1.0 / (2.0 * zeta * T))
+    if not (wn > 0 and zeta > 0):
+        raise ConfigError(f"PID design wn={wn}, zeta={zeta}: must be > 0")
+    Kp = T * wn * wn / K
+    Kd = (2.0 * zeta * wn * T - 1.0) / K
+    if Kp <= 0 or Kd < 0:
+        # course-unstable (T < 0): place the poles of K/(s(Ts+1)) directly
+        Kp = abs(T) * wn * wn / abs(K)
+        Kd = (2.0 * zeta * wn * abs(T) + 1.0) / abs(K)
+    Ki = wn * Kp / KI_DIVISOR
+    return Kp, Kd, Ki, wn
+
+
 class PID(Autopilot):
     """PID heading autopilot.
 
@@ -56,6 +80,11 @@ class PID(Autopilot):
         Time constant of a first-order low-pass filter on the measured rate of turn in the
         derivative term (0: none).  It keeps gyro noise and first-order wave yaw rate out of
         the rudder at the cost of phase lag; ``Tf`` well below ``1/wn``.
+    schedule : SpeedSchedule or None
+        Gains ``Kp, Kd, Ki`` (and ``K, T`` of the feed-forward) tabulated over speed and
+        followed at the measured speed (:mod:`~coursekeeper.autopilots.scheduling`); the
+        integral is re-scaled when ``Ki`` changes, so ``Ki z`` (the integral's share of the
+        order) stays continuous.  Internal ``scheduled`` (m/s): the speed the gains follow.
     """
 
     name = "pid"
@@ -68,8 +97,13 @@ class PID(Autopilot):
 
     def __init__(self, Kp: float, Kd: float, Ki: float = 0.0, delta_max: float = 35 * DEG,
                  K: float | None = None, T: float | None = None, ref: Any = None,
-                 dt: float = 0.1, Tf: float = 0.0, turn: TurnMode | None = None) -> None:
+                 dt: float = 0.1, Tf: float = 0.0, turn: TurnMode | None = None,
+                 schedule: Any = None) -> None:
         super().__init__(dt)
+        self.schedule = schedule
+        if schedule is not None:
+            self.internal_names = PID.internal_names + ("scheduled",)
+            self.internal_units = PID.internal_units + ("m/s",)
         if turn is not None:
             K, T, ref = turn.K, turn.T, turn.ref
         if Kp < 0 or Kd < 0 or Ki < 0:
@@ -85,11 +119,14 @@ class PID(Autopilot):
         self.delta_max = float(delta_max)
         self.K, self.T = K, T
         self.ref = ref
+        self._design_gains = (self.Kp, self.Kd, self.Ki, K, T)
+        self._ki_on = self.Ki > 0.0
 
     @classmethod
     def for_ship(cls, ship: Any, wn: float | None = None, zeta: float = 1.0, ref: bool = True,
                  dt: float = 0.1, r_max: float | None = None, Tf: float = 0.0,
-                 turn: TurnMode | None = None) -> "PID":
+                 turn: TurnMode | None = None, schedule: bool = False,
+                 schedule_tau: float | None = None) -> "PID":
         """Gains by pole placement on the ship's Nomoto-1 parameters (Fossen's rule).
 
         Defaults: ``wn = clip(4/|T|, 0.03, 0.1)`` rad/s, raised if needed so that ``Kd >= 0``;
@@ -97,28 +134,35 @@ class PID(Autopilot):
         ``r_max = min(0.7 r_ss(delta_max), 1 deg/s)``, where ``r_ss`` is the ship's steady
         turn rate (:meth:`ShipModel.steady_turn_rate`): the reference never asks for a turn
         the ship cannot make.  ``turn``: see :class:`PID`.
+
+        ``schedule``: the gains (and the feed-forward's ``K, T``) follow the measured speed,
+        designed by the same rule on :meth:`ShipModel.at_speed` over the ship's speed range
+        (:mod:`coursekeeper.autopilots.scheduling`; a given ``wn`` is kept at every speed,
+        else the default rule is applied at each speed); ``schedule_tau`` (s) is the time
+        constant of the speed filter.  The reference model stays that of the design speed.
         """
+        wn_rule = None if wn is not None else "default"
         K, T = ship.nomoto1()
-        if wn is None:
-            wn = min(0.1, max(0.03, 4.0 / abs(T)))
-            if T > 0:
-                wn = max(wn, 1.0 / (2.0 * zeta * T))
-        if not (wn > 0 and zeta > 0):
-            raise ConfigError(f"PID design wn={wn}, zeta={zeta}: must be > 0")
-        Kp = T * wn * wn / K
-        Kd = (2.0 * zeta * wn * T - 1.0) / K
-        if Kp <= 0 or Kd < 0:
-            # course-unstable (T < 0): place the poles of K/(s(Ts+1)) directly
-            Kp = abs(T) * wn * wn / abs(K)
-            Kd = (2.0 * zeta * wn * abs(T) + 1.0) / abs(K)
-        Ki = wn * Kp / KI_DIVISOR
+        Kp, Kd, Ki, wn = fossen_gains(K, T, wn, zeta)
         dmax = ship.steering.delta_max
         rm = None
         if ref and turn is None:
             r_lim = r_max if r_max is not None else min(
                 R_MAX_FRACTION * abs(ship.steady_turn_rate(dmax)), 1.0 * DEG)
             rm = ReferenceModel3(omega=wn, zeta=1.0, r_max=r_lim, a_max=r_lim * wn)
-        return cls(Kp, Kd, Ki, dmax, K if ref else None, T if ref else None, rm, dt, Tf, turn)
+        sched = None
+        if schedule:
+            from .scheduling import SpeedSchedule, refuse_turn
+            refuse_turn("pid", turn)
+            wn_given = wn if wn_rule is None else None
+
+            def design(s: Any) -> dict:
+                Ks, Ts = s.nomoto1()
+                kp, kd, ki, _ = fossen_gains(Ks, Ts, wn_given, zeta)
+                return {"Kp": kp, "Kd": kd, "Ki": ki, "K": Ks, "T": Ts}
+            sched = SpeedSchedule(ship, design, dt, schedule_tau)
+        return cls(Kp, Kd, Ki, dmax, K if ref else None, T if ref else None, rm, dt, Tf, turn,
+                   schedule=sched)
 
     def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
               meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
@@ -133,9 +177,25 @@ class PID(Autopilot):
         self.psi_d = psi_set0
         self.r_d = 0.0
         self.r_f = r0 if self.n_runs is None or np.ndim(r0) else np.full(self.n_runs, float(r0))
+        if self.schedule is not None:
+            self.Kp, self.Kd, self.Ki, self.K, self.T = self._design_gains
+            self.schedule.reset(None if meas0 is None else meas0.u, ops, n_runs)
+            self._gains()
+
+    def _gains(self) -> None:
+        """Take the gains at the schedule's speed; re-scale the integral (bumpless)."""
+        sc = self.schedule
+        Ki = sc.value("Ki")
+        self.z = self.z * (self.Ki / Ki)
+        self.Kp, self.Kd, self.Ki = sc.value("Kp"), sc.value("Kd"), Ki
+        if self.ref is not None:
+            self.K, self.T = sc.value("K"), sc.value("T")
 
     def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         ops = self.ops
+        if self.schedule is not None:
+            self.schedule.update(meas.u)
+            self._gains()
         a_d = 0.0
         if self.ref is not None:
             psi_d, r_d, a_d = self.ref.step(psi_set, self.dt)
@@ -149,7 +209,7 @@ class PID(Autopilot):
         u = ff - (self.Kp * e + self.Kd * (r - r_d) + self.Ki * self.z)
         us = ops.sat(u, self.delta_max)
         # conditional integration: integrate unless saturated and the error pushes further out
-        if self.Ki > 0.0:
+        if self._ki_on:
             if ops is SCALAR:
                 if us == u or (u > 0) == (e > 0):
                     self.z = self.z + self.dt * e
@@ -160,4 +220,6 @@ class PID(Autopilot):
         return us
 
     def internal_values(self) -> tuple:
+        if self.schedule is not None:
+            return (self.e, self.z, self.psi_d, self.r_d, self.schedule.U)
         return (self.e, self.z, self.psi_d, self.r_d)

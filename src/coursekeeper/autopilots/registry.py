@@ -164,8 +164,10 @@ def _none(ship: Any, opts: dict) -> Autopilot:
 def _pid(ship: Any, opts: dict) -> Autopilot:
     from .pid import PID
     dt = _take(opts, "dt", 0.1)
+    from .scheduling import pop_schedule
     kw = {k: opts.pop(k) for k in ("wn", "zeta", "r_max", "Tf", "turn") if k in opts}
     ref = _take(opts, "ref", True)
+    kw["schedule"], kw["schedule_tau"] = pop_schedule(opts)
     _check_empty("pid", opts)
     return PID.for_ship(ship, ref=ref, dt=dt, **kw)
 

@@ -12,7 +12,7 @@ from ..errors import ConfigError
 from ..units import DEG, KNOT
 from .base import CALM, Env, ShipModel, SpeedLoss, SteeringLimits
 from .nomoto import Nomoto1, Nomoto2, lee_state_space
-from .norrbin import Norrbin, frigate_parameters
+from .norrbin import FRIGATE_SPEED_RANGE, FRIGATE_TABLE, Norrbin, frigate_parameters
 
 # Surge time constant T0 of FUJI (Lee gives none): m(1 + k_x)/X_u with m = 6.0e6 kg,
 # k_x ~ 0.05 and X_u ~ 2 R/U ~ 65 kN s/m (R ~ 250 kN at 15 kn) gives ~ 100 s.
@@ -39,15 +39,21 @@ def fuji1() -> Nomoto1:
                    description="M/V FUJI, Nomoto 1st order")
 
 
-def frigate(U: float = 9.0) -> Norrbin:
-    """Norrbin frigate of van Amerongen (1982), L = 100 m, data interpolated at ``U`` (m/s)."""
+def frigate(U: float = 9.0, follow_speed: bool = False) -> Norrbin:
+    """Norrbin frigate of van Amerongen (1982), L = 100 m, data interpolated at ``U`` (m/s).
+
+    Its design model at another speed (:meth:`~coursekeeper.models.ShipModel.at_speed`) comes
+    from the same table.  ``follow_speed``: the plant's ``K, T, n3`` follow its surge speed
+    (a frigate slowing from ``Scenario.u0`` to ``U`` steers as the table says at each speed).
+    """
     K, T, n3 = frigate_parameters(U)
     return Norrbin(
         "frigate", K=K, T=T, n1=1.0, n3=n3, L_m=100.0, U0=U,
         steering=SteeringLimits(30 * DEG, 10 * DEG, 1.0),
         source="Norrbin (1963) model; frigate data [U K T n3] = [6 .08 20 .4; 9 .18 27 .6; "
                "12 .23 21 .3], n1 = 1 (van Amerongen 1982, via Fossen MSS frigate.m)",
-        description=f"Frigate 100 m, Norrbin nonlinear, U = {U:g} m/s")
+        description=f"Frigate 100 m, Norrbin nonlinear, U = {U:g} m/s",
+        speed_table=FRIGATE_TABLE, follow_speed=follow_speed, speed_range=FRIGATE_SPEED_RANGE)
 
 
 def frigate_unstable(U: float = 9.0, loop_half_width_deg: float = 3.0) -> Norrbin:

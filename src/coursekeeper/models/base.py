@@ -12,6 +12,7 @@ environment, e.g. the seaway of :mod:`coursekeeper.environment`).
 """
 from __future__ import annotations
 
+import bisect
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -189,6 +190,35 @@ class OneDofTail:
         return du, dx, dy, -(s * r), c * r
 
 
+#: the speeds (fractions of U0) at which :meth:`ShipModel.at_speed` scales a ship without a
+#: speed table of its own: Nomoto's scaling (``K ~ U/L``, ``T ~ L/U``, non-dimensional
+#: ``K' = K L/U``, ``T' = T U/L`` constant) holds for a displacement ship at constant loading
+#: well below its hull speed [E: an engineering range, not from a paper]
+SPEED_RANGE_FRACTIONS = (0.3, 1.2)
+
+
+def speed_index(knots: Any, U: Any) -> tuple[Any, Any]:
+    """``(i, w)`` of the piecewise-linear interpolation at speed ``U`` in the increasing
+    ``knots``: ``U`` lies between ``knots[i]`` and ``knots[i + 1]`` at the fraction ``w``
+    (extrapolated linearly beyond the ends).  ``U`` a float (``i`` an int) or an array over runs
+    (``i`` an int array): the same arithmetic element by element, so that a batch member equals
+    its single run bit for bit.  Use with :func:`lerp_knots`."""
+    k = np.asarray(knots, dtype=float)
+    if np.ndim(U) == 0:
+        i = min(max(bisect.bisect_right(k.tolist(), float(U)) - 1, 0), len(k) - 2)
+    else:
+        i = np.clip(np.searchsorted(k, U, side="right") - 1, 0, len(k) - 2)
+    return i, (U - k[i]) / (k[i + 1] - k[i])
+
+
+def lerp_knots(V: np.ndarray, i: Any, w: Any) -> Any:
+    """Values ``V[..., j]`` tabulated at the knots (last axis), interpolated at ``(i, w)`` of
+    :func:`speed_index`: shape ``V.shape[:-1]`` for one run, ``V.shape[:-1] + (n_runs,)`` for a
+    batch."""
+    a = V[..., i]
+    return a + w * (V[..., i + 1] - a)
+
+
 def with_disturbance(delta: Value, env: Env) -> Value:
     """``delta + env.delta_w`` (rad), skipping the addition when there is no disturbance."""
     w = env.delta_w
@@ -298,6 +328,42 @@ class ShipModel(ABC):
         """First-order Nomoto approximation ``(K, T)`` with ``T = T1 + T2 - T3``."""
         K, T1, T2, T3 = self.nomoto2()
         return K, T1 + T2 - T3
+
+    def speed_range(self) -> tuple[float, float]:
+        """Speeds (m/s) at which :meth:`at_speed` gives a design model: the ship's own speed
+        table if it has one, else :data:`SPEED_RANGE_FRACTIONS` of ``U0``."""
+        lo, hi = SPEED_RANGE_FRACTIONS
+        return lo * self.U0, hi * self.U0
+
+    def check_speed(self, U: float) -> float:
+        """``U`` (m/s) as a float, or :class:`ConfigError` naming :meth:`speed_range`."""
+        lo, hi = self.speed_range()
+        if not (lo <= U <= hi):
+            raise ConfigError(f"ship {self.name!r}: speed U = {U:g} m/s: accepted "
+                              f"{lo:g} <= U <= {hi:g} m/s (the range of its design models)")
+        return float(U)
+
+    def at_speed(self, U: float) -> "ShipModel":
+        """The linear design model of this ship at the speed ``U`` (m/s): its Nomoto model
+        (:meth:`nomoto2`) scaled by Nomoto's rule ``K ~ U/L``, ``T_i ~ L/U`` (non-dimensional
+        ``K' = K L/U``, ``T_i' = T_i U/L`` kept), a
+        :class:`~coursekeeper.models.Nomoto2` (or ``Nomoto1`` when ``T2 = T3 = 0``) with
+        ``U0 = U``, this ship's length, steering gear and speed loss.  Ships with their own
+        speed data override it (the frigate's table).  The autopilots' speed scheduling
+        (:mod:`coursekeeper.autopilots.scheduling`) designs on it at every speed of its grid.
+
+        Raises :class:`ConfigError` outside :meth:`speed_range`.
+        """
+        from .nomoto import Nomoto1, Nomoto2
+        U = self.check_speed(U)
+        s = U / self.U0
+        K, T1, T2, T3 = (float(v) for v in self.nomoto2())
+        kw = dict(L_m=self.L_m, U0=U, steering=self.steering,
+                  speed_loss=getattr(self, "speed_loss", SpeedLoss()), source=self.source,
+                  description=f"{self.description}; design model at {U:g} m/s (Nomoto scaling)")
+        if T2 == 0.0 and T3 == 0.0:
+            return Nomoto1(self.name, K=K * s, T=T1 / s, **kw)
+        return Nomoto2(self.name, K=K * s, T1=T1 / s, T2=T2 / s, T3=T3 / s, **kw)
 
     def info(self) -> dict:
         """Catalogue entry (SI inside, degrees in the ``_deg`` fields)."""

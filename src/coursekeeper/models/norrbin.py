@@ -23,7 +23,9 @@ from .base import (
     SteeringLimits,
     Value,
     all_true,
+    lerp_knots,
     param,
+    speed_index,
     with_disturbance,
 )
 
@@ -50,11 +52,22 @@ def frigate_parameters(U: float) -> tuple[float, float, float]:
     if not (5.0 <= U <= 12.0):
         raise ConfigError(f"frigate speed U = {U} m/s: accepted 5 <= U <= 12 m/s (the range of "
                           "van Amerongen's data)")
-    Us, Ks, Ts, n3s = FRIGATE_TABLE.T
-    i = 0 if U < 9.0 else 1
-    w = (U - Us[i]) / (Us[i + 1] - Us[i])
-    lerp = lambda v: float(v[i] + w * (v[i + 1] - v[i]))
-    return lerp(Ks), lerp(Ts), lerp(n3s)
+    K, T, n3 = (float(v) for v in table_parameters(FRIGATE_TABLE, U))
+    return K, T, n3
+
+
+#: the speeds (m/s) of the frigate's data and its extrapolation (:func:`frigate_parameters`)
+FRIGATE_SPEED_RANGE = (5.0, 12.0)
+
+
+def table_parameters(table: np.ndarray, U: Any) -> Any:
+    """``(K, T, n3)`` at speed ``U`` (m/s; a float, or an array over runs) from a speed table
+    (rows ``U, K, T, n3``, increasing ``U``), interpolated linearly (extrapolated beyond the
+    ends): the one interpolation of a ship's speed data, for its design models and for the
+    plant whose parameters follow its speed."""
+    tab = np.asarray(table, dtype=float)
+    i, w = speed_index(tab[:, 0], U)
+    return lerp_knots(tab[:, 1:].T, i, w)
 
 
 class Norrbin(OneDofTail, ShipModel):
@@ -66,6 +79,14 @@ class Norrbin(OneDofTail, ShipModel):
     T : s, > 0
     n1 : dimensionless, ``+1`` course-stable, ``-1`` course-unstable (Dieudonné hysteresis)
     n3 : s^2/rad^2, >= 0
+    speed_table : array (rows ``U [m/s], K, T, n3``) or None
+        The ship's own speed data: :meth:`at_speed` interpolates it (else Nomoto scaling).
+    follow_speed : bool
+        The plant's ``K, T, n3`` follow its surge speed ``u`` through ``speed_table`` (as MSS
+        ``frigate.m``, which interpolates them at the present speed), clamped to
+        ``speed_range``; ``K, T, n3`` given are then its values at ``U0``.  A ship whose
+        speed changes (``Scenario.u0`` away from ``U0``: it accelerates or slows to ``U0``
+        with the surge time constant ``speed_loss.T0``) then changes its steering dynamics.
     """
 
     model = "norrbin"
@@ -74,8 +95,15 @@ class Norrbin(OneDofTail, ShipModel):
 
     def __init__(self, name: str, K: Any, T: Any, n1: Any, n3: Any, L_m: float, U0: float,
                  steering: SteeringLimits, speed_loss: SpeedLoss = SpeedLoss(),
-                 source: str = "", description: str = "") -> None:
+                 source: str = "", description: str = "", speed_table: Any = None,
+                 follow_speed: bool = False,
+                 speed_range: tuple[float, float] | None = None) -> None:
         super().__init__(name, L_m, U0, steering, source, description)
+        self.speed_table = None if speed_table is None else np.asarray(speed_table, float)
+        if follow_speed and self.speed_table is None:
+            raise ConfigError(f"ship {name!r}: follow_speed needs a speed_table")
+        self.follow_speed = bool(follow_speed)
+        self._speed_range = speed_range
         if not all_true(np.asarray(K) > 0):
             raise ConfigError(f"ship {name!r}: K = {K}: must be > 0 1/s")
         if not all_true(np.asarray(T) > 0):
@@ -93,8 +121,38 @@ class Norrbin(OneDofTail, ShipModel):
     def rhs(self, x: Sequence[Value], delta: Value, env: Env, ops: Ops) -> list:
         r = x[1]
         d = with_disturbance(delta, env)
-        return [r, (self.K * d - norrbin_H(r, self.n1, self.n3)) / self.T,
-                *self._tail(r, d, x[2], x[5], x[6], env)]
+        if self.follow_speed:
+            lo, hi = self.speed_range()
+            K, T, n3 = table_parameters(self.speed_table, ops.clip(x[2], lo, hi))
+            dr = (K * d - norrbin_H(r, self.n1, n3)) / T
+        else:
+            dr = (self.K * d - norrbin_H(r, self.n1, self.n3)) / self.T
+        return [r, dr, *self._tail(r, d, x[2], x[5], x[6], env)]
+
+    def speed_range(self) -> tuple[float, float]:
+        """The speeds of the ship's data (``speed_range`` given, else its table's ends, else
+        :meth:`ShipModel.speed_range`)."""
+        if self._speed_range is not None:
+            return self._speed_range
+        if self.speed_table is not None:
+            return float(self.speed_table[0, 0]), float(self.speed_table[-1, 0])
+        return super().speed_range()
+
+    def at_speed(self, U: float) -> "Norrbin":
+        """The design model at speed ``U`` (m/s): a Norrbin model with constant ``K, T, n3``
+        interpolated in the ship's speed table, or without one scaled by Nomoto's rule
+        (``K ~ U/L``, ``T ~ L/U`` and ``n3 ~ (L/U)^2``, which keeps the non-dimensional
+        ``n3' = n3 (U/L)^2``)."""
+        U = self.check_speed(U)
+        if self.speed_table is not None:
+            K, T, n3 = (float(v) for v in table_parameters(self.speed_table, U))
+        else:
+            s = U / self.U0
+            K, T, n3 = float(self.K) * s, float(self.T) / s, float(self.n3) / (s * s)
+        return Norrbin(self.name, K, T, self.n1, n3, self.L_m, U, self.steering,
+                       self.speed_loss, self.source,
+                       f"{self.description}; design model at {U:g} m/s",
+                       speed_table=self.speed_table, speed_range=self._speed_range)
 
     def nomoto2(self) -> tuple[Any, Any, Any, Any]:
         """Linearisation about ``r = 0``: ``K/n1``, ``T/n1`` (negative T if course-unstable)."""
