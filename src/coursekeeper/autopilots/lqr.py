@@ -38,9 +38,10 @@ from ..design.lqr import DEFAULT_Q_INT, LQRDesign, design_model, rho_of_ship, tr
 from ..design.observers import functional_observer, luenberger
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
-from ..ops import SCALAR, Ops, dot, matvec
+from ..ops import SCALAR, Ops, dot
 from ..units import DEG, wrap_pi
 from .base import Autopilot, Measurement, Value
+from .scheduling import matvec_runs, outer_runs, pop_schedule
 
 if TYPE_CHECKING:
     from .turning import TurnMode
@@ -59,6 +60,10 @@ class _LQRBase(Autopilot):
     #: turn mode (preset rate of turn): None, or set by :meth:`set_turn_rate`
     ref: Any = None
 
+    #: speed schedule (:mod:`~coursekeeper.autopilots.scheduling`) or None: set by
+    #: :meth:`schedule_on`
+    schedule: Any = None
+
     def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
                  turn: TurnMode | None = None) -> None:
         super().__init__(dt)
@@ -74,13 +79,65 @@ class _LQRBase(Autopilot):
               meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
         super().reset(ops, n_runs, meas0, psi_set0)
         self.e = self._zeros()
-        self.xi = self._zeros()
+        self._reset_xi(meas0)
         if self.ref is not None:
             psi0 = psi_set0 if meas0 is None else meas0.psi
             r0 = 0.0 if meas0 is None else meas0.r
             # bumpless: the desired trajectory starts at the ship's heading and rate
             self.ref.reset(psi0 + 0.0 * self._zeros(), r0 + 0.0 * self._zeros(), self._zeros(), ops)
             self.psi_d, self.r_d, self.a_d = self.ref.psi_d, self.ref.r_d, self.ref.a_d
+
+    def gain_tables(self, design: LQRDesign) -> dict:
+        """The gains of the law for ``design`` (what a speed schedule tabulates): ``W`` and
+        ``W_I`` (0 without integral action); laws with an estimator add theirs."""
+        return {"W": np.asarray(design.W, float),
+                "W_I": 0.0 if design.W_I is None else float(design.W_I)}
+
+    def schedule_on(self, ship: Any, redesign: Any, tau: float | None = None) -> "_LQRBase":
+        """Follow the measured speed: ``redesign(ship_at_U) -> LQRDesign`` is the design at
+        one speed; :meth:`gain_tables` of it is tabulated over the ship's speed range and
+        interpolated at every sample (:class:`~coursekeeper.autopilots.scheduling.
+        SpeedSchedule`).  The integral ``xi`` is re-scaled when ``W_I`` changes, so
+        ``W_I xi`` stays continuous (bumpless).  Adds the internal ``scheduled`` (m/s)."""
+        from .scheduling import SpeedSchedule, refuse_turn
+        refuse_turn(self.name, self.ref)
+        sched = SpeedSchedule(ship, lambda s: self.gain_tables(redesign(s)), self.dt, tau)
+        self._fixed = {k: (self.W_I if k == "W_I" else getattr(self, k)) for k in sched.tables}
+        self.schedule = sched
+        self.internal_names = type(self).internal_names + ("scheduled",)
+        self.internal_units = type(self).internal_units + ("m/s",)
+        return self
+
+    def _take_gains(self, names: tuple[str, ...]) -> None:
+        """Set the gains ``names`` at the schedule's speed (``xi`` re-scaled with ``W_I``)."""
+        sc = self.schedule
+        for k in names:
+            v = sc.value(k)
+            if k == "W_I":
+                if self.W_I is not None:
+                    self.xi = self.xi * (self.W_I / v)
+                    self.W_I = v
+            else:
+                setattr(self, k, v)
+
+    def _schedule_reset(self, meas0: Measurement | None) -> None:
+        """Back to the design speed's gains, then those of the first measured speed."""
+        if self.schedule is None:
+            return
+        for k, v in self._fixed.items():
+            if k != "W_I":
+                setattr(self, k, v)
+        self.W_I = self.design.W_I
+        self.schedule.reset(None if meas0 is None else meas0.u, self.ops, self.n_runs)
+        self._take_gains(tuple(self._fixed))
+
+    def _schedule_step(self, meas: Measurement) -> None:
+        if self.schedule is not None:
+            self.schedule.update(meas.u)
+            self._take_gains(tuple(self._fixed))
+
+    def _with_scheduled(self, values: tuple) -> tuple:
+        return values if self.schedule is None else values + (self.schedule.U,)
 
     def set_turn_rate(self, r_max: float, omega: float | None = None, K: float | None = None,
                       T: float | None = None, ref: Any = None) -> "_LQRBase":
@@ -94,6 +151,9 @@ class _LQRBase(Autopilot):
         """
         if not (r_max > 0):
             raise ConfigError(f"rate of turn r_max = {r_max}: must be > 0 rad/s")
+        if self.schedule is not None:
+            from .scheduling import refuse_turn
+            refuse_turn(self.name, r_max)
         d = self.design
         if omega is None:
             slow = float(np.min(np.abs(np.asarray(d.poles).real)))
@@ -150,6 +210,10 @@ class _LQRBase(Autopilot):
         self.xi = np.clip(xi, -lim, lim) if self.n_runs is not None else min(max(xi, -lim), lim)
         return u
 
+    def _reset_xi(self, meas0: Measurement | None) -> None:
+        self.xi = self._zeros()
+        self._schedule_reset(meas0)
+
 
 class LQRFullState(_LQRBase):
     """Full-state travel-time LQR ``delta_c = -W X [- W_I xi]`` (Lee eqs 17, 29).
@@ -177,6 +241,7 @@ class LQRFullState(_LQRBase):
         self.x_index = tuple(x_index)[: len(self.W) - 2]
 
     def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
+        self._schedule_step(meas)
         if self.ref is not None:
             psi_set, ff, dW = self._reference(psi_set)
         e = wrap_pi(meas.psi - psi_set)
@@ -194,7 +259,7 @@ class LQRFullState(_LQRBase):
         return self._integral(u, e)
 
     def internal_values(self) -> tuple:
-        return (self.e, self.xi)
+        return self._with_scheduled((self.e, self.xi))
 
 
 class LQRObserver(_LQRBase):
@@ -236,9 +301,27 @@ class LQRObserver(_LQRBase):
         self.D, self.T = np.asarray(D, float), np.asarray(T, float)
         self.P0 = np.asarray(P0, float).ravel()
         self.V = float(np.asarray(V, float).ravel()[0]) if np.size(V) else 0.0
-        EF = np.hstack([np.asarray(E, float)[:, :1], np.asarray(F, float)[:, :1]])
-        self.Phi, G = zoh(self.D, EF, self.dt)
-        self.gE, self.gF = G[:, 0].copy(), G[:, 1].copy()
+        self.Phi, self.gE, self.gF = _discrete_observer(self.D, E, F, self.dt)
+        #: observer poles of a scheduled observer (full order), set by the factory
+        self.poles: Any = None
+
+    def gain_tables(self, design: LQRDesign) -> dict:
+        """``W, W_I`` and the full-order observer's ``Phi, gE, gF, P0`` at ``design``."""
+        g = super().gain_tables(design)
+        if self.poles is not None:
+            D, E, F, P0, _, _ = observer_for(design, self.poles)
+            Phi, gE, gF = _discrete_observer(D, E, F, self.dt)
+            g.update(Phi=Phi, gE=gE, gF=gF, P0=np.asarray(P0, float).ravel())
+        return g
+
+    def schedule_on(self, ship: Any, redesign: Any, tau: float | None = None) -> "_LQRBase":
+        """As :meth:`_LQRBase.schedule_on`; the observer must be of full order (its state is
+        then the estimate of ``X`` at every speed), with its poles in :attr:`poles`."""
+        n = len(self.W)
+        if self.poles is None or len(self.poles) != n:
+            raise ConfigError(f"lqr-observer: schedule = true needs the full-order observer "
+                              f"(order = {n}, the number of states of the design model)")
+        return super().schedule_on(ship, redesign, tau)
 
     def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
               meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
@@ -256,6 +339,7 @@ class LQRObserver(_LQRBase):
         self.psi_set = psi_set0
 
     def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
+        self._schedule_step(meas)
         psi_set, ff, dW, jump = self._set_course(psi_set)
         if jump is not None:
             # the error state jumps by -(d psi_set, 0, 0): move the estimate T X with it
@@ -264,13 +348,13 @@ class LQRObserver(_LQRBase):
         omega = dot(self.P0, self.z) + self.V * y
         u = self._integral(-omega if self.ref is None else ff + dW - omega, y)
         d = np.clip(u, -self.delta_max, self.delta_max)
-        self.z = (matvec(self.Phi, self.z) + np.multiply.outer(self.gE, y)
-                  + np.multiply.outer(self.gF, d))
+        self.z = (matvec_runs(self.Phi, self.z) + outer_runs(self.gE, y)
+                  + outer_runs(self.gF, d))
         self.e, self.omega = y, omega
         return u
 
     def internal_values(self) -> tuple:
-        return (self.e, self.xi, self.omega)
+        return self._with_scheduled((self.e, self.xi, self.omega))
 
 
 class LQG(_LQRBase):
@@ -293,10 +377,27 @@ class LQG(_LQRBase):
                  sigma_w: float = 1.0 * DEG, sigma_psi: float = 0.1 * DEG,
                  turn: TurnMode | None = None) -> None:
         super().__init__(design, dt, delta_max, turn)
+        self.sigma_w, self.sigma_psi = float(sigma_w), float(sigma_psi)
         self.kf = kalman_discrete(design.A, design.B, design.C, self.dt, sigma_w, sigma_psi)
-        self.L = self.kf.L[:, 0].copy()
+        self._filter_gains(self.kf, self.W)
         self.c = design.C[0].copy()
-        self.Wx = self.W    # gain on the filter's state
+
+    def _filter_gains(self, kf: Any, Wx: Any) -> None:
+        """The filter's gain, transition and rudder input, and the gain on its state."""
+        self.L, self.Phi_k, self.Gam = kf.L[:, 0].copy(), kf.Phi, kf.Gamma[:, 0].copy()
+        self.Wx = Wx
+
+    def _filter(self, design: LQRDesign) -> tuple[Any, Any]:
+        """``(kf, Wx)``: the Kalman filter of ``design`` and the LQR gain on its state."""
+        return (kalman_discrete(design.A, design.B, design.C, self.dt, self.sigma_w,
+                                self.sigma_psi), np.asarray(design.W, float))
+
+    def gain_tables(self, design: LQRDesign) -> dict:
+        """``W, W_I`` and the Kalman filter's ``L, Phi_k, Gam`` and ``Wx`` at ``design``."""
+        g = super().gain_tables(design)
+        kf, Wx = self._filter(design)
+        g.update(L=kf.L[:, 0], Phi_k=kf.Phi, Gam=kf.Gamma[:, 0], Wx=Wx)
+        return g
 
     def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
               meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
@@ -312,21 +413,22 @@ class LQG(_LQRBase):
         self.psi_set = psi_set0
 
     def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
+        self._schedule_step(meas)
         psi_set, ff, dW, jump = self._set_course(psi_set)
         if jump is not None:  # the error state jumps with the set course
             self.x = self.x.copy()
             self.x[0] = self.x[0] - jump
         y = wrap_pi(meas.psi - psi_set)
-        x = self.x + np.multiply.outer(self.L, y - dot(self.c, self.x))
+        x = self.x + outer_runs(self.L, y - dot(self.c, self.x))
         omega = dot(self.Wx, x)
         u = self._integral(-omega if self.ref is None else ff + dW - omega, y)
         d = np.clip(u, -self.delta_max, self.delta_max)
-        self.x = matvec(self.kf.Phi, x) + np.multiply.outer(self.kf.Gamma[:, 0], d)
+        self.x = matvec_runs(self.Phi_k, x) + outer_runs(self.Gam, d)
         self.e, self.omega = y, omega
         return u
 
     def internal_values(self) -> tuple:
-        return (self.e, self.xi, self.omega)
+        return self._with_scheduled((self.e, self.xi, self.omega))
 
 
 class LQGWaveFilter(LQG):
@@ -371,16 +473,28 @@ class LQGWaveFilter(LQG):
         self.model = (Aa, Ba, Ga, Ca)
         self.Qc, self.Rd = Qc, np.array([[sigma_psi ** 2]])
         self.kf = kalman_discrete_qr(Aa, Ba, Ga, Ca, self.dt, Qc, self.Rd)
-        self.L = self.kf.L[:, 0].copy()
+        self._filter_gains(self.kf, np.concatenate([self.W, [0.0, 0.0, 1.0]]))
         self.c = Ca[0].copy()
         n = len(self.W)
-        self.Wx = np.concatenate([self.W, [0.0, 0.0, 1.0]])
         self.i_psi_w, self.i_b = n + 1, n + 2
         self.w0, self.lam, self.K_w = float(w0), float(lam), float(K_w)
 
+    def _filter(self, design: LQRDesign) -> tuple[Any, Any]:
+        from ..design.kalman import kalman_discrete_qr, wave_filter_model
+        Aa, Ba, Ga, Ca = wave_filter_model(design.A, design.B, self.w0, self.lam, self.K_w)
+        kf = kalman_discrete_qr(Aa, Ba, Ga, Ca, self.dt, self.Qc, self.Rd)
+        return kf, np.concatenate([np.asarray(design.W, float), [0.0, 0.0, 1.0]])
+
     def internal_values(self) -> tuple:
         x = self.x
-        return (self.e, self.xi, self.omega, x[self.i_psi_w], x[self.i_b])
+        return self._with_scheduled((self.e, self.xi, self.omega, x[self.i_psi_w], x[self.i_b]))
+
+
+def _discrete_observer(D: Any, E: Any, F: Any, dt: float) -> tuple[Any, Any, Any]:
+    """Zero-order-hold discretisation ``(Phi, gE, gF)`` of ``z' = D z + E y + F delta``."""
+    EF = np.hstack([np.asarray(E, float)[:, :1], np.asarray(F, float)[:, :1]])
+    Phi, G = zoh(np.asarray(D, float), EF, dt)
+    return Phi, G[:, 0].copy(), G[:, 1].copy()
 
 
 # ---- factories (registry: factory(ship, opts) -> Autopilot) ----------------------------------
@@ -396,18 +510,34 @@ def _bool(name, v):
 def _design(ship: Any, opts: dict, who: str) -> tuple[LQRDesign, float]:
     """Pop ``dt, rho, integral, q_int`` and make the LQR design.  (The option ``trials`` - trial
     files giving ``rho`` - is turned into ``rho`` by
-    :func:`~coursekeeper.autopilots.registry.make_autopilot`.)"""
+    :func:`~coursekeeper.autopilots.registry.make_autopilot`.)  The options ``schedule`` and
+    ``schedule_tau`` are left for :func:`_scheduled`, with the redesign at another speed in
+    ``opts["_redesign"]``."""
     dt = float(opts.pop("dt", 0.1))
     q_int = float(opts.pop("q_int", DEFAULT_Q_INT))
     rho = opts.pop("rho", None)
     integral = _bool("integral", opts.pop("integral", False))
     if rho is None:
         rho = rho_of_ship(ship)
-    A, B, C = design_model(ship)
-    return travel_time_lqr(A, B, C, rho, integral, q_int), dt
+    opts["_redesign"] = lambda s: travel_time_lqr(*design_model(s), rho, integral, q_int)
+    return opts["_redesign"](ship), dt
+
+
+def _scheduled(ap: _L, ship: Any, opts: dict) -> _L:
+    """Switch on the speed schedule if the option ``schedule`` (popped with ``schedule_tau``)
+    is true: the same travel-time design (the same ``rho``, ``q_int``) at every speed of the
+    ship's :meth:`~coursekeeper.models.ShipModel.at_speed`."""
+    on, tau = opts.pop("_schedule")
+    redesign = opts.pop("_redesign")
+    return ap.schedule_on(ship, redesign, tau) if on else ap
+
+
+def _pop_schedule(opts: dict) -> None:
+    opts["_schedule"] = pop_schedule(opts)
 
 
 def _check_empty(who, opts):
+    opts = {k: v for k, v in opts.items() if not k.startswith("_")}
     if opts:
         raise ConfigError(f"autopilot {who!r} does not take option(s) {', '.join(sorted(opts))}")
 
@@ -448,6 +578,7 @@ def make_lqr(ship: Any, opts: dict) -> LQRFullState:
     rate of turn) and ``ref_omega`` (rad/s, its reference model), or ``turn`` (a TurnMode)."""
     d, dt = _design(ship, opts, "lqr")
     r_max, omega, turn = _pop_turn(opts)
+    _pop_schedule(opts)
     _check_empty("lqr", opts)
     n = len(d.W)
     x_index: tuple[int, ...] = ()
@@ -458,7 +589,8 @@ def make_lqr(ship: Any, opts: dict) -> LQRFullState:
                               "design state x3 is not a state of this ship model; use "
                               "lqr-observer or lqg")
         x_index = (names.index("x3"),)
-    return _with_turn(LQRFullState(d, dt, _delta_max(ship), x_index, turn), ship, r_max, omega)
+    ap = LQRFullState(d, dt, _delta_max(ship), x_index, turn)
+    return _with_turn(_scheduled(ap, ship, opts), ship, r_max, omega)
 
 
 def observer_for(design: LQRDesign, poles: Any) -> tuple:
@@ -483,7 +615,10 @@ def make_lqr_observer(ship: Any, opts: dict) -> LQRObserver:
     poles = opts.pop("poles", None)
     order = opts.pop("order", None)
     z0 = opts.pop("z0", "measured")
+    _pop_schedule(opts)
     _check_empty("lqr-observer", opts)
+    if opts["_schedule"][0] and order is None and poles is None:
+        order = n   # a scheduled observer is of full order (LQRObserver.schedule_on)
     if order is not None:
         order = int(order)
         if not 1 <= order <= n:
@@ -495,8 +630,10 @@ def make_lqr_observer(ship: Any, opts: dict) -> LQRObserver:
     if order is not None and order != len(poles):
         raise ConfigError(f"lqr-observer: order = {order} but {len(poles)} poles given")
     D, E, F, P0, V, T = observer_for(d, poles)
-    return _with_turn(LQRObserver(d, D, E, F, P0, V, T, dt, _delta_max(ship), z0, turn), ship,
-                      r_max, omega)
+    obs = LQRObserver(d, D, E, F, P0, V, T, dt, _delta_max(ship), z0, turn)
+    if len(poles) == n:
+        obs.poles = poles
+    return _with_turn(_scheduled(obs, ship, opts), ship, r_max, omega)
 
 
 def make_lqg(ship: Any, opts: dict) -> LQG:
@@ -509,6 +646,7 @@ def make_lqg(ship: Any, opts: dict) -> LQG:
     deviation, default 0.2), ``sigma_b_deg`` (bias random walk, deg/sqrt(s), default 0.05).
     ``coursekeeper simulate`` fills the wave options from the seaway when they are not given."""
     d, dt = _design(ship, opts, "lqg")
+    _pop_schedule(opts)
     wave = _bool("wave_filter", opts.pop("wave_filter", False))
     sw = float(opts.pop("sigma_w_deg", 0.1 if wave else 1.0))
     sp = float(opts.pop("sigma_psi_deg", 0.1))
@@ -531,4 +669,4 @@ def make_lqg(ship: Any, opts: dict) -> LQG:
                 raise ConfigError(f"lqg option {k} needs wave_filter = true")
         _check_empty("lqg", opts)
         ap = LQG(d, dt, _delta_max(ship), sw * DEG, sp * DEG, turn)
-    return _with_turn(ap, ship, r_max, omega)
+    return _with_turn(_scheduled(ap, ship, opts), ship, r_max, omega)
