@@ -120,7 +120,6 @@ class PID(Autopilot):
         self.K, self.T = K, T
         self.ref = ref
         self._design_gains = (self.Kp, self.Kd, self.Ki, K, T)
-        self._ki_on = self.Ki > 0.0
 
     @classmethod
     def for_ship(cls, ship: Any, wn: float | None = None, zeta: float = 1.0, ref: bool = True,
@@ -209,7 +208,7 @@ class PID(Autopilot):
         u = ff - (self.Kp * e + self.Kd * (r - r_d) + self.Ki * self.z)
         us = ops.sat(u, self.delta_max)
         # conditional integration: integrate unless saturated and the error pushes further out
-        if self._ki_on:
+        if self.schedule is not None or self.Ki > 0.0:
             if ops is SCALAR:
                 if us == u or (u > 0) == (e > 0):
                     self.z = self.z + self.dt * e
