@@ -7,6 +7,7 @@ import pytest
 
 from coursekeeper.autopilots.base import Measurement
 from coursekeeper.autopilots.registry import make_autopilot
+from coursekeeper.checks import check_ship_model
 from coursekeeper.design.lqr import design_model, travel_time_lqr
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.errors import ConfigError
@@ -80,6 +81,7 @@ def test_frigate_design_models_are_van_amerongens_table():
 
 def test_frigate_following_its_speed_slows_and_steers_as_the_table_says():
     slow = frigate(6.0, follow_speed=True)
+    check_ship_model(slow)    # shapes, floats against arrays, determinism, rudder sign
     d = 10 * DEG
     sc = Scenario(duration=600.0, u0=12.0)
     res = simulate(slow, make_autopilot("none", slow, {"rudder": d}), sc)

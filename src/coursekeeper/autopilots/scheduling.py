@@ -81,6 +81,19 @@ class SpeedSchedule:
         designs = [design(ship.at_speed(float(U))) for U in self.knots]
         self.tables = {k: np.stack([np.asarray(d[k], dtype=float) for d in designs], axis=-1)
                        for k in designs[0]}
+        # every gain in one flat table: one interpolation per sample for all of them
+        self._flat = np.concatenate([v.reshape(-1, len(self.knots))
+                                     for v in self.tables.values()])
+        self._slices: dict[str, tuple[slice, tuple[int, ...]]] = {}
+        j = 0
+        for k, v in self.tables.items():
+            m = int(np.prod(v.shape[:-1], dtype=int))
+            self._slices[k] = (slice(j, j + m), v.shape[:-1])
+            j += m
+        self._dflat = np.diff(self._flat, axis=-1)
+        self._klist = self.knots.tolist()
+        self._now: Any = None
+        self._scalar = True
         self.tau = float(tau)
         self.a = 1.0 - math.exp(-float(dt) / self.tau)
         self.ops: Ops = SCALAR
@@ -91,15 +104,21 @@ class SpeedSchedule:
     def reset(self, u0: Any, ops: Ops = SCALAR, n_runs: int | None = None) -> None:
         """Start at the measured speed ``u0`` (m/s; None or invalid: the design speed)."""
         self.ops = ops
+        self._scalar = n_runs is None
         U: Any = self.U_design if n_runs is None else np.full(n_runs, self.U_design)
         self.U = U
         if u0 is not None:
             self.U = self._valid(u0)
-        self.i, self.w = speed_index(self.knots, self.U)
+        self._interpolate()
+
+    def _interpolate(self) -> None:
+        self.i, self.w = speed_index(self._klist, self.U)
+        self._now = lerp_knots(self._flat, self.i, self.w, self._dflat)
 
     def _valid(self, u: Any) -> Any:
         """``u`` clamped to the grid, the last speed where it is not a speed."""
-        if np.ndim(u) == 0 and np.ndim(self.U) == 0:
+        if self._scalar:
+            u = float(u)
             return min(max(u, self.lo), self.hi) if (u > 0 and math.isfinite(u)) else self.U
         u = np.asarray(u, dtype=float)
         return np.where(np.isfinite(u) & (u > 0), np.clip(u, self.lo, self.hi), self.U)
@@ -107,15 +126,20 @@ class SpeedSchedule:
     def update(self, u: Any) -> None:
         """Advance the speed filter by one sample with the measured speed ``u`` (m/s)."""
         self.U = self.U + self.a * (self._valid(u) - self.U)
-        self.i, self.w = speed_index(self.knots, self.U)
+        self._interpolate()
 
     def value(self, name: str) -> Any:
-        """Gain ``name`` at the present speed (its design shape, runs last in a batch)."""
-        return lerp_knots(self.tables[name], self.i, self.w)
+        """Gain ``name`` at the present speed (its design shape, runs last in a batch; a
+        float for a scalar gain of one run)."""
+        sl, shape = self._slices[name]
+        v = self._now[sl]
+        if not shape:
+            return float(v[0]) if v.ndim == 1 else v[0]
+        return v.reshape(shape + v.shape[1:])
 
     def at(self, name: str, U: Any) -> Any:
         """Gain ``name`` interpolated at the speed ``U`` (m/s), for studies and tests."""
-        i, w = speed_index(self.knots, U)
+        i, w = speed_index(self._klist, U)
         return lerp_knots(self.tables[name], i, w)
 
 

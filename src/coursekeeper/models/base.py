@@ -199,24 +199,26 @@ SPEED_RANGE_FRACTIONS = (0.3, 1.2)
 
 def speed_index(knots: Any, U: Any) -> tuple[Any, Any]:
     """``(i, w)`` of the piecewise-linear interpolation at speed ``U`` in the increasing
-    ``knots``: ``U`` lies between ``knots[i]`` and ``knots[i + 1]`` at the fraction ``w``
-    (extrapolated linearly beyond the ends).  ``U`` a float (``i`` an int) or an array over runs
-    (``i`` an int array): the same arithmetic element by element, so that a batch member equals
-    its single run bit for bit.  Use with :func:`lerp_knots`."""
+    ``knots`` (a sequence of floats): ``U`` lies between ``knots[i]`` and ``knots[i + 1]`` at
+    the fraction ``w`` (extrapolated linearly beyond the ends).  ``U`` a float (``i`` an int) or
+    an array over runs (``i`` an int array): the same arithmetic element by element, so that a
+    batch member equals its single run bit for bit.  Use with :func:`lerp_knots`."""
+    if U.__class__ is float or np.ndim(U) == 0:
+        i = min(max(bisect.bisect_right(knots, U) - 1, 0), len(knots) - 2)
+        k0 = float(knots[i])
+        return i, (U - k0) / (float(knots[i + 1]) - k0)
     k = np.asarray(knots, dtype=float)
-    if np.ndim(U) == 0:
-        i = min(max(bisect.bisect_right(k.tolist(), float(U)) - 1, 0), len(k) - 2)
-    else:
-        i = np.clip(np.searchsorted(k, U, side="right") - 1, 0, len(k) - 2)
+    i = np.clip(np.searchsorted(k, U, side="right") - 1, 0, len(k) - 2)
     return i, (U - k[i]) / (k[i + 1] - k[i])
 
 
-def lerp_knots(V: np.ndarray, i: Any, w: Any) -> Any:
+def lerp_knots(V: np.ndarray, i: Any, w: Any, dV: np.ndarray | None = None) -> Any:
     """Values ``V[..., j]`` tabulated at the knots (last axis), interpolated at ``(i, w)`` of
-    :func:`speed_index`: shape ``V.shape[:-1]`` for one run, ``V.shape[:-1] + (n_runs,)`` for a
-    batch."""
+    :func:`speed_index`: ``V[..., i] + w (V[..., i + 1] - V[..., i])``, shape ``V.shape[:-1]``
+    for one run, ``V.shape[:-1] + (n_runs,)`` for a batch.  ``dV``: the differences
+    ``np.diff(V, axis=-1)`` computed once (the same numbers, fewer operations per sample)."""
     a = V[..., i]
-    return a + w * (V[..., i + 1] - a)
+    return a + w * (V[..., i + 1] - a if dV is None else dV[..., i])
 
 
 def with_disturbance(delta: Value, env: Env) -> Value:

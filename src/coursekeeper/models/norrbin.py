@@ -66,7 +66,7 @@ def table_parameters(table: np.ndarray, U: Any) -> Any:
     ends): the one interpolation of a ship's speed data, for its design models and for the
     plant whose parameters follow its speed."""
     tab = np.asarray(table, dtype=float)
-    i, w = speed_index(tab[:, 0], U)
+    i, w = speed_index(tab[:, 0].tolist(), U)
     return lerp_knots(tab[:, 1:].T, i, w)
 
 
