@@ -107,7 +107,8 @@ def test_interpolated_lqr_gains_are_close_to_the_exact_redesign():
     mids = 0.5 * (sc.knots[1:] + sc.knots[:-1])
     for U in mids:
         d = travel_time_lqr(*design_model(ship.at_speed(U)), 1.0, True)
-        np.testing.assert_allclose(sc.at("W", U), d.W, rtol=1e-2)   # max 0.69 %, 5.25 m/s
+        # measured: at most 0.69 % (at 5.25 m/s, where K changes fastest)
+        np.testing.assert_allclose(sc.at("W", U), d.W, rtol=1e-2)
         assert sc.at("W_I", U) == pytest.approx(d.W_I, rel=1e-2)
         K, T = ship.at_speed(U).nomoto1()
         z_exact = damping(nomoto1_closed_loop(K, T, d.W, d.W_I))
@@ -217,7 +218,8 @@ def test_a_speed_jump_moves_the_order_smoothly():
     assert jump > 50 * integ
     integ6 = max(sc.at("W_I", 6.0), sc.at("W_I", 12.0)) * e * ap.dt
     assert d[299:].max() < integ6 + 0.02 * jump        # the change spread over the filter
-    assert ap.internal_values()[-1] == pytest.approx(6.0 + 6.0 * math.exp(-3.0), rel=1e-9)   # tau = 10 s, 30 s
+    # the speed filter after 30 s at tau = 10 s
+    assert ap.internal_values()[-1] == pytest.approx(6.0 + 6.0 * math.exp(-3.0), rel=1e-9)
 
 
 def test_an_invalid_speed_holds_the_last_one():

@@ -54,6 +54,9 @@ if TYPE_CHECKING:
 DEFAULT_POLES = {1: (-0.5,), 2: (-0.5, -0.3), 3: (-0.7, -0.5, -0.3)}
 
 
+_L = TypeVar("_L", bound="_LQRBase")
+
+
 class _LQRBase(Autopilot):
     """Common part: the gain, the integral state with anti-windup, internals."""
 
@@ -63,6 +66,8 @@ class _LQRBase(Autopilot):
     #: speed schedule (:mod:`~coursekeeper.autopilots.scheduling`) or None: set by
     #: :meth:`schedule_on`
     schedule: Any = None
+    #: the integral state ``xi`` (rad s)
+    xi: Value = 0.0
 
     def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
                  turn: TurnMode | None = None) -> None:
@@ -93,7 +98,7 @@ class _LQRBase(Autopilot):
         return {"W": np.asarray(design.W, float),
                 "W_I": 0.0 if design.W_I is None else float(design.W_I)}
 
-    def schedule_on(self, ship: Any, redesign: Any, tau: float | None = None) -> "_LQRBase":
+    def schedule_on(self: _L, ship: Any, redesign: Any, tau: float | None = None) -> _L:
         """Follow the measured speed: ``redesign(ship_at_U) -> LQRDesign`` is the design at
         one speed; :meth:`gain_tables` of it is tabulated over the ship's speed range and
         interpolated at every sample (:class:`~coursekeeper.autopilots.scheduling.
@@ -314,7 +319,8 @@ class LQRObserver(_LQRBase):
             g.update(Phi=Phi, gE=gE, gF=gF, P0=np.asarray(P0, float).ravel())
         return g
 
-    def schedule_on(self, ship: Any, redesign: Any, tau: float | None = None) -> "_LQRBase":
+    def schedule_on(self, ship: Any, redesign: Any,
+                    tau: float | None = None) -> "LQRObserver":
         """As :meth:`_LQRBase.schedule_on`; the observer must be of full order (its state is
         then the estimate of ``X`` at every speed), with its poles in :attr:`poles`."""
         n = len(self.W)
@@ -557,9 +563,6 @@ def _pop_turn(opts: dict) -> tuple[float | None, float | None, TurnMode | None]:
                           "(turn rate / turning radius), not both")
     return (None if r_max is None else float(r_max)), (None if omega is None else float(omega)), \
         turn
-
-
-_L = TypeVar("_L", bound=_LQRBase)
 
 
 def _with_turn(ap: _L, ship: Any, r_max: float | None, omega: float | None) -> _L:

@@ -88,8 +88,8 @@ class PID(Autopilot):
     """
 
     name = "pid"
-    internal_names = ("e", "integral", "psi_d", "r_d")
-    internal_units = ("rad", "rad s", "rad", "rad/s")
+    internal_names: tuple[str, ...] = ("e", "integral", "psi_d", "r_d")
+    internal_units: tuple[str, ...] = ("rad", "rad s", "rad", "rad/s")
     #: Nomoto-1 values of the feed-forward (None without a reference)
     K: Any
     T: Any

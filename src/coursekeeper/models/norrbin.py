@@ -121,7 +121,7 @@ class Norrbin(OneDofTail, ShipModel):
     def rhs(self, x: Sequence[Value], delta: Value, env: Env, ops: Ops) -> list:
         r = x[1]
         d = with_disturbance(delta, env)
-        if self.follow_speed:
+        if self.follow_speed and self.speed_table is not None:
             lo, hi = self.speed_range()
             K, T, n3 = table_parameters(self.speed_table, ops.clip(x[2], lo, hi))
             dr = (K * d - norrbin_H(r, self.n1, n3)) / T
