@@ -7,7 +7,7 @@ import pytest
 
 from coursekeeper.autopilots.base import Measurement
 from coursekeeper.autopilots.registry import make_autopilot
-from coursekeeper.checks import check_ship_model
+from coursekeeper.checks import check_autopilot, check_ship_model
 from coursekeeper.design.lqr import design_model, travel_time_lqr
 from coursekeeper.engine import Scenario, simulate, simulate_batch
 from coursekeeper.errors import ConfigError
@@ -263,3 +263,12 @@ def test_cli_simulate_takes_the_schedule_option(tmp_path, capsys):
     assert rc == 0
     header = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()[1].split(",")
     assert header[-1] == "ap_scheduled_m_s"
+
+
+@pytest.mark.parametrize("name,opts", [("pid", {}), ("lqr", {"rho": 1.0}),
+                                       ("lqr-observer", {"rho": 1.0}),
+                                       ("lqg", {"rho": 1.0, "integral": True}),
+                                       ("lqg", {"rho": 1.0, "wave_filter": True})])
+def test_scheduled_laws_pass_the_autopilot_checks(name, opts):
+    ship = frigate(12.0)
+    check_autopilot(make_autopilot(name, ship, dict(opts, schedule=True)), ship)
