@@ -513,37 +513,32 @@ def _bool(name, v):
     raise ConfigError(f"autopilot option {name} = {v!r}: must be true or false")
 
 
-def _design(ship: Any, opts: dict, who: str) -> tuple[LQRDesign, float]:
+def _design(ship: Any, opts: dict, who: str) -> tuple[LQRDesign, float, Any]:
     """Pop ``dt, rho, integral, q_int`` and make the LQR design.  (The option ``trials`` - trial
     files giving ``rho`` - is turned into ``rho`` by
-    :func:`~coursekeeper.autopilots.registry.make_autopilot`.)  The options ``schedule`` and
-    ``schedule_tau`` are left for :func:`_scheduled`, with the redesign at another speed in
-    ``opts["_redesign"]``."""
+    :func:`~coursekeeper.autopilots.registry.make_autopilot`.)  Returns the design, ``dt`` and
+    the redesign at another speed (``redesign(ship_at_U) -> LQRDesign``, same weights)."""
     dt = float(opts.pop("dt", 0.1))
     q_int = float(opts.pop("q_int", DEFAULT_Q_INT))
     rho = opts.pop("rho", None)
     integral = _bool("integral", opts.pop("integral", False))
     if rho is None:
         rho = rho_of_ship(ship)
-    opts["_redesign"] = lambda s: travel_time_lqr(*design_model(s), rho, integral, q_int)
-    return opts["_redesign"](ship), dt
+    def redesign(s: Any) -> LQRDesign:
+        return travel_time_lqr(*design_model(s), rho, integral, q_int)
+    return redesign(ship), dt, redesign
 
 
-def _scheduled(ap: _L, ship: Any, opts: dict) -> _L:
-    """Switch on the speed schedule if the option ``schedule`` (popped with ``schedule_tau``)
-    is true: the same travel-time design (the same ``rho``, ``q_int``) at every speed of the
-    ship's :meth:`~coursekeeper.models.ShipModel.at_speed`."""
-    on, tau = opts.pop("_schedule")
-    redesign = opts.pop("_redesign")
+def _scheduled(ap: _L, ship: Any, schedule: tuple[bool, float | None], redesign: Any) -> _L:
+    """Switch on the speed schedule if ``schedule`` (the options ``schedule``,
+    ``schedule_tau`` of :func:`~coursekeeper.autopilots.scheduling.pop_schedule`) says so: the
+    same travel-time design (the same ``rho``, ``q_int``) at every speed of the ship's
+    :meth:`~coursekeeper.models.ShipModel.at_speed`."""
+    on, tau = schedule
     return ap.schedule_on(ship, redesign, tau) if on else ap
 
 
-def _pop_schedule(opts: dict) -> None:
-    opts["_schedule"] = pop_schedule(opts)
-
-
 def _check_empty(who, opts):
-    opts = {k: v for k, v in opts.items() if not k.startswith("_")}
     if opts:
         raise ConfigError(f"autopilot {who!r} does not take option(s) {', '.join(sorted(opts))}")
 
@@ -578,10 +573,12 @@ def _with_turn(ap: _L, ship: Any, r_max: float | None, omega: float | None) -> _
 def make_lqr(ship: Any, opts: dict) -> LQRFullState:
     """``lqr``: options ``dt`` (s), ``rho`` or ``trials`` (file(s)), ``integral`` (bool),
     ``q_int`` (weight of (mu/U)^2, 1/s^2; default 0.01, eq 27 has 1), ``r_max`` (rad/s, preset
-    rate of turn) and ``ref_omega`` (rad/s, its reference model), or ``turn`` (a TurnMode)."""
-    d, dt = _design(ship, opts, "lqr")
+    rate of turn) and ``ref_omega`` (rad/s, its reference model), or ``turn`` (a TurnMode);
+    ``schedule`` (bool: the gains follow the measured speed, :func:`_scheduled`) and
+    ``schedule_tau`` (s, its speed filter)."""
+    d, dt, redesign = _design(ship, opts, "lqr")
     r_max, omega, turn = _pop_turn(opts)
-    _pop_schedule(opts)
+    sched = pop_schedule(opts)
     _check_empty("lqr", opts)
     n = len(d.W)
     x_index: tuple[int, ...] = ()
@@ -593,7 +590,7 @@ def make_lqr(ship: Any, opts: dict) -> LQRFullState:
                               "lqr-observer or lqg")
         x_index = (names.index("x3"),)
     ap = LQRFullState(d, dt, _delta_max(ship), x_index, turn)
-    return _with_turn(_scheduled(ap, ship, opts), ship, r_max, omega)
+    return _with_turn(_scheduled(ap, ship, sched, redesign), ship, r_max, omega)
 
 
 def observer_for(design: LQRDesign, poles: Any) -> tuple:
@@ -611,16 +608,17 @@ def observer_for(design: LQRDesign, poles: Any) -> tuple:
 def make_lqr_observer(ship: Any, opts: dict) -> LQRObserver:
     """``lqr-observer``: options ``dt, rho | trials, integral, q_int`` and ``poles`` (1/s, list),
     ``order`` (int, the number of poles; ``n`` = full order), ``z0`` ('measured' | 'zero'),
-    ``r_max``, ``ref_omega`` or ``turn`` (preset rate of turn, as ``lqr``)."""
-    d, dt = _design(ship, opts, "lqr-observer")
+    ``r_max``, ``ref_omega`` or ``turn`` (preset rate of turn, as ``lqr``), ``schedule`` and
+    ``schedule_tau`` (as ``lqr``; a scheduled observer is of full order)."""
+    d, dt, redesign = _design(ship, opts, "lqr-observer")
     r_max, omega, turn = _pop_turn(opts)
     n = len(d.W)
     poles = opts.pop("poles", None)
     order = opts.pop("order", None)
     z0 = opts.pop("z0", "measured")
-    _pop_schedule(opts)
+    sched = pop_schedule(opts)
     _check_empty("lqr-observer", opts)
-    if opts["_schedule"][0] and order is None and poles is None:
+    if sched[0] and order is None and poles is None:
         order = n   # a scheduled observer is of full order (LQRObserver.schedule_on)
     if order is not None:
         order = int(order)
@@ -636,7 +634,7 @@ def make_lqr_observer(ship: Any, opts: dict) -> LQRObserver:
     obs = LQRObserver(d, D, E, F, P0, V, T, dt, _delta_max(ship), z0, turn)
     if len(poles) == n:
         obs.poles = poles
-    return _with_turn(_scheduled(obs, ship, opts), ship, r_max, omega)
+    return _with_turn(_scheduled(obs, ship, sched, redesign), ship, r_max, omega)
 
 
 def make_lqg(ship: Any, opts: dict) -> LQG:
@@ -647,9 +645,10 @@ def make_lqg(ship: Any, opts: dict) -> LQG:
     ``wave_filter`` (bool), ``wave_omega`` (rad/s, peak encounter frequency of the wave yaw,
     default 0.8), ``wave_lambda`` (damping, default 0.1), ``wave_sigma_deg`` (wave-yaw standard
     deviation, default 0.2), ``sigma_b_deg`` (bias random walk, deg/sqrt(s), default 0.05).
-    ``coursekeeper simulate`` fills the wave options from the seaway when they are not given."""
-    d, dt = _design(ship, opts, "lqg")
-    _pop_schedule(opts)
+    ``coursekeeper simulate`` fills the wave options from the seaway when they are not given.
+    ``schedule`` and ``schedule_tau`` as ``lqr``."""
+    d, dt, redesign = _design(ship, opts, "lqg")
+    sched = pop_schedule(opts)
     wave = _bool("wave_filter", opts.pop("wave_filter", False))
     sw = float(opts.pop("sigma_w_deg", 0.1 if wave else 1.0))
     sp = float(opts.pop("sigma_psi_deg", 0.1))
@@ -672,4 +671,4 @@ def make_lqg(ship: Any, opts: dict) -> LQG:
                 raise ConfigError(f"lqg option {k} needs wave_filter = true")
         _check_empty("lqg", opts)
         ap = LQG(d, dt, _delta_max(ship), sw * DEG, sp * DEG, turn)
-    return _with_turn(_scheduled(ap, ship, opts), ship, r_max, omega)
+    return _with_turn(_scheduled(ap, ship, sched, redesign), ship, r_max, omega)
