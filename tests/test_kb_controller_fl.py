@@ -167,9 +167,10 @@ def test_hybrid_settles_faster_than_fl_on_the_standard_experiment(experiment):
         for band in ("1deg", "0.5deg"):
             fl, hy = a["settling_s"]["fl"][band], a["settling_s"]["hybrid"][band]
             assert np.isfinite(hy) and hy < fl
-        assert 1.0 <= a["improvement_pct"]["1deg"] <= 40.0
+        # against the paper-like slow FL (omega_d = 0.06 rad/s): the KB steers the whole turn
+        assert 10.0 <= a["improvement_pct"]["1deg"] <= 60.0
         assert a["overshoot_deg"]["hybrid"] < 1.0
-    assert 0.5 < summ["hybrid"]["kb_share"] < 0.95
+    assert 0.9 < summ["hybrid"]["kb_share"] < 1.0
 
 
 def test_switches_are_bumpless(experiment):

@@ -32,6 +32,13 @@ from .switching import FL, KB, Switch
 from .tables import Grid, build_tables
 
 
+#: gain of the observer's rudder-bias integrator (s): about a minute to learn a bias on the
+#: Mariner (rate innovation ~ b h d / l_r, b ~ 0.0017 1/s^2)
+INTEGRAL_L_D = 2.0
+#: ... learnt only while the Region index of the state is at most this (near course)
+INTEGRAL_K = 2
+
+
 def default_reference(r_max: float = 0.5 * DEG, omega: float = 0.06) -> ReferenceModel3:
     """Reference model of the FL (design note §3): ``omega = 0.06 rad/s``, ``zeta = 1``."""
     return ReferenceModel3(omega=omega, zeta=1.0, r_max=r_max, a_max=0.05 * DEG)
@@ -50,29 +57,38 @@ class HeadingObserver:
     puts the state in the wrong region every period (measured: rudder +-12 deg, 1.3 deg
     excursions); filtered, the KB behaves as in calm water.
 
+    With ``l_d > 0`` it also estimates a constant rudder bias ``d`` (the ship behaves as the
+    model with rudder ``delta + d``: an asymmetry, a steady wind, a model whose neutral rudder
+    is off) by integrating the rate innovation, ``d += l_d (r_m - r_hat)``; the KB then decides
+    in the model's rudder frame, which is the integral action that removes the standing offset.
+
     Parameters
     ----------
     model : YawModel
     h : s
-    l_psi : -, l_rpsi : 1/s, l_r : -
+    l_psi : -, l_rpsi : 1/s, l_r : -, l_d : s
         Observer gains per step.
     """
 
-    def __init__(self, model, h, l_psi=0.3, l_rpsi=0.01, l_r=0.2):
+    def __init__(self, model, h, l_psi=0.3, l_rpsi=0.01, l_r=0.2, l_d=0.0):
         self.model, self.h = model, float(h)
         self.l_psi, self.l_rpsi, self.l_r = float(l_psi), float(l_rpsi), float(l_r)
-        self.psi = self.r = 0.0
+        self.l_d = float(l_d)
+        self.psi = self.r = self.d = 0.0
 
     def reset(self, psi, r):
-        self.psi, self.r = float(psi), float(r)
+        self.psi, self.r, self.d = float(psi), float(r), 0.0
 
-    def update(self, psi_m, r_m, delta):
+    def update(self, psi_m, r_m, delta, learn_bias=True):
         h = self.h
         self.psi += h * self.r
-        self.r += h * float(self.model.rdot(self.r, delta))
+        self.r += h * float(self.model.rdot(self.r, delta + self.d))
         nu = wrap_pi(psi_m - self.psi)
+        nu_r = r_m - self.r
         self.psi += self.l_psi * nu
-        self.r += self.l_rpsi * nu + self.l_r * (r_m - self.r)
+        self.r += self.l_rpsi * nu + self.l_r * nu_r
+        if learn_bias:
+            self.d += self.l_d * nu_r
         return self.psi, self.r
 
 
@@ -151,6 +167,11 @@ class KBHybrid(Autopilot):
     observer : bool
         Feed the KB (decisions, region indices) from a :class:`HeadingObserver` on the KB's
         model instead of the raw measurements (the FL always gets the raw ones, as alone).
+    integral : bool
+        Integral action of the KB (with ``observer``): the observer estimates a rudder bias
+        (gain ``l_d = INTEGRAL_L_D``) and the KB decides on ``delta + d``, ordering its choice
+        minus ``d``.  Without it the KB holds course about 0.08 deg off on the Mariner (its
+        model's neutral rudder is not the ship's).
     adapt_fl_in_kb : bool
         Keep adapting the FL estimates while the KB steers (default False: the FL's tracking
         error means nothing while another law chooses the rudder).
@@ -167,7 +188,7 @@ class KBHybrid(Autopilot):
                  identify: bool = True, prior: RBFYaw | None = None, rebuild_tol: float = 0.1,
                  rebuild_min_s: float = 20.0, adapt_fl_in_kb: bool = False, dt: float = 0.2,
                  rebuild_gain: float = 0.8, id_p0: float = 0.05, observer: bool = True,
-                 clock=time.perf_counter):
+                 integral: bool = True, clock=time.perf_counter):
         super().__init__(dt)
         g = kb.grid
         q = g.dt / self.dt
@@ -192,7 +213,9 @@ class KBHybrid(Autopilot):
         self.rebuild_gain = float(rebuild_gain)
         self.id_p0 = float(id_p0)
         self.use_observer = bool(observer) and prior is not None
-        self.obs = HeadingObserver(prior, self.dt) if self.use_observer else None
+        self.integral = bool(integral) and self.use_observer
+        self.obs = (HeadingObserver(prior, self.dt, l_d=INTEGRAL_L_D if self.integral else 0.0)
+                    if self.use_observer else None)
         self.adapt_fl_in_kb = bool(adapt_fl_in_kb)
         self.clock = clock
 
@@ -252,18 +275,22 @@ class KBHybrid(Autopilot):
         kb_tick = self._tick % self.n_kb == 0
         self._tick += 1
         if self.obs is not None:
-            psi_k, r_k = self.obs.update(psi, r, d)
+            # the bias is learnt near course only: in a turn the KB's model errors (its fit is
+            # poor beyond 20 deg of rudder) would wind it up (measured: 1.1-1.6 deg overshoot)
+            psi_k, r_k = self.obs.update(psi, r, d, learn_bias=self.k_now <= INTEGRAL_K)
         else:
             psi_k, r_k = psi, r
         e = wrap_pi(psi_k - psi_set)
+        bias = self.obs.d if self.integral else 0.0     # the KB decides in its model's frame
         old = self.mode
         if kb_tick:
-            dec = self.ctl.decide(r_k, e, d)
+            dec = self.ctl.decide(r_k, e, d + bias)
             self.kmin = dec.kmin
-            self.k_now = self.ctl.region_of(r_k, e, d)
+            self.k_now = self.ctl.region_of(r_k, e, d + bias)
             self.mode = self.switch.update(self.k_now, dec.kmin)
             if self.mode == KB:
-                self._order = dec.order
+                dm = self.gear.delta_max
+                self._order = min(max(dec.order - bias, -dm), dm)
         if self.mode == FL:
             if old == KB:                   # bumpless KB -> FL
                 self.law.reinit(psi, r, d)
@@ -400,7 +427,7 @@ def _pop_kb(ship, opts, gear, law):
 
 
 def _pop_ctl(opts) -> dict:
-    keys = ("j_mode", "lam", "tau", "near_k", "j_slack", "kstar")
+    keys = ("j_mode", "lam", "tau", "near_k", "j_slack", "kstar", "orders", "fine_step")
     return {k: opts.pop(k) for k in keys if k in opts}
 
 
@@ -434,8 +461,9 @@ def _make_hybrid(ship, opts, name, rule, identify):
     tol = float(opts.pop("rebuild_tol", 0.1))
     adapt = bool(opts.pop("adapt_fl_in_kb", False))
     obs = bool(opts.pop("observer", True))
+    integral = bool(opts.pop("integral", True))
     _check_empty(name, opts)
     ap = KBHybrid(kb, law, gear, ctl, sw, ident, prior, tol, adapt_fl_in_kb=adapt, dt=dt,
-                  observer=obs)
+                  observer=obs, integral=integral)
     ap.name = name
     return ap

@@ -17,7 +17,22 @@ Every decision period ``dt``, for the measured ``(r, e, delta)`` with ``e = ssa(
 
 * ``j_mode="literal"``: ``j_i = e'_i^2 + lam (r(t)/rate_max)^2 delta'_i^2`` as printed;
 * ``j_mode="lookahead"``: ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam (delta'_i/delta0)^2`` (note §2.6,
-  the heading ``tau`` seconds ahead; avoids the myopic hovering of the literal cost).
+  the heading ``tau`` seconds ahead; avoids the myopic hovering of the literal cost);
+* ``j_mode="change"`` (default): ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam ((delta'_i - delta)/delta0)^2``:
+  lambda weighs the rudder *change*, as the paper reads it after eq (11) ("a compromise between
+  course deviation (yawing) and change of rudder angle (load on the steering gear)").  The two
+  other forms pull the rudder toward zero, not toward the rudder the ship needs on course (the
+  Mariner needs about -1.1 deg), and the KB cycled between orders around it.
+
+Orders near the zero region (``orders``):
+
+* ``"relative"``: the decisions of eq (3), ``delta + m_i ddelta_dec`` (2.5 deg steps by default);
+* ``"fine"`` (default): when J selects (``min K <= near_k``), also the orders between them in
+  steps of ``fine_step``, predicted by linear interpolation of the tables along the decision
+  axis (the tables are linear in the order to within the gear's rate limit).  With 2.5 deg
+  steps no decision holds the rudder the ship needs, and the KB chatters around it; with fine
+  orders and the change-weighted J the choice is that of a quadratic cost of a continuous
+  order, which has no dead band and so no standing offset.
 """
 from __future__ import annotations
 
@@ -27,8 +42,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError
-from ..units import wrap_pi
+from ..units import DEG, wrap_pi
 from .region import INF, KnowledgeBase
+
+#: readings of J (module docstring); the first is the default
+J_MODES = ("change", "lookahead", "literal")
+#: default lambda of each reading of J (see KBController)
+LAM_DEFAULT = {"change": 5.0, "lookahead": 0.5, "literal": 0.5}
+#: order sets near the zero region (module docstring); the first is the default
+ORDERS = ("fine", "relative")
 
 
 @dataclass
@@ -38,7 +60,8 @@ class Decision:
     Attributes
     ----------
     i : int
-        Index of the chosen decision (into ``grid.m``), -1 if none.
+        Index of the chosen decision (into ``grid.m``; for a fine order the nearest decision),
+        -1 if none.
     order : rad
         Rudder order to hold for ``dt`` (nan if none).
     K, J : arrays (n_dec,)
@@ -67,11 +90,13 @@ class KBController:
     kb : KnowledgeBase
     rate_max : rad/s
         Rudder rate limit ``delta_dot_max`` of the literal J.
-    j_mode : {"lookahead", "literal"}
-    lam : -
-        Weight of the rudder term of J (lambda of eq 11).  0.5 by default: the design note's
-        0.1 used 40 % more rudder travel on the Mariner and, with 0.5 deg gyro noise, lost the
-        1 deg band in 2 of 4 seeds; settling in calm water is the same.
+    j_mode : {"change", "lookahead", "literal"}
+    lam : - or None
+        Weight of the rudder term of J (lambda of eq 11); None: :data:`LAM_DEFAULT` of the
+        ``j_mode``.  ``change``: 5, chosen on the Mariner's 90/90 deg experiment (smaller
+        values reverse the rudder more often, larger ones settle later in the 0.5 deg band;
+        docs/borkowski.md).  ``lookahead`` and ``literal``: 0.5 (0.1 used 40 % more rudder
+        travel and, with 0.5 deg gyro noise, lost the 1 deg band in 2 of 4 seeds).
     tau : s
         Look-ahead time of the lookahead J.
     near_k : int
@@ -82,21 +107,32 @@ class KBController:
         the 0.5 deg band on the Mariner).
     kstar : {"note", "literal"}
         Reading of eq (12) (see module docstring).
+    orders : {"fine", "relative"}
+        Orders considered when J selects (see module docstring).
+    fine_step : rad
+        Step of the fine orders (0.1 deg).
     """
 
-    def __init__(self, kb: KnowledgeBase, rate_max: float, j_mode: str = "lookahead",
-                 lam: float = 0.5, tau: float = 20.0, near_k: int = 0, j_slack: int = 1,
-                 kstar: str = "note"):
-        if j_mode not in ("lookahead", "literal"):
-            raise ConfigError(f"kb j_mode = {j_mode!r}: accepted lookahead, literal")
+    def __init__(self, kb: KnowledgeBase, rate_max: float, j_mode: str = "change",
+                 lam: float | None = None, tau: float = 20.0, near_k: int = 0, j_slack: int = 1,
+                 kstar: str = "note", orders: str = "fine", fine_step: float = 0.1 * DEG):
+        if j_mode not in J_MODES:
+            raise ConfigError(f"kb j_mode = {j_mode!r}: accepted {', '.join(J_MODES)}")
+        if orders not in ORDERS:
+            raise ConfigError(f"kb orders = {orders!r}: accepted {', '.join(ORDERS)}")
+        if not (0 < fine_step <= 5 * DEG):
+            raise ConfigError(f"kb fine_step = {fine_step} rad: accepted 0 < fine_step <= 5 deg")
         if kstar not in ("note", "literal"):
             raise ConfigError(f"kb kstar = {kstar!r}: accepted note, literal")
+        if lam is None:
+            lam = LAM_DEFAULT[j_mode]
         if not (rate_max > 0) or lam < 0 or tau < 0 or near_k < 0 or j_slack < 0:
             raise ConfigError(f"kb rate_max={rate_max}, lam={lam}, tau={tau}, near_k={near_k}, "
                               f"j_slack={j_slack}: rate_max > 0, others >= 0")
         self.rate_max = float(rate_max)
         self.j_mode, self.lam, self.tau = j_mode, float(lam), float(tau)
         self.near_k, self.j_slack, self.kstar = int(near_k), int(j_slack), kstar
+        self.orders, self.fine_step = orders, float(fine_step)
         self.set_kb(kb)
 
     def set_kb(self, kb: KnowledgeBase) -> None:
@@ -115,6 +151,13 @@ class KBController:
         self._strides = np.array([g.n_e * g.n_d, g.n_d, 1])
         self._S = kb.tables._stack
         self._g = (g.r_max, g.dr, g.n_r - 2, g.delta_max, g.ddelta, g.n_d - 2)
+        # fine orders: fractional decision positions mu (in units of the decision step)
+        mi = np.asarray(g.m, float)
+        q = self.fine_step / g.step_dec
+        n = int(math.floor((mi.max() - mi.min()) / q + 1e-9))
+        self._mu = mi.min() + q * np.arange(n + 1)
+        self._mi = mi
+        self._mi_order = np.argsort(mi)
 
     def _lookup(self, X):
         """Region index of the nearest nodes of points ``X[..., (r, e, delta)]``; INF off-grid."""
@@ -140,12 +183,24 @@ class KBController:
         """Region index of a measured state (nearest node; INF off the grid)."""
         return int(self._lookup(np.array([r, wrap_pi(e), delta])))
 
-    def _J(self, r, r1, e1, d1):
+    def _J(self, r, delta, r1, e1, d1):
         if self.j_mode == "literal":
             return e1 * e1 + self.lam * (r / self.rate_max) ** 2 * d1 * d1
         a = (e1 + self.tau * r1) / self._e0
-        b = d1 / self._d0
+        b = (d1 - delta if self.j_mode == "change" else d1) / self._d0
         return a * a + self.lam * b * b
+
+    def _fine(self, X, e, delta, r):
+        """Predictions and J of the fine orders ``delta + mu ddelta_dec`` by linear
+        interpolation of the one-step predictions ``X`` along the decision axis."""
+        o = self._mi_order
+        mi = self._mi[o]
+        Xf = np.empty((self._mu.size, 3))
+        for c in range(3):
+            Xf[:, c] = np.interp(self._mu, mi, X[o, c])
+        Kf = self._lookup(Xf)
+        orders = np.clip(delta + self._mu * self.kb.grid.step_dec, -self._dmax, self._dmax)
+        return Kf, self._J(r, delta, Xf[:, 0], Xf[:, 1], Xf[:, 2]), orders
 
     def decide(self, r: float, e: float, delta: float) -> Decision:
         """The decision for measured yaw rate ``r`` (rad/s), heading error ``e`` (rad) and rudder
@@ -157,11 +212,18 @@ class KBController:
         e1, d1 = X[:, 1], X[:, 2]
         K = self._lookup(X)
         kmin = int(K.min())
-        J = self._J(r, r1, e1, d1)
+        J = self._J(r, delta, r1, e1, d1)
         if kmin >= INF:
             return Decision(-1, float("nan"), K, J, None, kmin, "none")
         Kstar = None
         if kmin <= self.near_k:
+            if self.orders == "fine":
+                Kf, Jf, of = self._fine(X, e, delta, r)
+                kf = int(Kf.min())
+                Jc = np.where(Kf <= kf + self.j_slack, Jf, np.inf)
+                jf = int(np.argmin(Jc))
+                i = int(np.argmin(np.abs(self._m - (of[jf] - delta))))   # nearest decision
+                return Decision(i, float(of[jf]), K, J, None, kmin, "J")
             cand = K <= kmin + self.j_slack
             rule = "J"
         else:

@@ -42,7 +42,10 @@ class Grid:
     r_max, dr : rad/s
         Rate-of-turn grid ``-r_max .. r_max`` step ``dr`` (eq 1; zero is a node).
     e_max, de : rad
-        Heading-error grid ``-e_max .. e_max`` step ``de``.
+        Heading-error grid ``-e_max .. e_max`` step ``de``.  The whole circle by default, so
+        that the knowledge base steers whole course changes (with +-30 deg the FL turned the
+        ship until 30 deg off course at its preset rate, and the hybrid was no faster than a
+        well-tuned FL).
     delta_max, ddelta : rad
         Rudder grid ``-delta_max .. delta_max`` step ``ddelta`` (eq 2).
     m : tuple of int
@@ -60,7 +63,7 @@ class Grid:
     dt: float = 2.0
     r_max: float = 1.0 * DEG
     dr: float = 0.025 * DEG
-    e_max: float = 30.0 * DEG
+    e_max: float = 180.0 * DEG
     de: float = 0.25 * DEG
     delta_max: float = 35.0 * DEG
     ddelta: float = 2.5 * DEG

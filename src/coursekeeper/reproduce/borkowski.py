@@ -10,6 +10,7 @@ the ship's equations), and both autopilots start from the same FL tuning and ada
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -21,9 +22,10 @@ from ..kb.autopilots import default_reference, identified_model, make_fl_adaptiv
 from ..kb.region import KnowledgeBase
 from ..kb.switching import KB
 from ..kb.tables import Grid, build_tables
-from ..metrics import compute_metrics
+from ..metrics import REVERSAL_DEG, _reversals, compute_metrics
 from ..models import get_ship
 from ..models.base import Env
+from ..ops import SCALAR
 from ..rng import stream
 from ..sensors import Sensor
 from ..steering import SteeringGear
@@ -32,6 +34,52 @@ from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
 PAPER_RANGE_PCT = (1.0, 28.0)
+
+#: the FL's reference models of the fair baseline: omega_d (rad/s) x preset turn rate (deg/s);
+#: the Mariner's steady turn rate at full rudder is about 0.62 deg/s
+FL_OMEGAS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.15)
+FL_RMAX_DEG_S = (0.5, 0.6)
+#: ... the subset of --quick: the best setting of the full sweep and its overshooting neighbour
+FL_QUICK = ((0.10, 0.6), (0.12, 0.6))
+#: the best FL is the fastest to the 1 deg band whose overshoot stays within this, deg
+FL_OVERSHOOT_MAX_DEG = 1.0
+#: targets of the hybrid against an FL (issue 9): settling at least this much shorter (%), at
+#: most this many times the rudder travel, reversals at most a x FL + b, |offset| at most (deg)
+TARGET_GAIN_PCT = 10.0
+TARGET_TRAVEL_X = 2.0
+TARGET_REV = (3.0, 10.0)
+TARGET_OFFSET_DEG = 0.1
+#: the on-course window where chatter is counted (s): the last 400 s of the run
+ON_COURSE_S = (1200.0, 1600.0)
+
+#: readings of the decision rule, as rows of the report: (name, hybrid options, grid override
+#: (None: the default), why the default departs from it).  The first is the default, the next
+#: two are the ones the --quick run keeps.
+READINGS = (
+    ("default of this version", {}, None, ""),
+    ("paper-literal: literal J + literal K* + literal hand-over, eq (3) orders, no integral",
+     {"j_mode": "literal", "kstar": "literal", "fl_progress": "measured", "orders": "relative",
+      "integral": False}, None,
+     "each part's reason is on its own row below"),
+    ("previous default: look-ahead J (λ = 0.5), eq (3) orders, no integral, cube \\|e\\| ≤ 30°",
+     {"j_mode": "lookahead", "orders": "relative", "integral": False}, {"e_max": 30 * DEG},
+     "J pulls δ toward 0 and 2.5° steps cannot hold the ship's neutral rudder: it cycles "
+     "around it; the FL turns the ship until 30° off course"),
+    ("J literal (ψ′² + λ(r/δ̇max)²δ′²)", {"j_mode": "literal"}, None,
+     "one step ahead only and weighing δ, not its change: hovers off course"),
+    ("J look-ahead, λ on δ′ (not its change)", {"j_mode": "lookahead"}, None,
+     "pulls the rudder toward 0 instead of the rudder the ship needs"),
+    ("orders of eq (3) only (2.5° steps)", {"orders": "relative"}, None,
+     "no order holds the neutral rudder: the KB alternates around it"),
+    ("K* literal (count of the second-step minimum)", {"kstar": "literal"}, None,
+     "see docs/borkowski.md §3"),
+    ("hand-over literal (measured index drops under FL)", {"fl_progress": "measured"}, None,
+     "the FL lowers the index too slowly to hand over until it has settled"),
+    ("no integral action", {"integral": False}, None,
+     "the KB's model's neutral rudder is not the ship's: a standing offset"),
+    ("cube \\|e\\| ≤ 30° (FL turns until 30° off course)", {}, {"e_max": 30 * DEG},
+     "the FL's preset turn rate sets the time to the band: no faster than a well-tuned FL"),
+)
 
 
 class WaveYaw:
@@ -95,6 +143,91 @@ def _metrics(res, t2=800.0):
     if "ap.mode_kb" in res:
         out["kb_share"] = float(np.mean(res["ap.mode_kb"]))
     return out
+
+
+def _on_course(res, span=ON_COURSE_S):
+    """Rudder travel (deg) and reversals (changes of direction by more than REVERSAL_DEG) in the
+    on-course window ``span``."""
+    d = res["delta"][(res.t > span[0]) & (res.t <= span[1])]
+    x0 = float(d[0])
+    n = _reversals((0, x0, x0, x0, 0), (float(x) for x in d[1:]), REVERSAL_DEG * DEG, SCALAR)[4]
+    return float(np.sum(np.abs(np.diff(d)))) / DEG, int(n)
+
+
+def _row(res):
+    """The figures of one run for the readings and baseline tables."""
+    m = _metrics(res)
+    travel, rev = _on_course(res)
+    return {"settling_s": [lg["settling_s"] for lg in m["legs"]],
+            "overshoot_deg": max(lg["overshoot_deg"] for lg in m["legs"]),
+            "rudder_travel_deg": m["rudder_travel_deg"], "rudder_reversals": m["rudder_reversals"],
+            "on_course_travel_deg": travel, "on_course_reversals": rev,
+            "offset_deg": _offsets(res), "kb_share": m.get("kb_share")}
+
+
+def _targets(hy, fl):
+    """Issue 9's targets of the hybrid row ``hy`` against the FL row ``fl``."""
+    gains = [_improvement(f["1deg"], h["1deg"]) for f, h in zip(fl["settling_s"], hy["settling_s"])]
+    a, b = TARGET_REV
+    off = max(abs(x) for x in hy["offset_deg"])
+    return [
+        {"target": f"≥ {TARGET_GAIN_PCT:g} % faster to the 1° band (stbd / port)",
+         "measured": _pair(gains) + " %", "met": all(g >= TARGET_GAIN_PCT for g in gains)},
+        {"target": f"rudder travel ≤ {TARGET_TRAVEL_X:g} × FL's",
+         "measured": f"{hy['rudder_travel_deg']:.1f}° vs {TARGET_TRAVEL_X:g} × "
+                     f"{fl['rudder_travel_deg']:.1f}° = {TARGET_TRAVEL_X * fl['rudder_travel_deg']:.1f}°",
+         "met": hy["rudder_travel_deg"] <= TARGET_TRAVEL_X * fl["rudder_travel_deg"]},
+        {"target": f"reversals ≤ {a:g} × FL's + {b:g}",
+         "measured": f"{hy['rudder_reversals']} vs {a:g} × {fl['rudder_reversals']} + {b:g} = "
+                     f"{a * fl['rudder_reversals'] + b:g}",
+         "met": hy["rudder_reversals"] <= a * fl["rudder_reversals"] + b},
+        {"target": f"\\|offset\\| on course ≤ {TARGET_OFFSET_DEG:g}° (stbd / port legs)",
+         "measured": _pair(hy["offset_deg"], 3) + "°", "met": off <= TARGET_OFFSET_DEG},
+    ]
+
+
+def _fl_ref_opts(omega, r_max_deg_s):
+    return {"ref": default_reference(r_max=r_max_deg_s * DEG, omega=omega)}
+
+
+def _baseline(ship, gear, kb, prior, sc, quick):
+    """The fair baseline: sweep the FL's reference model, take the fastest setting whose
+    overshoot stays within FL_OVERSHOOT_MAX_DEG, run the hybrid with that same FL."""
+    combos = FL_QUICK if quick else [(w, r) for r in FL_RMAX_DEG_S for w in FL_OMEGAS]
+    sweep = []
+    for w, rm in combos:
+        res = simulate(ship, make_fl_adaptive(ship, {"gear": gear, **_fl_ref_opts(w, rm)}), sc)
+        sweep.append({"omega_d": w, "r_max_deg_s": rm, **_row(res)})
+    ok = [x for x in sweep if x["overshoot_deg"] <= FL_OVERSHOOT_MAX_DEG]
+    best = min(ok, key=lambda x: float(np.mean([s["1deg"] for s in x["settling_s"]])))
+    opts = _fl_ref_opts(best["omega_d"], best["r_max_deg_s"])
+    ap = make_kb_hybrid(ship, {"gear": gear, "kb": kb, "model": prior, **opts})
+    hy = _row(simulate(ship, ap, sc))
+    return {"sweep": sweep, "best": best, "hybrid": hy, "targets": _targets(hy, best)}
+
+
+def _readings(ship, gear, grid, kb, prior, fl_opts, sc, hy_res, quick):
+    """The rows of READINGS (the first is the main run ``hy_res``)."""
+    rows = []
+    for name, opts, g_over, why in (READINGS[:3] if quick else READINGS):
+        if not opts and g_over is None:
+            res = hy_res
+        else:
+            kb_r = kb if g_over is None else KnowledgeBase.build(
+                build_tables(prior, dataclasses.replace(grid, **g_over), gear), {})
+            res = simulate(ship, make_kb_hybrid(ship, {"gear": gear, "kb": kb_r, "model": prior,
+                                                       **fl_opts, **opts}), sc)
+        rows.append({"name": name, "options": {k: v for k, v in opts.items()},
+                     "grid": {k: v / DEG for k, v in (g_over or {}).items()}, "why": why,
+                     **_row(res)})
+    return rows
+
+
+def _offsets(res, ends=(800.0, 1600.0), span=200.0):
+    """Standing offset of each leg, deg: mean heading error over the last ``span`` s before each
+    end, the sample of the set-course change itself excluded (it reads 90 deg off course)."""
+    e = wrap_pi(res["psi"] - res["psi_set"])
+    return [float(np.mean(e[(res.t > t1 - span) & (res.t < t1 - 1e-9)])) / DEG for t1 in ends]
 
 
 def _improvement(fl, hy):
@@ -213,10 +346,7 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     e_hy = wrap_pi(hy_res["psi"] - hy_res["psi_set"])
     handover = [abs(float(e_hy[int(round(t / sc.dt))])) / DEG
                 for t, mode, *_ in ap.switch_log if mode == KB]
-    offset = {who: [float(np.mean(wrap_pi(r["psi"] - r["psi_set"])[(r.t > t1 - 200)
-                                                                    & (r.t <= t1)])) / DEG
-                    for t1 in (800.0, 1600.0)]
-              for who, r in (("fl", fl_res), ("hybrid", hy_res))}
+    offset = {who: _offsets(r) for who, r in (("fl", fl_res), ("hybrid", hy_res))}
 
     # ---- variants ------------------------------------------------------------------------
     variants = []
@@ -232,14 +362,16 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         variants.append({"name": name, "alterations": a, "summary": s})
         return fr
 
-    stage("robustness and reading variants (" + ("6" if quick else "10") + " runs of the hybrid, "
-          "2 of the FL)")
+    n_fl = len(FL_QUICK) if quick else len(FL_OMEGAS) * len(FL_RMAX_DEG_S)
+    n_hy = (2 if quick else 8) + (3 if quick else len(READINGS))     # variants, readings (-1), best
+    stage(f"robustness, readings and the fair baseline ({n_hy} runs of the hybrid, "
+          f"{n_fl + 2} of the FL)")
     # robustness (always, also in quick mode)
     noisy = _scenario(gear, heading_sensor=Sensor(sigma=0.1 * DEG), rate_sensor=Sensor(sigma=0.01 * DEG))
     variant("sensor noise (gyro 0.1°, rate 0.01°/s rms)", sc=noisy)
     variant("wave-like yaw disturbance (1° rms equivalent rudder, 0.5 rad/s)",
             sc=_scenario(gear, disturbance=WaveYaw(1.0 * DEG)))
-    for fac, lab in ((0.5, "halved"), (2.0, "doubled")):
+    for fac, lab in (() if quick else ((0.5, "halved"), (2.0, "doubled"))):
         bad = prior.copy()
         bad.b *= fac
         bad.theta *= fac
@@ -247,17 +379,19 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         variant(f"mismatched initial model (b and f {lab}), identification on", kb=kb_bad, prior=bad)
         variant(f"mismatched initial model (b and f {lab}), identification off", kb=kb_bad,
                 prior=bad, identify=False)
+    readings = _readings(ship, gear, grid, kb, prior, fl_opts, sc, hy_res, quick)
+    baseline = _baseline(ship, gear, kb, prior, sc, quick)
+    paper_like = {"fl": _row(fl_res), "hybrid": readings[0]}
+    paper_like["targets"] = _targets(paper_like["hybrid"], paper_like["fl"])
     sweep = []
     if not quick:
-        variant("literal J of the paper (tau = 0, (r/rate_max)^2 weight)", j_mode="literal")
         variant("J candidates: K_i = min K only near O_0 (no slack)", j_slack=0)
         variant("simple switching (KB whenever it has a decision)", rule="simple")
-        variant("FL->KB on measured index drops (literal reading)", fl_progress="measured")
         grids = {
-            "default 81x241x29, dt 2 s": grid,
-            "coarse r, δ 41x241x15 (dr .05, dd 5, m ±1)": Grid(dr=0.05 * DEG, ddelta=5 * DEG,
-                                                                m=(-1, 0, 1), r0=0.1 * DEG),
-            "coarse e 81x121x29 (de .5, e0 1°)": Grid(de=0.5 * DEG, e0=1.0 * DEG),
+            "default, dt 2 s": grid,
+            "coarse r, δ (dr .05, dd 5, m ±1)": Grid(dr=0.05 * DEG, ddelta=5 * DEG,
+                                                     m=(-1, 0, 1), r0=0.1 * DEG),
+            "coarse e (de .5, e0 1°)": Grid(de=0.5 * DEG, e0=1.0 * DEG),
             "dt 1 s, dd 2.5 (m ±1)": Grid(dt=1.0, m=(-1, 0, 1)),
         }
         fl_cache = {0.06: fl_res}     # default_reference() is omega = 0.06
@@ -289,12 +423,90 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         "offset_last_200s_deg": offset,
         "paper_range_pct": list(PAPER_RANGE_PCT),
         "variants": variants,
+        "readings": readings,
+        "baseline": baseline,
+        "paper_like": paper_like,
         "sweep": sweep,
         "prior_steady_rate_deg_s": {str(d): prior.steady_rate(d * DEG) / DEG for d in (5, 10, 20, 35)},
     }
     write_json(out / "results.json", res)
     (out / "report.md").write_text(_report(res))
     return res
+
+
+def _row_cells(x):
+    """Table cells of a :func:`_row`: 1 deg and 0.5 deg settling (stbd / port), overshoot,
+    travel, reversals, on-course travel / reversals, offsets."""
+    st = x["settling_s"]
+    return (f"{_pair([s['1deg'] for s in st])} | {_pair([s['0.5deg'] for s in st])} | "
+            f"{_fmt(x['overshoot_deg'], 2)} | {_fmt(x['rudder_travel_deg'])} | "
+            f"{x['rudder_reversals']} | {_fmt(x['on_course_travel_deg'])} / "
+            f"{x['on_course_reversals']} | {_pair(x['offset_deg'], 3)}")
+
+
+_ROW_HEAD = ("1° [s] | 0.5° [s] | overshoot [°] | travel [°] | reversals | "
+             f"on course {ON_COURSE_S[0]:.0f}–{ON_COURSE_S[1]:.0f} s: travel [°] / reversals | "
+             "offset [°]")
+
+
+def _report_readings(R) -> list:
+    L = ["", "## Readings of the decision rule: chatter on course, the paper-literal combination",
+         "", "Hybrid runs of the main experiment (paper-like FL for the hand-overs), one row per "
+         "reading; the first is the default, every other row changes what it names. Settling and "
+         "offsets are starboard / port; a reversal is a change of direction by more than "
+         f"{REVERSAL_DEG}°.", "",
+         f"| reading | {_ROW_HEAD} | KB share | why the default departs from it |",
+         "|---|---|---|---|---|---|---|---|---|---|"]
+    for x in R["readings"]:
+        L.append(f"| {x['name']} | {_row_cells(x)} | {100 * (x['kb_share'] or 0):.0f} % | "
+                 f"{x['why'] or '—'} |")
+    fl = R["paper_like"]["fl"]
+    L.append(f"| *FL alone (paper-like)* | {_row_cells(fl)} | 0 % | |")
+    if R["quick"]:
+        L += ["", "*(quick mode: the default, the paper-literal combination and the previous "
+              "default only; run without `--quick` for each reading alone.)*"]
+    return L + [""]
+
+
+def _report_targets(T) -> list:
+    L = ["| target | measured | met |", "|---|---|---|"]
+    return L + [f"| {t['target']} | {t['measured']} | {'yes' if t['met'] else '**no**'} |"
+                for t in T]
+
+
+def _report_baseline(R) -> list:
+    B = R["baseline"]
+    b = B["best"]
+    L = ["## A fair baseline: the FL at its best", "",
+         "The FL's reference model swept (ω_d, and the preset turn rate r_max; ζ = 1, a_max = "
+         "0.05°/s²); the best is the fastest to the 1° band (mean of both alterations) whose "
+         f"overshoot stays ≤ {FL_OVERSHOOT_MAX_DEG:g}°." + (
+             " *(quick mode: two settings only.)*" if R["quick"] else ""), "",
+         f"| ω_d [rad/s] | r_max [°/s] | {_ROW_HEAD} |", "|---|---|---|---|---|---|---|---|---|"]
+    for x in B["sweep"]:
+        mark = " **(best)**" if x is b or (x["omega_d"], x["r_max_deg_s"]) == (
+            b["omega_d"], b["r_max_deg_s"]) else ""
+        L.append(f"| {x['omega_d']:g}{mark} | {x['r_max_deg_s']:g} | {_row_cells(x)} |")
+    L.append(f"| *hybrid, same FL* | | {_row_cells(B['hybrid'])} |")
+    L += ["", f"**Targets against the best FL** (ω_d = {b['omega_d']:g} rad/s, r_max = "
+          f"{b['r_max_deg_s']:g}°/s; the hybrid with that same FL):", ""]
+    L += _report_targets(B["targets"])
+    L += ["", "**The same targets against the paper-like slow FL** (ω_d = 0.06 rad/s, r_max = "
+          "0.5°/s; the main experiment):", ""]
+    P = R["paper_like"]
+    L += _report_targets(P["targets"])
+    h, f = P["hybrid"], P["fl"]
+    if not all(t["met"] for t in P["targets"]):
+        L += ["", f"Why not all: the slow FL turns at 0.5°/s and spends "
+              f"{_pair([s['1deg'] for s in f['settling_s']])} s to the band with "
+              f"{_fmt(f['rudder_travel_deg'])}° of travel; the hybrid turns at full rudder and "
+              f"checks the swing, {_pair([s['1deg'] for s in h['settling_s']])} s, with "
+              f"{_fmt(h['rudder_travel_deg'])}°, of which only {_fmt(h['on_course_travel_deg'])}° "
+              f"and {h['on_course_reversals']} reversals in the last "
+              f"{ON_COURSE_S[1] - ON_COURSE_S[0]:.0f} s on course: the rudder is spent on the "
+              "manoeuvre, not on chatter. Against an FL that is as fast as the FL can be made "
+              "(above), the travel and reversal targets hold."]
+    return L
 
 
 def _report(R) -> str:
@@ -346,16 +558,16 @@ def _report(R) -> str:
     L.append(f"| mode switches / table rebuilds | — | {S['hybrid']['switches']} / {S['hybrid']['rebuilds']} |")
     L += ["", "![Fig. 3](fig3.png)", "",
           "The FL follows its reference model: a smooth turn at the preset 0.5°/s and a slow, "
-          "overshoot-free approach. The hybrid starts in FL (the cube covers |e| ≤ 30° only), hands "
-          "over to the knowledge base once its decisions lead to lower region indices for 5 "
-          "consecutive periods (here at " + " and ".join(f"{x:.1f}°"
+          "overshoot-free approach. The hybrid starts in FL and hands over to the knowledge base "
+          "(whose cube covers the whole circle of heading errors) once its decisions lead to "
+          "lower region indices for 5 consecutive periods (here at " + " and ".join(f"{x:.1f}°"
                                                            for x in R["handover_to_kb_error_deg"])
           + " off course), which then turns harder (up to full rudder) and checks the swing "
-          "nearly time-optimally; near the set course it keeps the ship in the zero region with "
-          "small rudder moves, at a standing offset of "
-          + _pair(R["offset_last_200s_deg"]["hybrid"], 2) + "° (mean over the last 200 s of "
-          "each leg; every state inside O_0, |e| <= 0.5°, counts as on course for the cube), "
-          "where the FL ends at " + _pair(R["offset_last_200s_deg"]["fl"], 2)
+          "nearly time-optimally; near the set course it holds the rudder the ship needs (fine "
+          "orders, λ on the rudder change, an estimated rudder bias as integral action), at an "
+          "offset of " + _pair(R["offset_last_200s_deg"]["hybrid"], 3) + "° (mean over the last "
+          "200 s of each leg), "
+          "where the FL ends at " + _pair(R["offset_last_200s_deg"]["fl"], 3)
           + "°. It pays for the speed with more rudder travel and a small overshoot.", ""]
     L += ["## Robustness and readings (honest results)", "",
           "| variant | alteration | FL 1° [s] | hybrid 1° [s] | impr. 1° | FL 0.5° [s] | hybrid 0.5° [s] | impr. 0.5° | KB share | switches / rebuilds |",
@@ -375,17 +587,18 @@ def _report(R) -> str:
         return next((v for v in R["variants"] if all(w in v["name"] for w in words)), None)
 
     calm = _pair([x["improvement_pct"]["1deg"] for x in A], 1) + " %"
-    calm05 = _pair([x["improvement_pct"]["0.5deg"] for x in A], 1) + " %"
     noise, wave = var("sensor noise"), var("wave-like")
     half_on, half_off = var("halved", "on"), var("halved", "off")
     dbl_on, dbl_off = var("doubled", "on"), var("doubled", "off")
-    sw = {k: v["summary"]["hybrid"]["switches"] for k, v in (("half", half_off), ("dbl", dbl_off))}
     L += ["", "A dash means the run was outside the band at the end of the leg. Gains below are "
           "for the starboard / port alteration.", "", "How to read it:", ""]
     L += [f"- **Sensor noise and the wave-like disturbance**: the gain in the 1° band is "
           f"{gains(noise)} with sensor noise and {gains(wave)} with the wave-like disturbance, "
           f"against {calm} in calm water: the KB's 2 s decisions average the noise out, and the "
-          "FL sees the same disturbance.",
+          "FL sees the same disturbance."]
+    if half_on is not None:
+        sw = {k: v["summary"]["hybrid"]["switches"] for k, v in (("half", half_off), ("dbl", dbl_off))}
+        L += [
           f"- **A KB built from a wrong model** still steers. With the gain and f halved (the KB "
           f"believes the rudder is weaker) the gain in the 1° band is {gains(half_off)}, with "
           f"{sw['half']} mode switches (normal run: {S['hybrid']['switches']}): the KB keeps "
@@ -406,16 +619,7 @@ def _report(R) -> str:
           "identifier is therefore stiff (RLS with a strong prior) and rebuilds only when its "
           "model predicts the last 120 s better than the KB's. A trial-based model (as used for "
           "the main result) or deliberate excitation is needed to adapt the KB properly."]
-    lit, meas = var("literal J"), var("FL->KB on measured")
-    if lit is not None:
-        L += [f"- **The paper's literal J** (`ψ² + λ(r/δ̇max)²δ²`, one step ahead): gains "
-              f"{gains(lit)} in the 1° band and {gains(lit, '0.5deg')} in the 0.5° band, "
-              f"against {calm} and {calm05} with our J."]
-    if meas is not None:
-        L += [f"- **Reading the FL → KB condition literally** (a drop of the measured index "
-              f"under the FL's rudder): gains {gains(meas)} in the 1° band, KB share "
-              f"{100 * meas['summary']['hybrid'].get('kb_share', 0):.0f} % (normal run "
-              f"{100 * S['hybrid']['kb_share']:.0f} %)."]
+    L += _report_readings(R) + _report_baseline(R)
     L += [""]
     if R["sweep"]:
         L += ["## Sweep: grid and FL reference model", "",
@@ -452,9 +656,10 @@ def _report(R) -> str:
           "and the KB only takes over once FL has settled ("
           + ("see the variant in the table)." if not R["quick"] else
              "a variant of the full run, without `--quick`)."),
-          "- J near the zero region: a look-ahead cost (the heading 20 s ahead, docs/borkowski.md); "
-          "the paper's literal cost is a variant "
-          + ("above." if not R["quick"] else "of the full run."),
+          "- J near the zero region: a look-ahead cost (the heading 20 s ahead) whose λ weighs the "
+          "rudder *change*, over orders in 0.1° steps, and the KB decides on the rudder angle "
+          "plus an estimated bias (integral action); each departure and the paper-literal "
+          "combination are rows of the readings table above.",
           "- The FL's estimates are frozen while the KB steers; the on-line identifier (window RLS "
           "on the same base functions) runs while FL steers and rebuilds tables and cube when "
           "θ̂ or b̂ moved by more than 10 %.",
