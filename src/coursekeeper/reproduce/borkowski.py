@@ -653,9 +653,9 @@ def _report(R) -> str:
           "- FL → KB hand-over: we count the KB's decisions evaluated alongside the FL as 'leading "
           "to a lower region index' (min K < current index). Read literally as drops of the "
           "*measured* index under the FL's own rudder, the condition almost never holds on approach "
-          "and the KB only takes over once FL has settled ("
-          + ("see the variant in the table)." if not R["quick"] else
-             "a variant of the full run, without `--quick`)."),
+          "and the KB takes over late (" + ("the row 'hand-over literal' of the readings "
+                                           "table)." if not R["quick"] else
+                                           "a row of the readings table without `--quick`)."),
           "- J near the zero region: a look-ahead cost (the heading 20 s ahead) whose λ weighs the "
           "rudder *change*, over orders in 0.1° steps, and the KB decides on the rudder angle "
           "plus an estimated bias (integral action); each departure and the paper-literal "
