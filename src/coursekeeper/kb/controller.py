@@ -151,13 +151,16 @@ class KBController:
         self._strides = np.array([g.n_e * g.n_d, g.n_d, 1])
         self._S = kb.tables._stack
         self._g = (g.r_max, g.dr, g.n_r - 2, g.delta_max, g.ddelta, g.n_d - 2)
-        # fine orders: fractional decision positions mu (in units of the decision step)
+        # fine orders: fractional decision positions mu (in units of the decision step) and the
+        # constant matrix of their linear interpolation between neighbouring decisions
         mi = np.asarray(g.m, float)
         q = self.fine_step / g.step_dec
         n = int(math.floor((mi.max() - mi.min()) / q + 1e-9))
         self._mu = mi.min() + q * np.arange(n + 1)
-        self._mi = mi
-        self._mi_order = np.argsort(mi)
+        eye = np.eye(mi.size)
+        o = np.argsort(mi)
+        self._W = np.stack([np.interp(self._mu, mi[o], eye[o, i]) for i in range(mi.size)], 1)
+        self._near = np.abs(self._mu[:, None] - mi[None, :]).argmin(axis=1)   # nearest decision
 
     def _lookup(self, X):
         """Region index of the nearest nodes of points ``X[..., (r, e, delta)]``; INF off-grid."""
@@ -190,17 +193,15 @@ class KBController:
         b = (d1 - delta if self.j_mode == "change" else d1) / self._d0
         return a * a + self.lam * b * b
 
-    def _fine(self, X, e, delta, r):
-        """Predictions and J of the fine orders ``delta + mu ddelta_dec`` by linear
-        interpolation of the one-step predictions ``X`` along the decision axis."""
-        o = self._mi_order
-        mi = self._mi[o]
-        Xf = np.empty((self._mu.size, 3))
-        for c in range(3):
-            Xf[:, c] = np.interp(self._mu, mi, X[o, c])
+    def _fine(self, X, delta, r):
+        """The best fine order ``delta + mu ddelta_dec`` (predictions by linear interpolation of
+        the one-step predictions ``X`` along the decision axis): ``(nearest decision, order)``."""
+        Xf = self._W @ X
         Kf = self._lookup(Xf)
-        orders = np.clip(delta + self._mu * self.kb.grid.step_dec, -self._dmax, self._dmax)
-        return Kf, self._J(r, delta, Xf[:, 0], Xf[:, 1], Xf[:, 2]), orders
+        Jf = self._J(r, delta, Xf[:, 0], Xf[:, 1], Xf[:, 2])
+        jf = int(np.argmin(np.where(Kf <= Kf.min() + self.j_slack, Jf, np.inf)))
+        order = delta + float(self._mu[jf]) * self.kb.grid.step_dec
+        return int(self._near[jf]), min(max(order, -self._dmax), self._dmax)
 
     def decide(self, r: float, e: float, delta: float) -> Decision:
         """The decision for measured yaw rate ``r`` (rad/s), heading error ``e`` (rad) and rudder
@@ -218,12 +219,8 @@ class KBController:
         Kstar = None
         if kmin <= self.near_k:
             if self.orders == "fine":
-                Kf, Jf, of = self._fine(X, e, delta, r)
-                kf = int(Kf.min())
-                Jc = np.where(Kf <= kf + self.j_slack, Jf, np.inf)
-                jf = int(np.argmin(Jc))
-                i = int(np.argmin(np.abs(self._m - (of[jf] - delta))))   # nearest decision
-                return Decision(i, float(of[jf]), K, J, None, kmin, "J")
+                i, order = self._fine(X, delta, r)
+                return Decision(i, order, K, J, None, kmin, "J")
             cand = K <= kmin + self.j_slack
             rule = "J"
         else:
