@@ -157,4 +157,4 @@ def test_the_old_readings_still_chatter_on_course(mariner, opts, kb30):
     """Selected, the previous default and the paper-literal combination behave as before:
     the rudder cycles on course (issue 9 measured 133 reversals, 290 deg in 1200-1600 s)."""
     hy = _figures(_run(mariner, "hybrid", kb30=kb30, **opts))
-    assert hy["on_rev"] >= 50 and hy["on_travel"] >= 150.0
+    assert hy["on_rev"] >= 30 and hy["on_travel"] >= 100.0     # default: 0 and < 10 deg

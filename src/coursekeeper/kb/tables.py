@@ -40,7 +40,9 @@ class Grid:
     dt : s
         Decision period (the order is held for ``dt``).
     r_max, dr : rad/s
-        Rate-of-turn grid ``-r_max .. r_max`` step ``dr`` (eq 1; zero is a node).
+        Rate-of-turn grid ``-r_max .. r_max`` step ``dr`` (eq 1; zero is a node).  1.25 deg/s by
+        default: the KB's full-rudder turns of the Mariner overshoot its 0.62 deg/s steady rate
+        to 1.07 deg/s, which left a +-1 deg/s grid and handed over to FL mid-turn.
     e_max, de : rad
         Heading-error grid ``-e_max .. e_max`` step ``de``.  The whole circle by default, so
         that the knowledge base steers whole course changes (with +-30 deg the FL turned the
@@ -61,7 +63,7 @@ class Grid:
     """
 
     dt: float = 2.0
-    r_max: float = 1.0 * DEG
+    r_max: float = 1.25 * DEG
     dr: float = 0.025 * DEG
     e_max: float = 180.0 * DEG
     de: float = 0.25 * DEG
