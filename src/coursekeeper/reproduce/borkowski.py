@@ -72,9 +72,12 @@ READINGS = (
     ("orders of eq (3) only (2.5° steps)", {"orders": "relative"}, None,
      "no order holds the neutral rudder: the KB alternates around it"),
     ("K* literal (count of the second-step minimum)", {"kstar": "literal"}, None,
-     "see docs/borkowski.md §3"),
+     "counts the second-step decisions at the minimum of their own vector, which need not "
+     "lower the index"),
     ("hand-over literal (measured index drops under FL)", {"fl_progress": "measured"}, None,
-     "the FL lowers the index too slowly to hand over until it has settled"),
+     "with the whole-circle cube the measured index falls under FL from the start and this "
+     "reading costs nothing; with a cube of \\|e\\| ≤ 30° the FL lowered it too slowly to hand over "
+     "before it had settled"),
     ("no integral action", {"integral": False}, None,
      "the KB's model's neutral rudder is not the ship's: a standing offset"),
     ("cube \\|e\\| ≤ 30° (FL turns until 30° off course)", {}, {"e_max": 30 * DEG},
@@ -634,16 +637,20 @@ def _report(R) -> str:
                      f"{_fmt(a[0]['improvement_pct']['0.5deg'])} / {_fmt(a[1]['improvement_pct']['0.5deg'])} % | "
                      f"{100 * (s['kb_share'] or 0):.0f} % |")
         by_w: dict[float, list] = {}
+        by_g: dict[str, list] = {}
         for s_ in R["sweep"]:
-            by_w.setdefault(s_["omega_d"], []).extend(
-                a["improvement_pct"]["1deg"] for a in s_["alterations"])
-        span = "; ".join(f"ω_d = {wd}: {min(v):.1f}…{max(v):.1f} %" for wd, v in by_w.items())
-        L += ["", "The gain depends mostly on how aggressive the FL's reference model is (1° "
-              f"band, over grids and alterations: {span}): a slow reference leaves the knowledge "
-              "base more to win than a fast one — compare the paper's 1–28 %. The grid matters less, "
-              "with one rule: a zero region as wide as the settling band (e0 = 1° with a 1° band, "
-              "the coarse-e grid) lets the KB rest just inside O_0 at up to 1° off course, so it may "
-              "never settle in the band.", ""]
+            v = [a["improvement_pct"]["1deg"] for a in s_["alterations"]]
+            by_w.setdefault(s_["omega_d"], []).extend(v)
+            by_g.setdefault(s_["grid"], []).extend(v)
+
+        def span(d, lab):
+            return "; ".join(f"{lab(k)}: {min(v):.1f}…{max(v):.1f} %" for k, v in d.items())
+        L += ["", "Gain in the 1° band over grids and alterations, by FL reference model: "
+              + span(by_w, lambda w: f"ω_d = {w}") + "; by grid, over reference models and "
+              "alterations: " + span(by_g, str) + ". The decision rule's defaults (λ = 5 on the "
+              "rudder change, fine orders, λ's scale δ0 = 5°) were chosen on the default grid; on "
+              "the coarse grids a run can stay outside the band for hundreds of seconds (the "
+              "table's worst cells).", ""]
     else:
         L += ["*(quick mode: the grid / reference-model sweep and the reading variants were skipped; "
               "run without `--quick`.)*", ""]
