@@ -85,7 +85,7 @@ def mariner():
     gear = SteeringGear(35 * DEG, 2.5 * DEG, 1.0)
     prior = identified_model(ship, gear)
     kb = KnowledgeBase.build(build_tables(prior, Grid(), gear))
-    kb30 = KnowledgeBase.build(build_tables(prior, Grid(e_max=30 * DEG), gear))
+    kb30 = KnowledgeBase.build(build_tables(prior, Grid(e_max=30 * DEG, r_max=1.0 * DEG), gear))
     return ship, gear, prior, kb, kb30, _scenario(gear)
 
 

@@ -450,7 +450,7 @@ def _make_hybrid(ship, opts, name, rule, identify):
     dt = float(opts.pop("dt", 0.2))
     gear = _pop_gear(ship, opts)
     law = _pop_law(ship, opts, gear, dt)
-    kb, prior = _pop_kb(ship, opts, gear, law)
+    kb_opts = {k: opts.pop(k) for k in ("kb", "grid", "model", "seed") if k in opts}
     ctl = _pop_ctl(opts)
     # the switch's own defaults (the paper's counters) unless an option is given
     sw_kw = {k: int(opts.pop(k)) for k in ("n_pr_lf", "n_lf_pr", "k_close") if k in opts}
@@ -462,7 +462,8 @@ def _make_hybrid(ship, opts, name, rule, identify):
     adapt = bool(opts.pop("adapt_fl_in_kb", False))
     obs = bool(opts.pop("observer", True))
     integral = bool(opts.pop("integral", True))
-    _check_empty(name, opts)
+    _check_empty(name, opts)              # before the (costly) knowledge base is built
+    kb, prior = _pop_kb(ship, kb_opts, gear, law)
     ap = KBHybrid(kb, law, gear, ctl, sw, ident, prior, tol, adapt_fl_in_kb=adapt, dt=dt,
                   observer=obs, integral=integral)
     ap.name = name

@@ -61,8 +61,10 @@ READINGS = (
      {"j_mode": "literal", "kstar": "literal", "fl_progress": "measured", "orders": "relative",
       "integral": False}, None,
      "each part's reason is on its own row below"),
-    ("previous default: look-ahead J (λ = 0.5), eq (3) orders, no integral, cube \\|e\\| ≤ 30°",
-     {"j_mode": "lookahead", "orders": "relative", "integral": False}, {"e_max": 30 * DEG},
+    ("previous default: look-ahead J (λ = 0.5), eq (3) orders, no integral, cube \\|e\\| ≤ 30°, "
+     "\\|r\\| ≤ 1°/s",
+     {"j_mode": "lookahead", "orders": "relative", "integral": False},
+     {"e_max": 30 * DEG, "r_max": 1.0 * DEG},
      "J pulls δ toward 0 and 2.5° steps cannot hold the ship's neutral rudder: it cycles "
      "around it; the FL turns the ship until 30° off course"),
     ("J literal (ψ′² + λ(r/δ̇max)²δ′²)", {"j_mode": "literal"}, None,
