@@ -434,8 +434,10 @@ def _pop_ctl(opts) -> dict:
 def make_kb_hybrid(ship, opts: dict) -> KBHybrid:
     """Factory of ``kb-hybrid``.  Options: those of ``fl-adaptive``, plus ``kb`` (a
     KnowledgeBase or .npz path), ``grid`` (Grid or ``"key=value,..."``), ``model`` (the prior
-    RBFYaw), ``seed`` (trial seed), controller options ``j_mode, lam, tau, near_k, j_slack,
-    kstar``, switch options ``rule`` (paper/simple), ``n_pr_lf``, ``n_lf_pr``, ``k_close``,
+    RBFYaw), ``seed`` (trial seed), controller options ``j_mode`` (change/lookahead/literal),
+    ``lam`` (per j_mode), ``tau, near_k, j_slack, kstar``, ``orders`` (fine/relative),
+    ``fine_step`` (rad), ``integral`` (True: the KB decides on the rudder plus an estimated
+    bias), switch options ``rule`` (paper/simple), ``n_pr_lf``, ``n_lf_pr``, ``k_close``,
     ``identify`` (True), ``rebuild_tol`` (0.1)."""
     return _make_hybrid(ship, dict(opts), "kb-hybrid", rule="paper", identify=True)
 
