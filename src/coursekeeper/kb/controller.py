@@ -18,8 +18,8 @@ Every decision period ``dt``, for the measured ``(r, e, delta)`` with ``e = ssa(
 * ``j_mode="literal"``: ``j_i = e'_i^2 + lam (r(t)/rate_max)^2 delta'_i^2`` as printed;
 * ``j_mode="lookahead"``: ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam (delta'_i/delta0)^2`` (note §2.6,
   the heading ``tau`` seconds ahead; avoids the myopic hovering of the literal cost);
-* ``j_mode="change"`` (default): ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam ((delta'_i - delta)/delta0)^2``:
-  lambda weighs the rudder *change*, as the paper reads it after eq (11) ("a compromise between
+* ``j_mode="change"`` (default):
+  ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam ((delta'_i - delta)/delta0)^2``: lambda weighs the rudder *change*, as the paper reads it after eq (11) ("a compromise between
   course deviation (yawing) and change of rudder angle (load on the steering gear)").  The two
   other forms pull the rudder toward zero, not toward the rudder the ship needs on course (the
   Mariner needs about -1.1 deg), and the KB cycled between orders around it.

@@ -78,8 +78,8 @@ READINGS = (
      "lower the index"),
     ("hand-over literal (measured index drops under FL)", {"fl_progress": "measured"}, None,
      "with the whole-circle cube the measured index falls under FL from the start and this "
-     "reading costs nothing; with a cube of \\|e\\| ≤ 30° the FL lowered it too slowly to hand over "
-     "before it had settled"),
+     "reading costs nothing; with a cube of \\|e\\| ≤ 30° the FL lowered it too slowly to "
+     "hand over before it had settled"),
     ("no integral action", {"integral": False}, None,
      "the KB's model's neutral rudder is not the ship's: a standing offset"),
     ("cube \\|e\\| ≤ 30° (FL turns until 30° off course)", {}, {"e_max": 30 * DEG},
@@ -180,7 +180,8 @@ def _targets(hy, fl):
          "measured": _pair(gains) + " %", "met": all(g >= TARGET_GAIN_PCT for g in gains)},
         {"target": f"rudder travel ≤ {TARGET_TRAVEL_X:g} × FL's",
          "measured": f"{hy['rudder_travel_deg']:.1f}° vs {TARGET_TRAVEL_X:g} × "
-                     f"{fl['rudder_travel_deg']:.1f}° = {TARGET_TRAVEL_X * fl['rudder_travel_deg']:.1f}°",
+                     f"{fl['rudder_travel_deg']:.1f}° = "
+                     f"{TARGET_TRAVEL_X * fl['rudder_travel_deg']:.1f}°",
          "met": hy["rudder_travel_deg"] <= TARGET_TRAVEL_X * fl["rudder_travel_deg"]},
         {"target": f"reversals ≤ {a:g} × FL's + {b:g}",
          "measured": f"{hy['rudder_reversals']} vs {a:g} × {fl['rudder_reversals']} + {b:g} = "
@@ -602,7 +603,8 @@ def _report(R) -> str:
           f"against {calm} in calm water: the KB's 2 s decisions average the noise out, and the "
           "FL sees the same disturbance."]
     if half_on is not None:
-        sw = {k: v["summary"]["hybrid"]["switches"] for k, v in (("half", half_off), ("dbl", dbl_off))}
+        sw = {k: v["summary"]["hybrid"]["switches"]
+              for k, v in (("half", half_off), ("dbl", dbl_off))}
         L += [
           f"- **A KB built from a wrong model** still steers. With the gain and f halved (the KB "
           f"believes the rudder is weaker) the gain in the 1° band is {gains(half_off)}, with "
