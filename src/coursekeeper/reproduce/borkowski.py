@@ -14,6 +14,7 @@ import dataclasses
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +56,7 @@ ON_COURSE_S = (1200.0, 1600.0)
 #: readings of the decision rule, as rows of the report: (name, hybrid options, grid override
 #: (None: the default), why the default departs from it).  The first is the default, the next
 #: two are the ones the --quick run keeps.
-READINGS = (
+READINGS: tuple[tuple[str, dict[str, Any], dict[str, Any] | None, str], ...] = (
     ("default of this version", {}, None, ""),
     ("paper-literal: literal J + literal K* + literal hand-over, eq (3) orders, no integral",
      {"j_mode": "literal", "kstar": "literal", "fl_progress": "measured", "orders": "relative",
