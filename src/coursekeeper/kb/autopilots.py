@@ -3,9 +3,10 @@
 
 * :class:`FLAutopilot` — the feedback-linearising adaptive autopilot alone (:mod:`.fl`);
 * :class:`KBHybrid` — knowledge base (:mod:`.controller`) + FL + switch (:mod:`.switching`),
-  with on-line identification (:class:`~coursekeeper.kb.model.WindowRLS`) that rebuilds the
-  tables and the Region cube while FL steers, when the identified model has changed
-  materially (relative change of ``|theta|`` or ``b`` above ``rebuild_tol``).
+  with on-line identification (:class:`~coursekeeper.kb.model.PEIdentifier`) on the data of
+  every mode, which rebuilds the tables and the Region cube when the identified model has
+  changed materially (relative change of ``|theta|`` or ``b`` above ``rebuild_tol``), and an
+  optional rudder dither (off by default) to excite it.
 
 The FL runs every ``dt`` (default 0.2 s); the KB decides every ``grid.dt`` (default 2 s) and
 holds its order in between.  Neither reads the true plant state: only the measured heading,
@@ -23,10 +24,11 @@ from ..errors import ConfigError
 from ..guidance import ReferenceModel3
 from ..ops import SCALAR, Ops
 from ..steering import SteeringGear
+from ..rng import stream
 from ..units import DEG, wrap_pi
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
-from .model import RBFYaw, WindowRLS, fit_rbf, yaw_model_of
+from .model import PEIdentifier, RBFYaw, fit_rbf, yaw_model_of
 from .region import INF, KnowledgeBase
 from .switching import FL, KB, Switch
 from .tables import Grid, build_tables
@@ -135,8 +137,19 @@ class KBHybrid(Autopilot):
         Options of :class:`KBController` (``j_mode, lam, tau, near_k, j_slack, kstar``).
     switch : Switch
     identify : bool
-        Run the on-line identifier while FL steers and rebuild tables + cube on material
-        model changes.
+        Run the on-line identifier (on the data of every mode: course changes and the KB's
+        own decisions excite it) and rebuild tables + cube on material model changes.
+    id_forget : -
+        Forgetting factor per identification window (2 s): memory ~ 400 s at 0.995.
+    id_pe_min : -
+        Persistent-excitation threshold of the identifier (:class:`PEIdentifier`).
+    dither : rad
+        Amplitude of a rudder dither added to every order (0: off).  A random telegraph
+        signal of +-``dither`` held for ``dither_hold`` s: it excites the identifier on a
+        steady course; the budget is ``dither`` of extra rudder angle at any time.
+    dither_hold : s
+    dither_seed : int
+        Seed of the dither's random stream.
     prior : RBFYaw or None
         The model the KB was built from (the identifier's start); required with ``identify``.
     rebuild_tol : -
@@ -146,8 +159,6 @@ class KBHybrid(Autopilot):
     rebuild_gain : -
         A rebuild also needs the identified model's RMS prediction error on the last 60
         windows to be below ``rebuild_gain`` times that of the model the KB was built from.
-    id_p0 : -
-        Initial covariance of the identifier (confidence in the prior; smaller = stiffer).
     observer : bool
         Feed the KB (decisions, region indices) from a :class:`HeadingObserver` on the KB's
         model instead of the raw measurements (the FL always gets the raw ones, as alone).
@@ -166,8 +177,9 @@ class KBHybrid(Autopilot):
                  controller: dict | None = None, switch: Switch | None = None,
                  identify: bool = True, prior: RBFYaw | None = None, rebuild_tol: float = 0.1,
                  rebuild_min_s: float = 20.0, adapt_fl_in_kb: bool = False, dt: float = 0.2,
-                 rebuild_gain: float = 0.8, id_p0: float = 0.05, observer: bool = True,
-                 clock=time.perf_counter):
+                 rebuild_gain: float = 0.8, observer: bool = True, id_forget: float = 0.995,
+                 id_pe_min: float = 2.0, dither: float = 0.0, dither_hold: float = 4.0,
+                 dither_seed: int = 0, clock=time.perf_counter):
         super().__init__(dt)
         g = kb.grid
         q = g.dt / self.dt
@@ -190,7 +202,13 @@ class KBHybrid(Autopilot):
         self.rebuild_tol = float(rebuild_tol)
         self.rebuild_min_s = float(rebuild_min_s)
         self.rebuild_gain = float(rebuild_gain)
-        self.id_p0 = float(id_p0)
+        self.id_forget, self.id_pe_min = float(id_forget), float(id_pe_min)
+        if not (0.0 <= dither <= 0.1 * gear.delta_max) or not (dither_hold > 0):
+            raise ConfigError(f"dither {dither / DEG:.3g} deg, hold {dither_hold} s: accepted "
+                              f"0 <= dither_deg <= {0.1 * gear.delta_max / DEG:.3g} (a tenth of "
+                              "the rudder limit), hold > 0 s")
+        self.dither, self.dither_hold, self.dither_seed = float(dither), float(dither_hold), \
+            int(dither_seed)
         self.use_observer = bool(observer) and prior is not None
         self.obs = HeadingObserver(prior, self.dt) if self.use_observer else None
         self.adapt_fl_in_kb = bool(adapt_fl_in_kb)
@@ -211,12 +229,16 @@ class KBHybrid(Autopilot):
         self.rebuild_s: list[float] = []
         self.switch_log: list[tuple] = []   # (t, new mode, order before, order after)
         self._last_rebuild_t = -math.inf
+        self.id_history: list[tuple] = []    # (t, identified [theta..., b]) every KB period
         if self.identify:
             assert self.prior is not None, "identification starts from a prior model"
-            self.idf = WindowRLS(self.prior, self.dt, window_s=self.kb0.grid.dt, p0=self.id_p0)
+            self.idf = PEIdentifier(self.prior, self.dt, window_s=self.kb0.grid.dt,
+                                    forget=self.id_forget, pe_min=self.id_pe_min)
             self._built_from = self.prior.params().copy()
             self._kb_model = self.prior.copy()
         self._prev_out = self._order
+        self._dither_rng = stream(self.dither_seed, "kb-dither")
+        self._dither_v, self._dither_next = 0.0, 0.0
         if self.obs is not None:
             self.obs.model = self.prior
             self.obs.reset(self.law.psi_d, 0.0 if meas0 is None else meas0.r)
@@ -268,18 +290,30 @@ class KBHybrid(Autopilot):
             if old == KB:                   # bumpless KB -> FL
                 self.law.reinit(psi, r, d)
             out = self.law.command(psi, r, d, psi_set, adapt=True)
-            if self.identify:
-                self.idf.update(r, d)
-                if kb_tick:
-                    self._maybe_rebuild(t)
         else:
             if self.adapt_fl_in_kb:
                 self.law.command(psi, r, d, psi_set, adapt=True)
             out = self._order
+        if self.identify:                   # every mode: the KB's own decisions excite too
+            self.idf.update(r, d)
+            if kb_tick:
+                self._maybe_rebuild(t)
+                self.id_history.append((t, self.idf.model.params()))
+        if self.dither > 0:
+            out = self._dithered(t, out)
         if self.mode != old:
             self.switch_log.append((t, self.mode, self._prev_out, out))
         self._prev_out = out
         return out
+
+    def _dithered(self, t, out):
+        """``out`` plus the dither (a random telegraph of +-dither, new sign every hold),
+        within the rudder limit."""
+        if t >= self._dither_next:
+            self._dither_v = self.dither * (1.0 if self._dither_rng.random() < 0.5 else -1.0)
+            self._dither_next = t + self.dither_hold
+        dm = self.gear.delta_max
+        return min(dm, max(-dm, out + self._dither_v))
 
     def internal_values(self):
         L = self.law
@@ -409,7 +443,9 @@ def make_kb_hybrid(ship, opts: dict) -> KBHybrid:
     KnowledgeBase or .npz path), ``grid`` (Grid or ``"key=value,..."``), ``model`` (the prior
     RBFYaw), ``seed`` (trial seed), controller options ``j_mode, lam, tau, near_k, j_slack,
     kstar``, switch options ``rule`` (paper/simple), ``n_pr_lf``, ``n_lf_pr``, ``k_close``,
-    ``identify`` (True), ``rebuild_tol`` (0.1)."""
+    ``identify`` (True), ``rebuild_tol`` (0.1), identification ``id_forget`` (0.995),
+    ``id_pe_min`` (2), dither ``dither_deg`` (0: off), ``dither_hold_s`` (4),
+    ``dither_seed`` (0)."""
     return _make_hybrid(ship, dict(opts), "kb-hybrid", rule="paper", identify=True)
 
 
@@ -417,6 +453,21 @@ def make_kb(ship, opts: dict) -> KBHybrid:
     """Factory of ``kb``: the knowledge base steering whenever it has a finite decision, the FL
     as fallback off the grid; no identification."""
     return _make_hybrid(ship, dict(opts), "kb", rule="simple", identify=False)
+
+
+def _pop_ident(opts) -> dict:
+    """Identification and dither options (degrees and seconds at the edge, SI inside)."""
+    kw = {}
+    for k, key, conv in (("id_forget", "id_forget", float), ("id_pe_min", "id_pe_min", float),
+                         ("dither_deg", "dither", lambda v: float(v) * DEG),
+                         ("dither_hold_s", "dither_hold", float),
+                         ("dither_seed", "dither_seed", int)):
+        if k in opts:
+            try:
+                kw[key] = conv(opts.pop(k))
+            except (TypeError, ValueError):
+                raise ConfigError(f"option {k}: expected a number") from None
+    return kw
 
 
 def _make_hybrid(ship, opts, name, rule, identify):
@@ -434,8 +485,9 @@ def _make_hybrid(ship, opts, name, rule, identify):
     tol = float(opts.pop("rebuild_tol", 0.1))
     adapt = bool(opts.pop("adapt_fl_in_kb", False))
     obs = bool(opts.pop("observer", True))
+    idk = _pop_ident(opts)
     _check_empty(name, opts)
     ap = KBHybrid(kb, law, gear, ctl, sw, ident, prior, tol, adapt_fl_in_kb=adapt, dt=dt,
-                  observer=obs)
+                  observer=obs, **idk)
     ap.name = name
     return ap

@@ -11,7 +11,9 @@ utilising base functions" of the paper's §2.4.  Three sources of such a model:
 
 * :func:`yaw_model_of` — exact for a 1-DOF ship of the library (Norrbin, Nomoto 1);
 * :func:`fit_rbf` — least squares on a recorded log (trial data);
-* :class:`WindowRLS` — the on-line identifier that runs while the FL autopilot steers.
+* :class:`WindowRLS` — recursive least squares on the window rows (kept for studies);
+* :class:`PEIdentifier` — the hybrid's on-line identifier: forgetting, and a persistent-
+  excitation check so that the model moves only in the directions the data determine.
 
 All functions take and return SI units (rad, rad/s, s).
 """
@@ -313,10 +315,7 @@ class WindowRLS:
         ra = np.asarray(br)
         da = np.asarray(bd)
         self._buf_r, self._buf_d = [r], [delta]
-        xi = rbf_features(ra, self.model.centres, self.model.sigma)
-        xm = np.append(0.5 * (xi[0] + xi[-1]) + xi[1:-1].sum(0),
-                       0.5 * (da[0] + da[-1]) + da[1:-1].sum()) / self.n_win
-        y = (ra[-1] - ra[0]) / (self.n_win * self.h)
+        xm, y = window_row(ra, da, self.h, self.model.centres, self.model.sigma)
         self._rows.append((xm, y))
         if len(self._rows) > self.n_keep:
             del self._rows[0]
@@ -343,3 +342,167 @@ class WindowRLS:
         X = np.array([x for x, _ in self._rows])
         y = np.array([v for _, v in self._rows])
         return float(np.sqrt(np.mean((X @ model.params() - y) ** 2)))
+
+
+@dataclass
+class PEIdentifier:
+    """On-line identifier of ``r' = theta^T xi(r) + b delta`` that moves the model only where
+    the data determine it (Borkowski §2.4: identification on line, on the data of every mode).
+
+    Every window of ``window_s`` seconds gives one regression row ``(phi, y)`` as in
+    :func:`window_regressors`.  The identifier keeps the exponentially forgotten information
+    matrix and vector (regressors ``phi = xm / sc``, parameters ``w sc``)::
+
+        R <- forget R + phi phi^T,      z <- forget z + phi y
+
+    and, after each window, takes one iterated-ridge step towards the least-squares fit,
+    ``w <- w + (R + ridge I)^-1 (z - R w)``: a well-excited direction reaches its fit at once,
+    a weakly excited one creeps, one without information keeps its value (no covariance
+    wind-up: forgetting only discounts old data; a direction whose information has faded is
+    frozen, not forgotten).
+    The model moves only while the data *determine* the rudder gain ``b``: its conditional
+    information (the Schur complement ``1 / (R^-1)_bb``, the information on ``b`` left once
+    ``theta`` explains what it can) is at least ``pe_min`` and the relative standard error of
+    ``b`` (residual variance of the least-squares fit times ``(R^-1)_bb``) at most
+    ``b_sd_max``: noise raises the excitation needed.  Otherwise nothing moves: with
+    ``b`` held at a wrong value, ``theta`` would absorb its error.  On a steady turn (constant
+    ``r`` and ``delta``) the data fix only ``f(r) + b delta = 0`` and the model stays put.
+
+    Parameters
+    ----------
+    prior : RBFYaw
+        Initial estimate (and the basis).
+    h : s
+        Sample period of :meth:`update`.
+    window_s : s
+        Differencing window (one regression row per window).
+    forget : -
+        Forgetting factor per window, 0 < forget <= 1 (memory ~ window_s / (1 - forget)).
+    pe_min : -
+        Persistent-excitation threshold: least conditional information on ``b`` (in units of
+        windows of full-scale regressor: features O(1), rudder per 0.1 rad).
+    b_sd_max : -
+        Largest relative standard error of ``b`` at which the model moves.
+    ridge : -
+        Weight of the last estimate in each step (iterated ridge regression): a direction of
+        information ``ev`` moves ``ev / (ev + ridge)`` of the way to its fit per window.
+    b_min : 1/s^2
+        Lower bound of the gain estimate.
+    n_keep : int
+        Recent windows kept for :meth:`residual`.
+    """
+
+    prior: RBFYaw
+    h: float
+    window_s: float = 2.0
+    forget: float = 0.995
+    pe_min: float = 2.0
+    b_sd_max: float = 0.03
+    ridge: float = 0.5
+    b_min: float = 1e-5
+    n_keep: int = 60
+    model: RBFYaw = field(init=False)
+
+    def __post_init__(self):
+        if not (0 < self.forget <= 1):
+            raise ConfigError(f"identifier forget = {self.forget}: accepted 0 < forget <= 1")
+        if not (self.ridge > 0):
+            raise ConfigError(f"identifier ridge = {self.ridge}: must be > 0")
+        if not (self.pe_min > 0):
+            raise ConfigError(f"identifier pe_min = {self.pe_min}: must be > 0")
+        self.n_win = max(1, int(round(self.window_s / self.h)))
+        self.reset()
+
+    def reset(self):
+        m = self.prior.centres.size
+        self.model = self.prior.copy()
+        self._sc = np.append(np.ones(m), 0.1)
+        self._R = np.zeros((m + 1, m + 1))
+        self._z = np.zeros(m + 1)
+        self._yy = self._n = 0.0
+        self._buf_r: list[float] = []
+        self._buf_d: list[float] = []
+        self._rows: list[tuple] = []
+        self.n_updates = 0          # windows that moved the model
+        self.n_windows = 0
+        self.b_info = 0.0           # conditional information on b (PE figure of merit)
+        self.b_sd = float("inf")    # relative standard error of b from the data in memory
+        self.n_excited = 0          # excited directions of R
+
+    @property
+    def b_determined(self) -> bool:
+        """The data in memory determine ``b``: conditional information >= ``pe_min`` and
+        relative standard error <= ``b_sd_max``."""
+        return self.b_info >= self.pe_min and self.b_sd <= self.b_sd_max
+
+    def update(self, r: float, delta: float) -> None:
+        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
+        self._buf_r.append(float(r))
+        self._buf_d.append(float(delta))
+        if len(self._buf_r) <= self.n_win:
+            return
+        ra, da = np.asarray(self._buf_r), np.asarray(self._buf_d)
+        self._buf_r, self._buf_d = [float(r)], [float(delta)]
+        xm, y = window_row(ra, da, self.h, self.model.centres, self.model.sigma)
+        self._rows.append((xm, y))
+        if len(self._rows) > self.n_keep:
+            del self._rows[0]
+        phi = xm / self._sc
+        lam = self.forget
+        self._R = lam * self._R + np.outer(phi, phi)
+        self._z = lam * self._z + phi * y
+        self._yy = lam * self._yy + y * y
+        self._n = lam * self._n + 1.0
+        self.n_windows += 1
+        self._solve()
+
+    def _solve(self):
+        R, z = self._R, self._z
+        w = self.model.params() * self._sc         # scaled parameters: phi^T w = xm^T params
+        n = w.size
+        ev, V = np.linalg.eigh(R)
+        inv = V @ np.diag(1.0 / (ev + 1e-9)) @ V.T
+        self.b_info = float(1.0 / inv[-1, -1]) if inv[-1, -1] > 0 else 0.0
+        # residual variance at the least-squares fit (noise and model error, not the estimate's)
+        w_ls = inv @ z
+        var = max(self._yy - z @ w_ls, 0.0) / max(self._n - n, 1.0)
+        self.b_sd = float(np.sqrt(var * inv[-1, -1]) / max(abs(w_ls[-1]), 1e-30))
+        keep = ev >= self.pe_min
+        self.n_excited = int(keep.sum())
+        if not self.b_determined:           # f and b not separated: nothing moves
+            return
+        # one iterated-ridge step towards the least-squares fit: a direction of information
+        # ev moves by ev / (ev + ridge) of its distance per window, one without none
+        w = w + V @ ((V.T @ (z - R @ w)) / (ev + self.ridge))
+        w = w / self._sc
+        w[-1] = max(w[-1], self.b_min)
+        self.model.theta[:] = w[:-1]
+        self.model.b = float(w[-1])
+        self.n_updates += 1
+
+    def residual(self, model: RBFYaw) -> float:
+        """RMS one-window prediction error (rad/s^2) of ``model`` on the recent windows (nan if
+        none)."""
+        if not self._rows:
+            return float("nan")
+        X = np.array([x for x, _ in self._rows])
+        y = np.array([v for _, v in self._rows])
+        return float(np.sqrt(np.mean((X @ model.params() - y) ** 2)))
+
+
+def window_row(r, delta, h: float, centres, sigma):
+    """One regression row of a window of samples ``r`` (rad/s), ``delta`` (rad) at period
+    ``h`` (s): trapezoidal means of ``[xi(r), delta]`` and the slope ``(r_end - r_0)/T``."""
+    xi = rbf_features(r, centres, sigma)
+    n_win = r.size - 1
+    xm = np.append(0.5 * (xi[0] + xi[-1]) + xi[1:-1].sum(0),
+                   0.5 * (delta[0] + delta[-1]) + delta[1:-1].sum()) / n_win
+    return xm, (r[-1] - r[0]) / (n_win * h)
+
+
+def f_error(model: YawModel, ref: YawModel, r_span: float, n: int = 201) -> float:
+    """Relative RMS difference of ``f`` over ``[-r_span, r_span]`` (rad/s):
+    ``||f - f_ref|| / ||f_ref||`` (the figure the adaptation targets are stated in)."""
+    rr = np.linspace(-r_span, r_span, n)
+    fr = np.asarray(ref.f(rr))
+    return float(np.linalg.norm(np.asarray(model.f(rr)) - fr) / max(np.linalg.norm(fr), 1e-30))

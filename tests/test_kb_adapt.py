@@ -1,0 +1,139 @@
+"""On-line identification of the knowledge base's model (Borkowski §2.4, issue 9 item 3): the
+persistent-excitation check, recovery of a halved / doubled model on exciting data against an
+independent batch least-squares fit, forgetting after a step change of the plant, the
+rudder dither's budget, and the hybrid recovering a wrong model in closed loop."""
+import numpy as np
+import pytest
+
+from coursekeeper.errors import ConfigError
+from coursekeeper.kb.model import NorrbinYaw, PEIdentifier, RBFYaw, f_error, fit_rbf, rbf_features
+from coursekeeper.units import DEG
+
+H = 0.2
+TRUE = NorrbinYaw(K=0.1, T=30.0, n1=1.0, n3=30000.0)
+
+
+def _basis_model(true, fac=1.0):
+    """``true`` projected on the identifier's basis, with f and b scaled by ``fac``."""
+    m = RBFYaw.zeros(true.b)
+    rr = np.linspace(-1 * DEG, 1 * DEG, 201)
+    m.theta[:] = np.linalg.lstsq(rbf_features(rr, m.centres, m.sigma), true.f(rr), rcond=None)[0]
+    m.theta *= fac
+    m.b *= fac
+    return m
+
+
+def _log(plant_at, T, seed=0, steps=True, d0=0.0):
+    """Euler plant under random rudder steps (or a constant rudder ``d0``), gear 2.5 deg/s."""
+    rng = np.random.default_rng(seed)
+    p0 = plant_at(0.0)
+    r = p0.steady_rate(d0) if not steps else 0.0
+    d = order = d0
+    rs, ds = [], []
+    for k in range(int(T / H)):
+        if steps and k % 75 == 0:
+            order = rng.uniform(-20, 20) * DEG
+        d += H * np.clip(order - d, -2.5 * DEG, 2.5 * DEG)
+        r += H * plant_at(k * H).rdot(r, d)
+        rs.append(r)
+        ds.append(d)
+    return np.array(rs), np.array(ds)
+
+
+def _identify(prior, rs, ds, **kw):
+    idf = PEIdentifier(prior, H, **kw)
+    for r, d in zip(rs, ds):
+        idf.update(r, d)
+    return idf
+
+
+def test_pe_check_refuses_to_move_on_a_steady_turn():
+    """A steady turn fixes f(r) + b delta = 0 only: b undetermined, the model stays put."""
+    prior = _basis_model(TRUE, 0.5)
+    rs, ds = _log(lambda t: TRUE, 600.0, steps=False, d0=10 * DEG)
+    idf = _identify(prior, rs, ds)
+    assert idf.n_windows > 250 and idf.n_updates == 0 and not idf.b_determined
+    assert np.array_equal(idf.model.params(), prior.params())
+
+
+@pytest.mark.parametrize("fac", [0.5, 2.0])
+def test_recovers_halved_and_doubled_model_on_exciting_data(fac):
+    """Within 2 % (b) and 10 % (f on +-0.5 deg/s) of a batch least-squares fit of the same log."""
+    rs, ds = _log(lambda t: TRUE, 1200.0)
+    ref = fit_rbf(rs, ds, H)
+    idf = _identify(_basis_model(TRUE, fac), rs, ds)
+    assert idf.b_determined
+    assert idf.model.b == pytest.approx(ref.b, rel=0.02)
+    assert f_error(idf.model, ref, 0.5 * DEG) < 0.10
+    assert f_error(_basis_model(TRUE, fac), ref, 0.5 * DEG) > 0.4     # it had far to go
+
+
+def test_forgetting_follows_a_step_change_of_the_plant():
+    """The rudder gain halves at 1200 s (a slower ship): with forgetting the estimate follows
+    to within 10 % of a fit of the data after the change; without forgetting it lags."""
+    after = NorrbinYaw(K=0.1 * 0.75, T=30.0 * 1.5, n1=1.0, n3=30000.0 * 1.5)
+    plant_at = lambda t: TRUE if t < 1200.0 else after          # noqa: E731
+    rs, ds = _log(plant_at, 2400.0)
+    k = int(1200.0 / H)
+    ref = fit_rbf(rs[k:], ds[k:], H)
+    assert ref.b == pytest.approx(after.b, rel=0.05)
+    prior = _basis_model(TRUE)
+    follow = _identify(prior, rs, ds, forget=0.99)
+    rigid = _identify(prior, rs, ds, forget=1.0)
+    err = lambda m: abs(m.model.b / ref.b - 1)                  # noqa: E731
+    assert err(follow) < 0.10 < err(rigid)
+
+
+def _hybrid(ship, gear, prior, **opts):
+    from coursekeeper.kb.autopilots import make_kb_hybrid
+    from coursekeeper.kb.region import KnowledgeBase
+    from coursekeeper.kb.tables import Grid, build_tables
+    kb = KnowledgeBase.build(build_tables(prior, Grid(delta_max=gear.delta_max), gear))
+    return make_kb_hybrid(ship, {"gear": gear, "kb": kb, "model": prior, **opts})
+
+
+def test_dither_stays_within_its_budget_and_is_checked():
+    """A +-0.5 deg random telegraph held 4 s, seeded, clipped to the rudder limit."""
+    from coursekeeper.models import get_ship
+    from coursekeeper.steering import SteeringGear
+    ship = get_ship("frigate")
+    gear = SteeringGear(35 * DEG, 2.5 * DEG, 1.0)
+    prior = _basis_model(TRUE)
+
+    def seq(seed, order=0.0):
+        ap = _hybrid(ship, gear, prior, identify=False, dither_deg=0.5, dither_seed=seed)
+        ap.reset()
+        return np.array([ap._dithered(0.2 * k, order) for k in range(2000)])
+
+    a = seq(3)
+    assert np.allclose(np.abs(a), 0.5 * DEG) and (a > 0).any() and (a < 0).any()
+    flips = np.nonzero(np.diff(a))[0] + 1
+    assert flips.size > 10 and np.allclose(0.2 * flips / 4.0, np.round(0.2 * flips / 4.0))
+    assert np.array_equal(a, seq(3)) and not np.array_equal(a, seq(4))
+    assert seq(3, order=35 * DEG).max() == pytest.approx(35 * DEG)
+    with pytest.raises(ConfigError, match="dither_deg"):
+        _hybrid(ship, gear, prior, dither_deg=10.0)
+
+
+def test_hybrid_recovers_a_halved_model_in_two_alterations():
+    """Closed loop, calm water, a 1-DOF ship: from a KB built on the halved trial fit, the
+    identifier (on in every mode) is within 10 % of the trial fit after 90 deg and back."""
+    from coursekeeper.engine import Scenario, simulate
+    from coursekeeper.kb.autopilots import identified_model
+    from coursekeeper.models.base import SteeringLimits
+    from coursekeeper.models.norrbin import Norrbin
+    from coursekeeper.steering import SteeringGear
+    ship = Norrbin("n", K=0.08, T=25.0, n1=1.0, n3=30000.0, L_m=160.93, U0=7.7175,
+                   steering=SteeringLimits(35 * DEG, 2.5 * DEG, 1.0))
+    gear = SteeringGear(35 * DEG, 2.5 * DEG, 1.0)
+    trial = identified_model(ship, gear)
+    bad = trial.copy()
+    bad.theta *= 0.5
+    bad.b *= 0.5
+    ap = _hybrid(ship, gear, bad)
+    sc = Scenario(duration=1600.0, dt=0.2, course_changes=((0.0, 90 * DEG), (800.0, 0.0)),
+                  steering=gear)
+    simulate(ship, ap, sc)
+    assert ap.rebuilds >= 1
+    assert ap.idf.model.b == pytest.approx(trial.b, rel=0.10)
+    assert f_error(ap.idf.model, trial, 0.5 * DEG) < 0.10
