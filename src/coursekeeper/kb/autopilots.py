@@ -34,6 +34,9 @@ from .switching import FL, KB, Switch
 from .tables import Grid, build_tables
 
 
+REBUILD_AT = ("fl-start", "fl", "always")
+
+
 def default_reference(r_max: float = 0.5 * DEG, omega: float = 0.06) -> ReferenceModel3:
     """Reference model of the FL (design note §3): ``omega = 0.06 rad/s``, ``zeta = 1``."""
     return ReferenceModel3(omega=omega, zeta=1.0, r_max=r_max, a_max=0.05 * DEG)
@@ -139,6 +142,12 @@ class KBHybrid(Autopilot):
     identify : bool
         Run the on-line identifier (on the data of every mode: course changes and the KB's
         own decisions excite it) and rebuild tables + cube on material model changes.
+    rebuild_at : str
+        When the tables may be rebuilt from the identified model: ``"fl"`` (default, the
+        paper's "adaptation while FL steers") every KB period while FL steers; ``"fl-start"``
+        only at the first KB period of each FL phase (a set-course change, a KB -> FL
+        hand-over), so that new tables never replace old ones in the middle of a manoeuvre;
+        ``"always"`` in every mode.  Identification itself runs in every mode.
     id_forget : -
         Forgetting factor per identification window (2 s): memory ~ 400 s at 0.995.
     id_pe_min : -
@@ -179,7 +188,7 @@ class KBHybrid(Autopilot):
                  rebuild_min_s: float = 20.0, adapt_fl_in_kb: bool = False, dt: float = 0.2,
                  rebuild_gain: float = 0.8, observer: bool = True, id_forget: float = 0.995,
                  id_pe_min: float = 2.0, dither: float = 0.0, dither_hold: float = 4.0,
-                 dither_seed: int = 0, clock=time.perf_counter):
+                 dither_seed: int = 0, rebuild_at: str = "fl", clock=time.perf_counter):
         super().__init__(dt)
         g = kb.grid
         q = g.dt / self.dt
@@ -203,6 +212,9 @@ class KBHybrid(Autopilot):
         self.rebuild_min_s = float(rebuild_min_s)
         self.rebuild_gain = float(rebuild_gain)
         self.id_forget, self.id_pe_min = float(id_forget), float(id_pe_min)
+        if rebuild_at not in REBUILD_AT:
+            raise ConfigError(f"rebuild_at {rebuild_at!r}: accepted {', '.join(REBUILD_AT)}")
+        self.rebuild_at = rebuild_at
         if not (0.0 <= dither <= 0.1 * gear.delta_max) or not (dither_hold > 0):
             raise ConfigError(f"dither {dither / DEG:.3g} deg, hold {dither_hold} s: accepted "
                               f"0 <= dither_deg <= {0.1 * gear.delta_max / DEG:.3g} (a tenth of "
@@ -230,6 +242,7 @@ class KBHybrid(Autopilot):
         self.switch_log: list[tuple] = []   # (t, new mode, order before, order after)
         self._last_rebuild_t = -math.inf
         self.id_history: list[tuple] = []    # (t, identified [theta..., b]) every KB period
+        self._fl_start = False
         if self.identify:
             assert self.prior is not None, "identification starts from a prior model"
             self.idf = PEIdentifier(self.prior, self.dt, window_s=self.kb0.grid.dt,
@@ -242,6 +255,16 @@ class KBHybrid(Autopilot):
         if self.obs is not None:
             self.obs.model = self.prior
             self.obs.reset(self.law.psi_d, 0.0 if meas0 is None else meas0.r)
+
+    def _rebuild_now(self) -> bool:
+        if self.rebuild_at == "always":
+            return True
+        if self.mode != FL:
+            return False
+        if self.rebuild_at == "fl":
+            return True
+        now, self._fl_start = self._fl_start, False
+        return now
 
     def _maybe_rebuild(self, t):
         p = self.idf.model.params()
@@ -271,6 +294,7 @@ class KBHybrid(Autopilot):
         if psi_set != self._set:
             self.law.reinit(psi, r, d)
             self._set = psi_set
+            self._fl_start = True
         kb_tick = self._tick % self.n_kb == 0
         self._tick += 1
         if self.obs is not None:
@@ -289,6 +313,7 @@ class KBHybrid(Autopilot):
         if self.mode == FL:
             if old == KB:                   # bumpless KB -> FL
                 self.law.reinit(psi, r, d)
+                self._fl_start = True
             out = self.law.command(psi, r, d, psi_set, adapt=True)
         else:
             if self.adapt_fl_in_kb:
@@ -296,7 +321,7 @@ class KBHybrid(Autopilot):
             out = self._order
         if self.identify:                   # every mode: the KB's own decisions excite too
             self.idf.update(r, d)
-            if kb_tick:
+            if kb_tick and self._rebuild_now():
                 self._maybe_rebuild(t)
                 self.id_history.append((t, self.idf.model.params()))
         if self.dither > 0:
@@ -461,7 +486,9 @@ def _pop_ident(opts) -> dict:
     for k, key, conv in (("id_forget", "id_forget", float), ("id_pe_min", "id_pe_min", float),
                          ("dither_deg", "dither", lambda v: float(v) * DEG),
                          ("dither_hold_s", "dither_hold", float),
-                         ("dither_seed", "dither_seed", int)):
+                         ("dither_seed", "dither_seed", int),
+                         ("rebuild_at", "rebuild_at", str),
+                         ("rebuild_gain", "rebuild_gain", float)):
         if k in opts:
             try:
                 kw[key] = conv(opts.pop(k))

@@ -28,6 +28,7 @@ from ..rng import stream
 from ..sensors import Sensor
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
+from . import borkowski_adapt
 from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
@@ -294,6 +295,7 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     }
     write_json(out / "results.json", res)
     (out / "report.md").write_text(_report(res))
+    if not quick: borkowski_adapt.extend(out, res, gear, prior, fl_opts, progress)  # noqa: E701
     return res
 
 

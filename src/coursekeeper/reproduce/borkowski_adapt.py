@@ -1,0 +1,272 @@
+"""Adaptation experiments of Borkowski's system (§2.4): does on-line identification recover a
+knowledge base built on a wrong model, and does it follow a ship that changes mid-run?
+
+Three experiments, each a sequence of 90 deg alterations (to starboard and back, 800 s each),
+FL alone against the hybrid (knowledge base + FL + switching, identification on in every mode):
+
+1. **Wrong model, Mariner**: the KB built on the trial fit with ``f`` and ``b`` halved or
+   doubled; the identified ``f, b`` after each alteration against the trial fit, and the gain
+   against that of the KB built on the trial fit itself (identification off).
+2. **Wrong model, 1-DOF stand-in**: the same on a Norrbin ship with Mariner-like ``K, T`` (the
+   KB's model class contains it, so the trial fit is a fair target).
+3. **Ship that changes mid-run**: the stand-in at 15 kn slows to 10 kn at 1600 s (a scheduled
+   model switch, Froude scaling ``K ~ U/L``, ``T ~ L/U``, ``n3 ~ (L/U)^2``); the KB was built
+   at 15 kn.  Identified ``f, b`` against a trial fit at 10 kn; gains against a KB built at
+   10 kn, and against the stale 15 kn KB with identification off.
+
+:func:`extend` runs them after the main reproduction (full run only) and appends the section
+"Adaptation" to ``report.md`` and the key ``adaptation`` to ``results.json``.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..engine import Scenario, simulate
+from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
+from ..kb.model import RBFYaw, f_error
+from ..kb.region import KnowledgeBase
+from ..kb.tables import Grid, build_tables
+from ..models import get_ship
+from ..models.base import ShipModel, SteeringLimits
+from ..models.norrbin import Norrbin
+from ..units import DEG, KNOT
+
+LEG_S = 800.0
+F_SPAN = 0.5 * DEG          #: f errors over |r| <= 0.5 deg/s, the rates the alterations visit
+TOL_PCT = 10.0              #: target on f and b (issue 9 item 3)
+GAIN_PP = 3.0               #: target on the gain, percentage points
+
+# 1-DOF stand-in with the Mariner's length, speed and gear; K, T, n3 ours (steady turn
+# 0.6 deg/s at 35 deg rudder, like the Mariner; T = 25 s)
+_K15, _T15, _N3_15 = 0.08, 25.0, 30000.0
+_L, _U15 = 160.93, 15 * KNOT
+
+
+def standin(U: float = _U15, name: str = "standin") -> Norrbin:
+    """The 1-DOF stand-in at speed ``U`` (m/s), Froude-scaled from 15 kn."""
+    q = U / _U15
+    return Norrbin(name, K=_K15 * q, T=_T15 / q, n1=1.0, n3=_N3_15 / (q * q), L_m=_L, U0=U,
+                   steering=SteeringLimits(35 * DEG, 2.5 * DEG, 1.0),
+                   source="ours: Norrbin model, Mariner-like K, T; Froude scaling",
+                   description=f"1-DOF stand-in at {U / KNOT:.0f} kn")
+
+
+class ScheduledSwitch(ShipModel):
+    """Ship ``a`` until ``t_switch`` (s), ship ``b`` after (same state layout): a scheduled
+    model switch, e.g. a speed reduction.  A clock is the last state (``t' = 1``)."""
+
+    def __init__(self, a: ShipModel, b: ShipModel, t_switch: float):
+        super().__init__(f"{a.name}->{b.name}", a.L_m, a.U0, a.steering, a.source,
+                         f"{a.description}, {b.description} from {t_switch:.0f} s")
+        self.a, self.b, self.t_switch = a, b, float(t_switch)
+        self.model = a.model + "-switched"
+        self.state_names = tuple(a.state_names) + ("t",)
+        self._i_t = len(a.state_names)
+        self.i_psi, self.i_r, self.i_u, self.i_x, self.i_y = a.i_psi, a.i_r, a.i_u, a.i_x, a.i_y
+
+    def rhs(self, x, delta, env, ops):
+        i = self._i_t          # the engine appends the rudder angle after the ship's states
+        ship = self.a if x[i] < self.t_switch else self.b
+        return list(ship.rhs(x[:i], delta, env, ops)) + [1.0]
+
+    def initial_state(self, psi=0.0, r=0.0, u=None, x=0.0, y=0.0):
+        return list(self.a.initial_state(psi, r, u, x, y)) + [0.0]
+
+    def speed(self, x, ops):
+        return self.a.speed(x[:self._i_t], ops)
+
+    def nomoto2(self):
+        return self.a.nomoto2()
+
+
+def _scenario(gear, n_legs):
+    cc = tuple((i * LEG_S, (90 * DEG if i % 2 == 0 else 0.0)) for i in range(n_legs))
+    return Scenario(duration=n_legs * LEG_S, dt=0.2, course_changes=cc, steering=gear)
+
+
+def _settle(res, n_legs):
+    from ..metrics import compute_metrics
+    return [lg["settling_s"] for lg in compute_metrics(res, 1.0 * DEG)["legs"]][:n_legs]
+
+
+def _gains(fl_s, hy_s):
+    return [100.0 * (f - h) / f if (np.isfinite(f) and np.isfinite(h) and f > 0) else math.nan
+            for f, h in zip(fl_s, hy_s)]
+
+
+def _kb(model, gear):
+    return KnowledgeBase.build(build_tables(model, Grid(delta_max=gear.delta_max), gear), {})
+
+
+def _scaled(model: RBFYaw, fac: float) -> RBFYaw:
+    m = model.copy()
+    m.theta *= fac
+    m.b *= fac
+    return m
+
+
+def _errors(ap, refs, n_legs):
+    """(b error %, f error %) of the identified model at the end of each alteration, against
+    ``refs[i]`` (the reference model of leg i)."""
+    out = []
+    for i in range(n_legs):
+        t_end = (i + 1) * LEG_S - 1.0
+        _, p = min(ap.id_history, key=lambda h: abs(h[0] - t_end))
+        ref = refs[i]
+        m = RBFYaw(ref.centres, ref.sigma, p[:-1], float(p[-1]))
+        out.append((100.0 * (m.b / ref.b - 1.0), 100.0 * f_error(m, ref, F_SPAN)))
+    return out
+
+
+def _run(ship, gear, model, sc, fl_s, n_legs, refs=None, fl_opts=None, **opts):
+    ap = make_kb_hybrid(ship, {"gear": gear, "kb": _kb(model, gear), "model": model,
+                               **(fl_opts or {}), **opts})
+    res = simulate(ship, ap, sc)
+    row = {"gain_pct": _gains(fl_s, _settle(res, n_legs)), "rebuilds": ap.rebuilds}
+    if refs is not None and ap.identify:
+        row["id_err_pct"] = _errors(ap, refs, n_legs)
+    return row
+
+
+def wrong_model(ship, gear, trial: RBFYaw, fl_opts, n_legs=4, dither_deg=0.0) -> dict:
+    """Experiments 1/2 on ``ship``: KBs on the trial fit scaled by 0.5 and 2, identification
+    on; the correct-model KB with identification off (the reference gain) and on."""
+    sc = _scenario(gear, n_legs)
+    fl_s = _settle(simulate(ship, make_fl_adaptive(ship, {"gear": gear, **fl_opts}), sc), n_legs)
+    refs = [trial] * n_legs
+    rows = {"correct, identification off": _run(ship, gear, trial, sc, fl_s, n_legs,
+                                                fl_opts=fl_opts, identify=False),
+            "correct, identification on": _run(ship, gear, trial, sc, fl_s, n_legs, refs,
+                                               fl_opts)}
+    for fac, lab in ((0.5, "halved"), (2.0, "doubled")):
+        rows[f"{lab}, identification on"] = _run(ship, gear, _scaled(trial, fac), sc, fl_s,
+                                                 n_legs, refs, fl_opts)
+        if dither_deg > 0:
+            rows[f"{lab}, identification on, dither {dither_deg}°"] = _run(
+                ship, gear, _scaled(trial, fac), sc, fl_s, n_legs, refs, fl_opts,
+                dither_deg=dither_deg)
+    return {"ship": ship.name, "fl_settling_s": fl_s, "rows": rows}
+
+
+def speed_change(gear, fl_opts, t_switch=2 * LEG_S, n_legs=6) -> dict:
+    """Experiment 3: the stand-in slows from 15 to 10 kn at ``t_switch`` (s)."""
+    fast, slow = standin(_U15, "standin-15kn"), standin(10 * KNOT, "standin-10kn")
+    ship = ScheduledSwitch(fast, slow, t_switch)
+    m15, m10 = identified_model(fast, gear), identified_model(slow, gear)
+    sc = _scenario(gear, n_legs)
+    fl_s = _settle(simulate(ship, make_fl_adaptive(ship, {"gear": gear, **fl_opts}), sc), n_legs)
+    refs = [m15 if (i + 1) * LEG_S <= t_switch else m10 for i in range(n_legs)]
+    rows = {"KB at 15 kn, identification on": _run(ship, gear, m15, sc, fl_s, n_legs, refs,
+                                                   fl_opts),
+            "KB at 15 kn, identification off": _run(ship, gear, m15, sc, fl_s, n_legs,
+                                                    fl_opts=fl_opts, identify=False)}
+    # the reference after the change: a KB built at 10 kn (on the 10 kn legs only)
+    ref10 = _run(ship, gear, m10, sc, fl_s, n_legs, fl_opts=fl_opts, identify=False)
+    rows["KB at 10 kn (reference for the 10 kn legs), identification off"] = ref10
+    return {"t_switch_s": t_switch, "fl_settling_s": fl_s, "rows": rows,
+            "b_15kn": m15.b, "b_10kn": m10.b}
+
+
+def extend(out_dir, res: dict, gear, prior: RBFYaw, fl_opts: dict, progress=None) -> dict:
+    """Run the adaptation experiments; add ``res["adaptation"]``, rewrite ``results.json``
+    and append the section to ``report.md`` in ``out_dir``."""
+    from ..cli.common import write_json
+    if progress is not None:
+        progress("adaptation experiments: 3 scenarios of 4-6 alterations (about a minute)")
+    out = Path(out_dir)
+    sd = standin()
+    ad = {"mariner": wrong_model(get_ship("mariner"), gear, prior, fl_opts, dither_deg=0.5),
+          "standin": wrong_model(sd, gear, identified_model(sd, gear), fl_opts),
+          # at 10 kn the stand-in turns at most 0.4 deg/s: a reference at 0.3 deg/s for both
+          "speed_change": speed_change(gear, {"ref": default_reference(r_max=0.3 * DEG)}),
+          "f_span_deg_s": F_SPAN / DEG}
+    res["adaptation"] = ad
+    write_json(out / "results.json", res)
+    with open(out / "report.md", "a") as fh:
+        fh.write(report(ad))
+    return ad
+
+
+def _f(x, nd=1):
+    """The report's number format (borkowski._fmt; imported late: borkowski imports us)."""
+    from .borkowski import _fmt
+    return _fmt(x, nd)
+
+
+def _table(exp, title):
+    n = len(exp["fl_settling_s"])
+    L = [f"**{title}** (FL to the 1° band: " + " / ".join(_f(s) for s in exp["fl_settling_s"])
+         + " s)", "",
+         "| KB | " + " | ".join(f"gain alt. {i + 1}" for i in range(n))
+         + " | b, f error after each alteration [%] | rebuilds |",
+         "|---|" + "---|" * n + "---|---|"]
+    for name, row in exp["rows"].items():
+        errs = row.get("id_err_pct")
+        e = "; ".join(f"{_f(b)}, {_f(f)}" for b, f in errs) if errs else "— (off)"
+        L.append(f"| {name} | " + " | ".join(_f(g) + " %" for g in row["gain_pct"])
+                 + f" | {e} | {row['rebuilds']} |")
+    return L + [""]
+
+
+def _verdict(exp, ref_row="correct, identification off", legs=(2, 3)):
+    """Per wrong model: f, b within TOL after <= 2 alterations, gain on the later legs within
+    GAIN_PP of the reference row."""
+    ref = exp["rows"][ref_row]["gain_pct"]
+    out = []
+    for name, row in exp["rows"].items():
+        if not name.startswith(("halved", "doubled")):
+            continue
+        b, f = row["id_err_pct"][1]
+        dg = [row["gain_pct"][i] - ref[i] for i in legs]
+        out.append(f"{name}: after two alterations b {_f(b)} %, f {_f(f)} % "
+                   + ("(within" if abs(b) <= TOL_PCT and f <= TOL_PCT else "(outside")
+                   + f" {TOL_PCT:.0f} %); gain on alterations 3–4 "
+                   + " / ".join(f"{_f(d, 1)}" for d in dg) + " pp from the correct-model KB "
+                   + ("(within" if all(abs(d) <= GAIN_PP for d in dg) else "(outside")
+                   + f" {GAIN_PP:.0f} pp)")
+    return out
+
+
+def report(A: dict) -> str:
+    """The "Adaptation" section of the reproduction report."""
+    L = ["## Adaptation: recovering a wrong model, following a changing ship", "",
+         "Identification runs on the data of every mode (the course changes and the KB's own "
+         "decisions excite it); `PEIdentifier` moves the model only while the data determine "
+         "the rudder gain b (its conditional information and its standard error), with "
+         "exponential forgetting (0.995 per 2 s window, memory ≈ 400 s). Errors: b relative "
+         f"to the reference fit, f as relative RMS over |r| ≤ {A['f_span_deg_s']}°/s. Each "
+         "alteration is 90° (to starboard, then back) with 800 s per leg; gains are the hybrid's "
+         "shorter settling to the 1° band against the FL alone on the same run.", ""]
+    L += _table(A["mariner"], "Mariner, KB built on the trial fit scaled ×0.5 / ×2")
+    L += [f"- {v}" for v in _verdict(A["mariner"])] + [""]
+    L += ["On the Mariner the closed-loop data do not converge to the trial fit: from the "
+          "*correct* model too the identifier moves b by "
+          + _f(A["mariner"]["rows"]["correct, identification on"]["id_err_pct"][1][0])
+          + " % (after two alterations). The trial swings the rudder over ±35°, where the "
+          "Mariner's turn rate saturates (0.42°/s at 5°, 0.62°/s at 35°); the closed loop "
+          "mostly moves it by a few degrees, where the ship answers the rudder more strongly. "
+          "A model `f(r) + bδ`, linear in δ, cannot be both, so the 10 % target against the "
+          "trial fit is not a property the identifier can have on this ship; the gain is what "
+          "matters for the KB, and it is shown above.", ""]
+    L += _table(A["standin"], "1-DOF stand-in (Norrbin, Mariner-like K, T), KB on its trial "
+                              "fit scaled ×0.5 / ×2")
+    L += [f"- {v}" for v in _verdict(A["standin"])] + [""]
+    S = A["speed_change"]
+    L += _table(S, f"Stand-in slowing from 15 to 10 kn at {S['t_switch_s']:.0f} s (alterations "
+                   "1–2 at 15 kn, 3–6 at 10 kn; FL reference r_max = 0.3°/s, below the 10 kn "
+                   "ship's 0.4°/s at full rudder); errors against the trial fit at the speed "
+                   "of the alteration")
+    on = S["rows"]["KB at 15 kn, identification on"]
+    ref = next(v for k, v in S["rows"].items() if k.startswith("KB at 10 kn"))
+    n15 = int(round(S["t_switch_s"] / LEG_S))
+    L += [f"The trial fits give b = {S['b_15kn']:.2e} s⁻² at 15 kn and {S['b_10kn']:.2e} "
+          "s⁻² at 10 kn (Froude scaling: ×0.44). After the change the identified b is off by "
+          + " / ".join(_f(b) for b, _ in on["id_err_pct"][n15:]) + " % and f by "
+          + " / ".join(_f(f) for _, f in on["id_err_pct"][n15:]) + " % at the end of each "
+          "10 kn alteration; the gains differ from those of the KB built at 10 kn by "
+          + " / ".join(_f(g - r) for g, r in zip(on["gain_pct"][n15:], ref["gain_pct"][n15:]))
+          + " pp.", ""]
+    return "\n".join(L) + "\n"
