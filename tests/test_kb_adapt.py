@@ -23,8 +23,9 @@ def _basis_model(true, fac=1.0):
     return m
 
 
-def _log(plant_at, T, seed=0, steps=True, d0=0.0):
-    """Euler plant under random rudder steps (or a constant rudder ``d0``), gear 2.5 deg/s."""
+def _log(plant_at, T, seed=0, steps=True, d0=0.0, lo=-20.0):
+    """Euler plant under random rudder steps in [lo, 20] deg (or a constant rudder ``d0``),
+    gear 2.5 deg/s."""
     rng = np.random.default_rng(seed)
     p0 = plant_at(0.0)
     r = p0.steady_rate(d0) if not steps else 0.0
@@ -32,7 +33,7 @@ def _log(plant_at, T, seed=0, steps=True, d0=0.0):
     rs, ds = [], []
     for k in range(int(T / H)):
         if steps and k % 75 == 0:
-            order = rng.uniform(-20, 20) * DEG
+            order = rng.uniform(lo, 20) * DEG
         d += H * np.clip(order - d, -2.5 * DEG, 2.5 * DEG)
         r += H * plant_at(k * H).rdot(r, d)
         rs.append(r)
@@ -54,6 +55,17 @@ def test_pe_check_refuses_to_move_on_a_steady_turn():
     idf = _identify(prior, rs, ds)
     assert idf.n_windows > 250 and idf.n_updates == 0 and not idf.b_determined
     assert np.array_equal(idf.model.params(), prior.params())
+
+
+def test_turns_to_one_side_do_not_determine_f_on_the_other():
+    """Starboard rudder only: b and f for r > 0 are determined, f for r < 0 is not (the
+    hybrid then does not rebuild its tables for both sides from it)."""
+    rs, ds = _log(lambda t: TRUE, 1200.0, lo=2.0)
+    assert rs.min() > -1e-6
+    idf = _identify(_basis_model(TRUE, 0.5), rs, ds)
+    assert idf.b_determined and idf.model.b == pytest.approx(TRUE.b, rel=0.05)
+    assert idf.determines_f(np.array([0.2, 0.4]) * DEG, 0.1)
+    assert not idf.determines_f(np.array([-0.2, 0.2]) * DEG, 0.1)
 
 
 @pytest.mark.parametrize("fac", [0.5, 2.0])

@@ -188,7 +188,7 @@ class KBHybrid(Autopilot):
                  rebuild_min_s: float = 20.0, adapt_fl_in_kb: bool = False, dt: float = 0.2,
                  rebuild_gain: float = 0.8, observer: bool = True, id_forget: float = 0.995,
                  id_pe_min: float = 2.0, dither: float = 0.0, dither_hold: float = 4.0,
-                 dither_seed: int = 0, rebuild_at: str = "fl", clock=time.perf_counter):
+                 dither_seed: int = 0, rebuild_at: str = "fl", id_cover_min: float = 0.1, clock=time.perf_counter):
         super().__init__(dt)
         g = kb.grid
         q = g.dt / self.dt
@@ -215,6 +215,8 @@ class KBHybrid(Autopilot):
         if rebuild_at not in REBUILD_AT:
             raise ConfigError(f"rebuild_at {rebuild_at!r}: accepted {', '.join(REBUILD_AT)}")
         self.rebuild_at = rebuild_at
+        self.id_cover = np.array([-0.4, -0.2, 0.2, 0.4]) * DEG     # rad/s, see _maybe_rebuild
+        self.id_cover_min = float(id_cover_min)
         if not (0.0 <= dither <= 0.1 * gear.delta_max) or not (dither_hold > 0):
             raise ConfigError(f"dither {dither / DEG:.3g} deg, hold {dither_hold} s: accepted "
                               f"0 <= dither_deg <= {0.1 * gear.delta_max / DEG:.3g} (a tenth of "
@@ -272,7 +274,12 @@ class KBHybrid(Autopilot):
         th_rel = np.linalg.norm(p[:-1] - ref[:-1]) / max(np.linalg.norm(ref[:-1]), 1e-12)
         b_rel = abs(p[-1] - ref[-1]) / abs(ref[-1])
         if max(th_rel, b_rel) > self.rebuild_tol and t - self._last_rebuild_t >= self.rebuild_min_s:
-            # validate on fresh data: the identified model must predict better than the KB's
+            # the data must determine f on both sides (a model right for starboard turns only
+            # would spoil the tables for port ones), and the identified model must predict
+            # fresh data better than the KB's
+            cover = getattr(self.idf, "determines_f", None)
+            if cover is not None and not cover(self.id_cover, self.id_cover_min):
+                return
             if len(self.idf._rows) < 10 or not (
                     self.idf.residual(self.idf.model)
                     < self.rebuild_gain * self.idf.residual(self._kb_model)):
@@ -488,7 +495,8 @@ def _pop_ident(opts) -> dict:
                          ("dither_hold_s", "dither_hold", float),
                          ("dither_seed", "dither_seed", int),
                          ("rebuild_at", "rebuild_at", str),
-                         ("rebuild_gain", "rebuild_gain", float)):
+                         ("rebuild_gain", "rebuild_gain", float),
+                         ("id_cover_min", "id_cover_min", float)):
         if k in opts:
             try:
                 kw[key] = conv(opts.pop(k))

@@ -435,6 +435,22 @@ class PEIdentifier:
         relative standard error <= ``b_sd_max``."""
         return self.b_info >= self.pe_min and self.b_sd <= self.b_sd_max
 
+    def f_info(self, r) -> np.ndarray:
+        """Information on ``f(r)`` (``1 / (u^T R^-1 u)``, ``u = [xi(r), 0]``) at the rates ``r``
+        (rad/s, array): how well the data in memory determine the drift term there."""
+        n = self._R.shape[0]
+        ev, V = np.linalg.eigh(self._R)
+        U = np.zeros((np.size(r), n))
+        U[:, :-1] = rbf_features(np.atleast_1d(r), self.model.centres, self.model.sigma)
+        q = np.einsum("ij,ij->i", U @ V, (U @ V) / (ev + 1e-9))
+        return 1.0 / q
+
+    def determines_f(self, r, info_min: float) -> bool:
+        """The data in memory determine ``b``, and ``f`` at every rate of ``r`` (rad/s) with
+        information >= ``info_min``: e.g. turns to both sides before the tables for both
+        sides are rebuilt."""
+        return self.b_determined and bool(np.all(self.f_info(r) >= info_min))
+
     def update(self, r: float, delta: float) -> None:
         """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
         self._buf_r.append(float(r))
