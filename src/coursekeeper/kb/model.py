@@ -251,8 +251,51 @@ def fit_rbf(r, delta, h: float, window_s: float = 2.0, r_span: float = 1.0 * DEG
     return RBFYaw(c, sigma, w[:-1], float(w[-1]))
 
 
+class _Windows:
+    """What the window identifiers share: a sample buffer cut into windows of ``n_win``
+    samples, the recent rows for validation, and :meth:`residual`.  Needs ``prior, h,
+    window_s, forget, n_keep`` and ``model``."""
+
+    def _setup(self):
+        if not (0 < self.forget <= 1):
+            raise ConfigError(f"identifier forget = {self.forget}: accepted 0 < forget <= 1")
+        self.n_win = max(1, int(round(self.window_s / self.h)))
+
+    def _clear(self):
+        self.model = self.prior.copy()
+        self._sc = np.append(np.ones(self.prior.centres.size), 0.1)   # features O(1), 0.1 rad
+        self._buf_r: list[float] = []
+        self._buf_d: list[float] = []
+        self._rows: list[tuple] = []    # recent (regressor, target) windows, for validation
+        self.n_updates = 0
+
+    def _row(self, r: float, delta: float):
+        """Buffer one sample; at the end of a window its row ``(xm, y)``, else None."""
+        self._buf_r.append(float(r))
+        self._buf_d.append(float(delta))
+        if len(self._buf_r) <= self.n_win:
+            return None
+        ra, da = np.asarray(self._buf_r), np.asarray(self._buf_d)
+        self._buf_r, self._buf_d = [float(r)], [float(delta)]   # windows share their ends
+        row = window_row(ra, da, self.h, self.model.centres, self.model.sigma)
+        self._rows.append(row)
+        if len(self._rows) > self.n_keep:
+            del self._rows[0]
+        return row
+
+    def residual(self, model: RBFYaw) -> float:
+        """RMS one-window prediction error (rad/s^2) of ``model`` on the recent windows (nan if
+        none): the identifier's model must beat the knowledge base's on fresh data before the
+        tables are rebuilt from it."""
+        if not self._rows:
+            return float("nan")
+        X = np.array([x for x, _ in self._rows])
+        y = np.array([v for _, v in self._rows])
+        return float(np.sqrt(np.mean((X @ model.params() - y) ** 2)))
+
+
 @dataclass
-class WindowRLS:
+class WindowRLS(_Windows):
     """On-line identifier of ``r' = theta^T xi(r) + b delta`` (Borkowski §2.4, note §3 variant).
 
     Recursive least squares with exponential forgetting on the window regressors of
@@ -287,38 +330,20 @@ class WindowRLS:
     model: RBFYaw = field(init=False)
 
     def __post_init__(self):
-        if not (0 < self.forget <= 1):
-            raise ConfigError(f"identifier forget = {self.forget}: accepted 0 < forget <= 1")
-        self.n_win = max(1, int(round(self.window_s / self.h)))
+        self._setup()
         self.reset()
 
     def reset(self):
-        m = self.prior.centres.size
-        self.model = self.prior.copy()
+        self._clear()
         self._w = self.model.params()
-        # scale: features are O(1); delta ~ 0.1 rad; y ~ b delta
-        self._sc = np.append(np.ones(m), 0.1)
-        self._P = self.p0 * np.eye(m + 1)
-        self._buf_r = []
-        self._buf_d = []
-        self.n_updates = 0
-        self._rows = []          # recent (regressor, target) windows, for validation
+        self._P = self.p0 * np.eye(self.prior.centres.size + 1)
 
     def update(self, r: float, delta: float) -> None:
         """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
-        br, bd = self._buf_r, self._buf_d
-        br.append(r)
-        bd.append(delta)
-        if len(br) <= self.n_win:
+        row = self._row(r, delta)
+        if row is None:
             return
-        # one independent window [t, t + n_win h]; forgetting per window
-        ra = np.asarray(br)
-        da = np.asarray(bd)
-        self._buf_r, self._buf_d = [r], [delta]
-        xm, y = window_row(ra, da, self.h, self.model.centres, self.model.sigma)
-        self._rows.append((xm, y))
-        if len(self._rows) > self.n_keep:
-            del self._rows[0]
+        xm, y = row          # one window; forgetting per window
         phi = xm * self._sc
         P = self._P
         Pphi = P @ phi
@@ -333,19 +358,10 @@ class WindowRLS:
         self.model.b = float(w[-1])
         self.n_updates += 1
 
-    def residual(self, model: RBFYaw) -> float:
-        """RMS one-window prediction error (rad/s^2) of ``model`` on the recent windows (nan if
-        none): the identifier's model must beat the knowledge base's on fresh data before the
-        tables are rebuilt from it."""
-        if not self._rows:
-            return float("nan")
-        X = np.array([x for x, _ in self._rows])
-        y = np.array([v for _, v in self._rows])
-        return float(np.sqrt(np.mean((X @ model.params() - y) ** 2)))
 
 
 @dataclass
-class PEIdentifier:
+class PEIdentifier(_Windows):
     """On-line identifier of ``r' = theta^T xi(r) + b delta`` that moves the model only where
     the data determine it (Borkowski §2.4: identification on line, on the data of every mode).
 
@@ -404,26 +420,19 @@ class PEIdentifier:
     model: RBFYaw = field(init=False)
 
     def __post_init__(self):
-        if not (0 < self.forget <= 1):
-            raise ConfigError(f"identifier forget = {self.forget}: accepted 0 < forget <= 1")
+        self._setup()
         if not (self.ridge > 0):
             raise ConfigError(f"identifier ridge = {self.ridge}: must be > 0")
         if not (self.pe_min > 0):
             raise ConfigError(f"identifier pe_min = {self.pe_min}: must be > 0")
-        self.n_win = max(1, int(round(self.window_s / self.h)))
         self.reset()
 
     def reset(self):
+        self._clear()               # n_updates: windows that moved the model
         m = self.prior.centres.size
-        self.model = self.prior.copy()
-        self._sc = np.append(np.ones(m), 0.1)
         self._R = np.zeros((m + 1, m + 1))
         self._z = np.zeros(m + 1)
         self._yy = self._n = 0.0
-        self._buf_r: list[float] = []
-        self._buf_d: list[float] = []
-        self._rows: list[tuple] = []
-        self.n_updates = 0          # windows that moved the model
         self.n_windows = 0
         self.b_info = 0.0           # conditional information on b (PE figure of merit)
         self.b_sd = float("inf")    # relative standard error of b from the data in memory
@@ -453,16 +462,10 @@ class PEIdentifier:
 
     def update(self, r: float, delta: float) -> None:
         """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
-        self._buf_r.append(float(r))
-        self._buf_d.append(float(delta))
-        if len(self._buf_r) <= self.n_win:
+        row = self._row(r, delta)
+        if row is None:
             return
-        ra, da = np.asarray(self._buf_r), np.asarray(self._buf_d)
-        self._buf_r, self._buf_d = [float(r)], [float(delta)]
-        xm, y = window_row(ra, da, self.h, self.model.centres, self.model.sigma)
-        self._rows.append((xm, y))
-        if len(self._rows) > self.n_keep:
-            del self._rows[0]
+        xm, y = row
         phi = xm / self._sc
         lam = self.forget
         self._R = lam * self._R + np.outer(phi, phi)
@@ -496,14 +499,6 @@ class PEIdentifier:
         self.model.b = float(w[-1])
         self.n_updates += 1
 
-    def residual(self, model: RBFYaw) -> float:
-        """RMS one-window prediction error (rad/s^2) of ``model`` on the recent windows (nan if
-        none)."""
-        if not self._rows:
-            return float("nan")
-        X = np.array([x for x, _ in self._rows])
-        y = np.array([v for _, v in self._rows])
-        return float(np.sqrt(np.mean((X @ model.params() - y) ** 2)))
 
 
 def window_row(r, delta, h: float, centres, sigma):
