@@ -152,6 +152,9 @@ class KBHybrid(Autopilot):
         Forgetting factor per identification window (2 s): memory ~ 400 s at 0.995.
     id_pe_min : -
         Persistent-excitation threshold of the identifier (:class:`PEIdentifier`).
+    id_cover_min : -
+        Least information on ``f`` at +-0.2 and +-0.4 deg/s before a rebuild (turns to both
+        sides in memory).
     dither : rad
         Amplitude of a rudder dither added to every order (0: off).  A random telegraph
         signal of +-``dither`` held for ``dither_hold`` s: it excites the identifier on a
@@ -476,7 +479,8 @@ def make_kb_hybrid(ship, opts: dict) -> KBHybrid:
     RBFYaw), ``seed`` (trial seed), controller options ``j_mode, lam, tau, near_k, j_slack,
     kstar``, switch options ``rule`` (paper/simple), ``n_pr_lf``, ``n_lf_pr``, ``k_close``,
     ``identify`` (True), ``rebuild_tol`` (0.1), identification ``id_forget`` (0.995),
-    ``id_pe_min`` (2), dither ``dither_deg`` (0: off), ``dither_hold_s`` (4),
+    ``id_pe_min`` (2), ``id_cover_min`` (0.1), ``rebuild_at`` (fl / fl-start / always),
+    ``rebuild_gain`` (0.8), dither ``dither_deg`` (0: off), ``dither_hold_s`` (4),
     ``dither_seed`` (0)."""
     return _make_hybrid(ship, dict(opts), "kb-hybrid", rule="paper", identify=True)
 
