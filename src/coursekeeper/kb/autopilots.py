@@ -23,8 +23,8 @@ from ..autopilots.base import Autopilot, Measurement, OpenLoop, Value
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
 from ..ops import SCALAR, Ops
-from ..steering import SteeringGear
 from ..rng import stream
+from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
@@ -32,7 +32,6 @@ from .model import PEIdentifier, RBFYaw, fit_rbf, yaw_model_of
 from .region import INF, KnowledgeBase
 from .switching import FL, KB, Switch
 from .tables import Grid, build_tables
-
 
 REBUILD_AT = ("fl-start", "fl", "always")
 
@@ -191,7 +190,8 @@ class KBHybrid(Autopilot):
                  rebuild_min_s: float = 20.0, adapt_fl_in_kb: bool = False, dt: float = 0.2,
                  rebuild_gain: float = 0.8, observer: bool = True, id_forget: float = 0.995,
                  id_pe_min: float = 2.0, dither: float = 0.0, dither_hold: float = 4.0,
-                 dither_seed: int = 0, rebuild_at: str = "fl", id_cover_min: float = 0.1, clock=time.perf_counter):
+                 dither_seed: int = 0, rebuild_at: str = "fl", id_cover_min: float = 0.1,
+                 clock=time.perf_counter):
         super().__init__(dt)
         g = kb.grid
         q = g.dt / self.dt
@@ -220,6 +220,9 @@ class KBHybrid(Autopilot):
         self.rebuild_at = rebuild_at
         self.id_cover = np.array([-0.4, -0.2, 0.2, 0.4]) * DEG     # rad/s, see _maybe_rebuild
         self.id_cover_min = float(id_cover_min)
+        if not (self.id_cover_min >= 0) or not (int(dither_seed) >= 0):
+            raise ConfigError(f"id_cover_min {id_cover_min}, dither_seed {dither_seed}: "
+                              "accepted id_cover_min >= 0, dither_seed >= 0")
         if not (0.0 <= dither <= 0.1 * gear.delta_max) or not (dither_hold > 0):
             raise ConfigError(f"dither {dither / DEG:.3g} deg, hold {dither_hold} s: accepted "
                               f"0 <= dither_deg <= {0.1 * gear.delta_max / DEG:.3g} (a tenth of "
