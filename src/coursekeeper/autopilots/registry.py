@@ -29,6 +29,8 @@ AUTOPILOTS: dict[str, str] = {
     "kb": "coursekeeper.kb.autopilots:make_kb",
     "fl-adaptive": "coursekeeper.kb.autopilots:make_fl_adaptive",
     "kb-hybrid": "coursekeeper.kb.autopilots:make_kb_hybrid",
+    # no design model: identifies the ship on line (docs/helm.md, "The adaptive autopilot")
+    "adaptive": "coursekeeper.autopilots.adaptive:make_adaptive",
 }
 
 #: autopilots whose design weighs rudder against travel time with Lee's rho (option ``trials``)
@@ -48,6 +50,7 @@ DESCRIPTIONS = {
     "kb": "knowledge-base controller (Borkowski §2.3), FL fallback off-grid",
     "fl-adaptive": "feedback-linearising adaptive autopilot with RBF approximator",
     "kb-hybrid": "knowledge base + FL adaptive with the paper's switching rule",
+    "adaptive": "PID redesigned on a Nomoto-1 model identified on line (RLS), no design model",
 }
 
 

@@ -1,0 +1,400 @@
+"""The adaptive autopilot: a PID that identifies its ship on line and redesigns itself.
+
+It needs no design model.  It starts from a conservative Nomoto-1 guess made from the ship's
+length ``L`` and speed ``U`` alone (or from a model file, e.g. the one ``commission`` writes),
+identifies a discrete Nomoto-1 model of the rate of turn from the rudder angle while it steers,
+and re-places the PID's poles (Fossen's rule, :meth:`~coursekeeper.autopilots.pid.PID.for_ship`)
+when the model is determined well enough.
+
+**Model.**  The rate of turn and the rudder angle pass the same low-pass filter (two
+first-order stages of time constant ``id_dt``: wave yaw rate and sensor noise are kept out, and
+the filtered signals obey the same model) and are sampled every ``id_dt`` seconds (the rudder
+as its block mean); between samples::
+
+    r[k+1] = a r[k] + b delta[k] + c,     a = exp(-h/T),  b = K (1 - a),  h = id_dt
+
+(the zero-order-hold discretisation of ``T r' + r = K (delta - delta_0)``; ``c`` takes the
+neutral rudder ``delta_0 = -c/b`` of wind, current or asymmetry).  The parameters are
+estimated by recursive least squares with exponential forgetting (Åström & Wittenmark,
+*Adaptive Control*, 2nd ed., eqs 2.21 and 2.23) on regressors scaled to O(1).
+
+**Persistent excitation.**  The windowed covariance of the rate of turn and the rudder angle
+(about their means, window ``pe_window``), scaled by ``pe_rate_deg_s`` and ``pe_rudder_deg``, is
+kept; the estimate moves only while its smallest eigenvalue is at least 1, i.e. while the
+rudder and the rate of turn have varied, not in proportion to each other, by more than the
+thresholds.  Without excitation nothing is updated and nothing
+is forgotten, so the covariance does not blow up on a steady course (no "bursting").
+
+**Bounds.**  An update whose model leaves ``K' = K L/U`` or ``T' = T U/L`` in
+``[NONDIM_MIN, NONDIM_MAX]`` (course-stable ships only) is rejected and counted.
+
+**Redesign.**  When the 95 % intervals of K and T (delta method on ``sigma^2 P``) are within
+``ci_rel`` of the estimate, the estimate differs from the design model by more than
+``redesign_rel`` and at least ``redesign_min_s`` passed since the last design, the PID is
+redesigned on the new K, T.  The change is bumpless: the integrator is reset so that the order
+is the same before and after.  PID rather than LQG: it needs only the two parameters
+identified (an LQG needs a noise model too that the data do not give reliably), and it keeps
+the reference model, feed-forward and anti-windup of :class:`~coursekeeper.autopilots.pid.PID`.
+
+The 95 % intervals assume white equation errors; wave yaw makes them coloured, so in a
+seaway they are optimistic.  One run only (``vectorized = False``): ``simulate_batch``
+refuses it with a clear error.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..models.base import SteeringLimits
+from ..models.nomoto import Nomoto1
+from ..ops import SCALAR, Ops
+from ..units import DEG, KNOT, wrap_pi
+from .base import Autopilot, Measurement, Value
+from .pid import PID
+
+#: the conservative start (nondimensional Nomoto-1, Fossen 2021 §7.2: merchant ships have
+#: K' ~ 1..6, T' ~ 1..6): a large K' and a small T' give low gains
+K_PRIME_START = 4.0
+T_PRIME_START = 2.0
+#: accepted range of K' and T' of an identified model
+NONDIM_MIN, NONDIM_MAX = 0.2, 30.0
+#: the course-change reference turns at this fraction of the rate of turn on a circle of
+#: TURN_RADIUS_L ship lengths (a sluggish ship's steady turn at full rudder: the Mariner's is
+#: 4.4 L): the reference never asks for a turn a ship of that size cannot make
+TURN_RADIUS_L = 5.0
+R_MAX_FRACTION = 0.7
+#: "on a steady course": heading error and rate of turn below these (rad, rad/s); a new
+#: design starts and takes over only then, never in the middle of a course change
+ON_COURSE = 1.0 * DEG
+ON_COURSE_RATE = 0.05 * DEG
+#: z for a 95 % interval
+Z95 = 1.959963984540054
+
+
+def prior_ship(L_m: float, U: float, K: float | None = None, T: float | None = None,
+               delta_max: float = 35 * DEG, name: str = "adaptive-start") -> Nomoto1:
+    """The Nomoto-1 ship the adaptive autopilot starts from: ``K = K' U/L``, ``T = T' L/U``
+    with :data:`K_PRIME_START`, :data:`T_PRIME_START` unless given (1/s, s)."""
+    if not (L_m > 0 and U > 0):
+        raise ConfigError(f"adaptive: L_m = {L_m}, U = {U} m/s: must be > 0")
+    K = K_PRIME_START * U / L_m if K is None else K
+    T = T_PRIME_START * L_m / U if T is None else T
+    return Nomoto1(name, K, T, L_m, U, SteeringLimits(delta_max, 2.5 * DEG),
+                   source="adaptive autopilot start")
+
+
+class Adaptive(Autopilot):
+    """Adaptive PID on a recursively identified Nomoto-1 model (see the module docstring).
+
+    Parameters
+    ----------
+    start : Nomoto1
+        The starting model (:func:`prior_ship`); its L, U scale the bounds and regressors.
+    dt : s
+        Sample period.
+    id_dt : s
+        Block length of the identification (default 4 s).
+    forget_s : s
+        Memory of the forgetting, ``lambda = exp(-id_dt/forget_s)`` (default 600 s).
+    pe_window : s
+        Window of the excitation check (default 120 s).
+    pe_rudder_deg, pe_rate_deg_s : deg, deg/s
+        Excitation thresholds (defaults 0.25 deg, 0.025 deg/s).
+    ci_rel : -
+        Redesign when both 95 % half-intervals are within this fraction (default 0.3).
+    redesign_rel, redesign_min_s : -, s
+        Minimum model change and time between designs (defaults 0.1, 300 s).
+    zeta, Tf : -, s
+        PID damping and rate-filter time constant (:class:`PID`; defaults 1, 0).
+    start_ci_rel : -
+        Relative 1-sigma uncertainty of the start (default 1: a weak prior).
+    """
+
+    name = "adaptive"
+    vectorized = False
+    internal_names = ("K_hat", "T_hat", "updates", "designs", "excited", "e")
+    internal_units = ("1/s", "s", "-", "-", "-", "rad")
+
+    def __init__(self, start: Nomoto1, dt: float = 0.1, id_dt: float = 4.0,
+                 forget_s: float = 600.0, pe_window: float = 120.0, pe_rudder_deg: float = 0.25,
+                 pe_rate_deg_s: float = 0.025, ci_rel: float = 0.3, redesign_rel: float = 0.1,
+                 redesign_min_s: float = 300.0, zeta: float = 1.0, Tf: float = 0.0,
+                 start_ci_rel: float = 1.0, source: str = "L/U", law: str = "lqg",
+                 rho: float = 1.0, warmup_s: float = 60.0, bump_s: float = 20.0):
+        super().__init__(dt)
+        for k, v in (("id_dt", id_dt), ("forget_s", forget_s), ("pe_window", pe_window),
+                     ("pe_rudder_deg", pe_rudder_deg), ("pe_rate_deg_s", pe_rate_deg_s),
+                     ("ci_rel", ci_rel), ("start_ci_rel", start_ci_rel), ("zeta", zeta)):
+            if not (v > 0 and math.isfinite(v)):
+                raise ConfigError(f"adaptive option {k} = {v}: must be > 0")
+        if not (redesign_min_s >= 0 and redesign_rel >= 0 and Tf >= 0):
+            raise ConfigError("adaptive options redesign_min_s, redesign_rel, Tf: must be >= 0")
+        self.n_block = max(1, round(id_dt / self.dt))
+        self.h = self.n_block * self.dt
+        if self.h > start.T:
+            raise ConfigError(f"adaptive id_dt = {id_dt} s: must be below the start T "
+                              f"{start.T:.1f} s")
+        self.start = start
+        self.L, self.U = start.L_m, start.U0
+        self.lam = math.exp(-self.h / forget_s)
+        self.lam_pe = math.exp(-self.h / pe_window)
+        self.scale = np.array([pe_rate_deg_s * DEG, pe_rudder_deg * DEG, 1.0])
+        self.ci_rel, self.redesign_rel, self.redesign_min_s = ci_rel, redesign_rel, redesign_min_s
+        self.zeta, self.Tf, self.start_ci_rel = zeta, Tf, start_ci_rel
+        self.source = source
+        self.updates = self.designs = self.rejected = 0
+        self.excited = False
+        self._init_model()
+        if law not in ("lqg", "pid"):
+            raise ConfigError(f"adaptive option law = {law!r}: accepted lqg, pid")
+        if not (rho > 0 and warmup_s >= 0 and bump_s > 0):
+            raise ConfigError("adaptive options rho, bump_s: must be > 0; warmup_s >= 0")
+        self.law, self.rho, self.warmup_s, self.bump_s = law, rho, warmup_s, bump_s
+        self.law_ap = self._design(start.K, start.T)
+        self.shadow: Autopilot | None = None
+        self.K_design, self.T_design = start.K, start.T
+        self.t_design = -math.inf
+
+    # ------------------------------------------------------------------ identification
+    def _init_model(self) -> None:
+        K, T = self.start.K, self.start.T
+        a = math.exp(-self.h / T)
+        rs, ds, _ = self.scale
+        # scaled parameters: y/rs = a (r/rs) + (b ds/rs)(delta/ds) + (c/rs) 1
+        self.theta = np.array([a, K * (1 - a) * ds / rs, 0.0])
+        # prior covariance (in units of sigma^2): start_ci_rel on a's distance from 1, on b
+        # and a neutral rudder of a few degrees (scaled); sigma^2 starts at one scale unit
+        s = self.start_ci_rel
+        self.P = np.diag([(s * (1 - a)) ** 2, (s * self.theta[1]) ** 2,
+                          (s * self.theta[1] * 3 * DEG / ds) ** 2])
+        self.sigma2 = 1.0
+        self._se = self._sn = 0.0
+        self.R = np.zeros((2, 2))
+        self.m = np.zeros(2)
+        self.n_w = 0.0
+        self.pe = 0.0
+        self.K_hat, self.T_hat = K, T
+        self.ci = self._interval()
+
+    def _kt(self, th: np.ndarray) -> tuple[float, float] | None:
+        rs, ds, _ = self.scale
+        a, b = th[0], th[1] * rs / ds
+        if not (0 < a < 1) or b <= 0:
+            return None
+        return b / (1 - a), -self.h / math.log(a)
+
+    def _interval(self) -> dict[str, tuple[float, float]]:
+        """95 % intervals of K and T (delta method on ``sigma^2 P``)."""
+        rs, ds, _ = self.scale
+        a, bn = self.theta[0], self.theta[1]
+        b = bn * rs / ds
+        la = math.log(a)
+        gK = np.array([b / (1 - a) ** 2, rs / ds / (1 - a), 0.0])
+        gT = np.array([self.h / (a * la * la), 0.0, 0.0])
+        C = self.sigma2 * self.P
+        sK = math.sqrt(max(0.0, float(gK @ C @ gK)))
+        sT = math.sqrt(max(0.0, float(gT @ C @ gT)))
+        return {"K_1_s": (self.K_hat - Z95 * sK, self.K_hat + Z95 * sK),
+                "T_s": (self.T_hat - Z95 * sT, self.T_hat + Z95 * sT)}
+
+    def _in_bounds(self, K: float, T: float) -> bool:
+        Kp, Tp = K * self.L / self.U, T * self.U / self.L
+        return NONDIM_MIN <= Kp <= NONDIM_MAX and NONDIM_MIN <= Tp <= NONDIM_MAX
+
+    def _identify(self, phi: np.ndarray, y: float) -> None:
+        """One block: excitation check, then (if excited) one RLS step with forgetting."""
+        # windowed weighted covariance of (r, delta) about their means
+        x = phi[:2]
+        self.R = self.lam_pe * self.R + np.outer(x, x)
+        self.m = self.lam_pe * self.m + x
+        self.n_w = self.lam_pe * self.n_w + 1.0
+        mean = self.m / self.n_w
+        self.pe = float(np.linalg.eigvalsh(self.R / self.n_w - np.outer(mean, mean))[0])
+        self.excited = self.pe >= 1.0
+        if not self.excited:
+            return
+        P, th, lam = self.P, self.theta, self.lam
+        e = y - float(phi @ th)
+        Pphi = P @ phi
+        den = lam + float(phi @ Pphi)
+        g = Pphi / den
+        th_new = th + g * e
+        kt = self._kt(th_new)
+        if kt is None or not self._in_bounds(*kt):
+            self.rejected += 1
+            return
+        self.theta = th_new
+        self.P = (P - np.outer(g, Pphi)) / lam
+        self.P = 0.5 * (self.P + self.P.T)
+        # residual variance: the forgetting-weighted mean of the normalised prior residuals
+        self._se = lam * self._se + e * e / den
+        self._sn = lam * self._sn + 1.0
+        self.sigma2 = self._se / self._sn
+        self.K_hat, self.T_hat = kt
+        self.updates += 1
+        self.ci = self._interval()
+
+    # ------------------------------------------------------------------ design
+    def _design(self, K: float, T: float) -> Autopilot:
+        """The law designed on ``K, T``: LQG (``law = lqg``) or PID (Fossen's rule)."""
+        from .registry import make_autopilot
+        ship = prior_ship(self.L, self.U, K, T, self.start.steering.delta_max)
+        r_max = self._r_max()
+        if self.law == "pid":
+            return PID.for_ship(ship, zeta=self.zeta, dt=self.dt, Tf=self.Tf, r_max=r_max)
+        return make_autopilot("lqg", ship, {"dt": self.dt, "rho": self.rho, "integral": True,
+                                            "r_max": r_max})
+
+    def _r_max(self) -> float:
+        # the reference's rate of turn: the linear model says nothing of the turn at large
+        # rudder, so it comes from the particulars: R_MAX_FRACTION of the turn on a circle
+        # of TURN_RADIUS_L ship lengths, at most 1 deg/s
+        return min(R_MAX_FRACTION * self.U / (TURN_RADIUS_L * self.L), 1.0 * DEG)
+
+    def determined(self) -> bool:
+        """Both 95 % half-intervals within ``ci_rel`` of the estimate."""
+        (k0, k1), (t0, t1) = self.ci["K_1_s"], self.ci["T_s"]
+        return bool((k1 - k0) / 2 <= self.ci_rel * self.K_hat and
+                    (t1 - t0) / 2 <= self.ci_rel * self.T_hat)
+
+    def _maybe_redesign(self, t: float, meas: Measurement, psi_set: Value) -> None:
+        if self.shadow is not None or self.updates == 0 or not self.determined() \
+                or t - self.t_design < self.redesign_min_s or not self._on_course(meas, psi_set):
+            return
+        if abs(self.K_hat / self.K_design - 1) <= self.redesign_rel and \
+                abs(self.T_hat / self.T_design - 1) <= self.redesign_rel:
+            return
+        # the new law runs in the shadow on the same measurements for warmup_s (its filter
+        # and integrator settle) before it takes over
+        self.shadow = self._design(self.K_hat, self.T_hat)
+        self.shadow.reset(self.ops, None, meas, psi_set)
+        self.shadow_model = (self.K_hat, self.T_hat)
+        self.t_shadow = t
+
+    @staticmethod
+    def _on_course(meas: Measurement, psi_set: Value) -> bool:
+        """Not in a course change: a law changes hands only on a steady course."""
+        return abs(float(wrap_pi(meas.psi - psi_set))) < ON_COURSE and abs(meas.r) < ON_COURSE_RATE
+
+    def _take_over(self, t: float, u_old: float, u_new: float) -> None:
+        """Bumpless: the difference of the orders decays with ``bump_s``."""
+        self.law_ap, self.shadow = self.shadow, None
+        self.bump = self._bump_now(t) + u_old - u_new
+        self.t_bump = t
+        self.K_design, self.T_design = self.shadow_model
+        self.t_design = t
+        self.designs += 1
+
+    def _bump_now(self, t: float) -> float:
+        return self.bump * math.exp(-(t - self.t_bump) / self.bump_s) if self.bump else 0.0
+
+    # ------------------------------------------------------------------ the law
+    def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
+              meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:
+        """A new run (or the helm re-engaging): the law restarts, the model is kept."""
+        if n_runs is not None or ops is not SCALAR:
+            raise ConfigError("autopilot 'adaptive' identifies one ship: it does not run "
+                              "vectorised over runs; simulate its runs one by one")
+        super().reset(ops, n_runs, meas0, psi_set0)
+        self.law_ap.reset(ops, None, meas0, psi_set0)
+        self.shadow = None
+        self.bump, self.t_bump = 0.0, 0.0
+        self._acc = [0.0, 0.0, 0]
+        r0 = 0.0 if meas0 is None else float(meas0.r)
+        d0 = 0.0 if meas0 is None else float(meas0.delta)
+        self._f = [r0, r0, d0, d0]
+        self._a_f = 1.0 - math.exp(-self.dt / self.h)
+        self._prev: tuple[float, float] | None = None
+        self.blocks = 0
+
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
+        # the same low-pass (two first-order stages, time constant id_dt) on r and delta:
+        # r_f = G delta_f still holds, and wave yaw rate and sensor noise are filtered out
+        f, a = self._f, self._a_f
+        f[0] += a * (float(meas.r) - f[0])
+        f[1] += a * (f[0] - f[1])
+        f[2] += a * (float(meas.delta) - f[2])
+        f[3] += a * (f[2] - f[3])
+        acc = self._acc
+        acc[1] += f[3]
+        acc[2] += 1
+        if acc[2] == self.n_block:
+            r_m, d_m = f[1], acc[1] / acc[2]
+            self._acc = [0.0, 0.0, 0]
+            if self._prev is not None:
+                rs, ds, _ = self.scale
+                r0, d0 = self._prev
+                self._identify(np.array([r0 / rs, d0 / ds, 1.0]), r_m / rs)
+                self.blocks += 1
+            self._prev = (r_m, d_m)
+            self._maybe_redesign(t, meas, psi_set)
+        u = float(self.law_ap.step(t, meas, psi_set))
+        if self.shadow is not None:
+            u_new = float(self.shadow.step(t, meas, psi_set))
+            if t - self.t_shadow >= self.warmup_s and self._on_course(meas, psi_set):
+                self._take_over(t, u, u_new)
+                u = u_new
+        return u + self._bump_now(t)
+
+    def internal_values(self) -> tuple:
+        return (self.K_hat, self.T_hat, float(self.updates), float(self.designs),
+                float(self.excited), self.law_ap.e)
+
+    # ------------------------------------------------------------------ for people
+    def adaptation(self) -> dict[str, Any]:
+        """Updates, the current model with its 95 % intervals and the design model (SI)."""
+        return {"start": self.source, "updates": self.updates, "designs": self.designs,
+                "rejected": self.rejected, "excited": self.excited,
+                "determined": self.determined(),
+                "model": {"K_1_s": self.K_hat, "T_s": self.T_hat},
+                "ci95": {k: list(v) for k, v in self.ci.items()},
+                "design": {"law": self.law, "K_1_s": self.K_design, "T_s": self.T_design},
+                "neutral_rudder_deg": self.neutral_rudder() / DEG}
+
+    def neutral_rudder(self) -> float:
+        """The rudder angle (rad) of a straight course, ``-c/b``."""
+        return -float(self.theta[2] / self.theta[1]) * self.scale[1]
+
+    def status(self) -> str:
+        """A short text for the helm's status line."""
+        return (f"ADAPT n {self.updates} K {self.K_hat:.3g} T {self.T_hat:.3g}"
+                f"{' ok' if self.determined() else ''}")
+
+
+def make_adaptive(ship: Any, opts: dict) -> Adaptive:
+    """``adaptive``: options ``dt``; the start: ``L_m`` (m) and ``U_kn`` (kn) of the ship (default
+    the given ship's particulars; its model is *not* used), or ``start = "model"`` to start
+    from the given ship's Nomoto-1 model (e.g. a ``commission`` file), or ``K_1_s``, ``T_s``;
+    and ``id_dt, forget_s, pe_window, pe_rudder_deg, pe_rate_deg_s, ci_rel, redesign_rel,
+    redesign_min_s, zeta, Tf, start_ci_rel`` (see :class:`Adaptive`)."""
+    o = dict(opts)
+    dt = float(o.pop("dt", 0.1))
+    L = float(o.pop("L_m", ship.L_m))
+    U = float(o.pop("U_kn", ship.U0 / KNOT)) * KNOT
+    start = str(o.pop("start", "particulars"))
+    K = o.pop("K_1_s", None)
+    T = o.pop("T_s", None)
+    if start == "model":
+        if K is not None or T is not None:
+            raise ConfigError("adaptive: give start = model or K_1_s / T_s, not both")
+        K, T = ship.nomoto1()
+        source = f"model {ship.name}"
+    elif start == "particulars":
+        source = "given K, T" if K is not None or T is not None else "L/U"
+    else:
+        raise ConfigError(f"adaptive option start = {start!r}: accepted particulars, model")
+    law = str(o.pop("law", "lqg"))
+    kw = {}
+    for k in ("id_dt", "forget_s", "pe_window", "pe_rudder_deg", "pe_rate_deg_s", "ci_rel",
+              "redesign_rel", "redesign_min_s", "zeta", "Tf", "start_ci_rel", "rho",
+              "warmup_s", "bump_s"):
+        if k in o:
+            kw[k] = float(o.pop(k))
+    if o:
+        raise ConfigError(f"autopilot 'adaptive' does not take option(s) {', '.join(sorted(o))}")
+    sh = prior_ship(L, U, None if K is None else float(K), None if T is None else float(T),
+                    ship.steering.delta_max)
+    return Adaptive(sh, dt=dt, source=source, law=law, **kw)
