@@ -31,8 +31,10 @@ is forgotten, so the covariance does not blow up on a steady course (no "burstin
 **Redesign.**  When the 95 % intervals of K and T (delta method on ``sigma^2 P``) are within
 ``ci_rel`` of the estimate, the estimate differs from the design model by more than
 ``redesign_rel`` and at least ``redesign_min_s`` passed since the last design, the PID is
-redesigned on the new K, T.  The change is bumpless: the integrator is reset so that the order
-is the same before and after.  PID rather than LQG: it needs only the two parameters
+redesigned on the new K, T.  The new law first runs in the shadow for ``warmup_s`` (its filter
+settles on the same measurements) and takes over on a steady course only; the change is
+bumpless: its integrator takes the difference of the two orders, so the order is continuous
+and the neutral rudder carries over.  PID rather than LQG: it needs only the two parameters
 identified (an LQG needs a noise model too that the data do not give reliably), and it keeps
 the reference model, feed-forward and anti-windup of :class:`~coursekeeper.autopilots.pid.PID`.
 
@@ -102,7 +104,7 @@ class Adaptive(Autopilot):
     pe_window : s
         Window of the excitation check (default 120 s).
     pe_rudder_deg, pe_rate_deg_s : deg, deg/s
-        Excitation thresholds (defaults 0.25 deg, 0.025 deg/s).
+        Excitation thresholds (defaults 0.1 deg, 0.01 deg/s).
     ci_rel : -
         Redesign when both 95 % half-intervals are within this fraction (default 0.3).
     redesign_rel, redesign_min_s : -, s
@@ -119,8 +121,8 @@ class Adaptive(Autopilot):
     internal_units = ("1/s", "s", "-", "-", "-", "rad")
 
     def __init__(self, start: Nomoto1, dt: float = 0.1, id_dt: float = 4.0,
-                 forget_s: float = 600.0, pe_window: float = 120.0, pe_rudder_deg: float = 0.25,
-                 pe_rate_deg_s: float = 0.025, ci_rel: float = 0.3, redesign_rel: float = 0.1,
+                 forget_s: float = 600.0, pe_window: float = 120.0, pe_rudder_deg: float = 0.1,
+                 pe_rate_deg_s: float = 0.01, ci_rel: float = 0.3, redesign_rel: float = 0.1,
                  redesign_min_s: float = 300.0, zeta: float = 1.0, Tf: float = 0.0,
                  start_ci_rel: float = 1.0, source: str = "L/U", law: str = "lqg",
                  rho: float = 1.0, warmup_s: float = 60.0, bump_s: float = 20.0):
@@ -270,7 +272,10 @@ class Adaptive(Autopilot):
         # the new law runs in the shadow on the same measurements for warmup_s (its filter
         # and integrator settle) before it takes over
         self.shadow = self._design(self.K_hat, self.T_hat)
-        self.shadow.reset(self.ops, None, meas, psi_set)
+        # on a steady course: its reference starts on the set course at rest (not at the
+        # measured, wave-disturbed rate, which its reference model would turn into a turn);
+        # its filter finds the small heading error during the warm-up
+        self.shadow.reset(self.ops, None, meas._replace(psi=psi_set, r=0.0), psi_set)
         self.shadow_model = (self.K_hat, self.T_hat)
         self.t_shadow = t
 
@@ -279,14 +284,36 @@ class Adaptive(Autopilot):
         """Not in a course change: a law changes hands only on a steady course."""
         return abs(float(wrap_pi(meas.psi - psi_set))) < ON_COURSE and abs(meas.r) < ON_COURSE_RATE
 
-    def _take_over(self, t: float, u_old: float, u_new: float) -> None:
-        """Bumpless: the difference of the orders decays with ``bump_s``."""
-        self.law_ap, self.shadow = self.shadow, None
-        self.bump = self._bump_now(t) + u_old - u_new
-        self.t_bump = t
+    @staticmethod
+    def _follow(shadow: Autopilot, u: float, u_own: float) -> None:
+        """The shadow LQG's Kalman filter predicts with the order that is applied (``u``), not
+        with its own (``u_own``), so that its state estimate is right when it takes over."""
+        kf = getattr(shadow, "kf", None)
+        if kf is not None:
+            dm = shadow.delta_max
+            shadow.x = shadow.x + kf.Gamma[:, 0] * (min(max(u, -dm), dm)
+                                                   - min(max(u_own, -dm), dm))
+
+    def _take_over(self, t: float, u_old: float, u_new: float) -> float:
+        """Bumpless: the new law's integrator takes the difference of the orders (so the
+        neutral rudder carries over); without an integrator it decays with ``bump_s``.
+        Returns this tick's order (the old law's)."""
+        new = self.shadow
+        assert new is not None
+        W_I = getattr(new, "W_I", None)
+        if W_I is not None:            # LQG: u = ... - W_I xi
+            new.xi = new.xi + (u_new - u_old) / W_I
+        elif getattr(new, "Ki", 0.0) > 0:  # PID: u = ... - Ki z
+            new.z = new.z + (u_new - u_old) / new.Ki
+        else:
+            self.bump = self._bump_now(t) + u_old - u_new
+            self.t_bump = t
+            u_old = u_new
+        self.law_ap, self.shadow = new, None
         self.K_design, self.T_design = self.shadow_model
         self.t_design = t
         self.designs += 1
+        return u_old
 
     def _bump_now(self, t: float) -> float:
         return self.bump * math.exp(-(t - self.t_bump) / self.bump_s) if self.bump else 0.0
@@ -334,9 +361,9 @@ class Adaptive(Autopilot):
         u = float(self.law_ap.step(t, meas, psi_set))
         if self.shadow is not None:
             u_new = float(self.shadow.step(t, meas, psi_set))
+            self._follow(self.shadow, u, u_new)
             if t - self.t_shadow >= self.warmup_s and self._on_course(meas, psi_set):
-                self._take_over(t, u, u_new)
-                u = u_new
+                u = self._take_over(t, u, u_new)
         return u + self._bump_now(t)
 
     def internal_values(self) -> tuple:
@@ -347,19 +374,21 @@ class Adaptive(Autopilot):
     def adaptation(self) -> dict[str, Any]:
         """Updates, the current model with its 95 % intervals and the design model (SI)."""
         return {"start": self.source, "updates": self.updates, "designs": self.designs,
-                "rejected": self.rejected, "excited": self.excited,
+                "rejected": self.rejected, "excited": bool(self.excited),
                 "determined": self.determined(),
-                "model": {"K_1_s": self.K_hat, "T_s": self.T_hat},
-                "ci95": {k: list(v) for k, v in self.ci.items()},
-                "design": {"law": self.law, "K_1_s": self.K_design, "T_s": self.T_design},
+                "model": {"K_1_s": float(self.K_hat), "T_s": float(self.T_hat)},
+                "ci95": {k: [float(v[0]), float(v[1])] for k, v in self.ci.items()},
+                "design": {"law": self.law, "K_1_s": float(self.K_design),
+                           "T_s": float(self.T_design)},
                 "neutral_rudder_deg": self.neutral_rudder() / DEG}
 
     def neutral_rudder(self) -> float:
         """The rudder angle (rad) of a straight course, ``-c/b``."""
         return -float(self.theta[2] / self.theta[1]) * self.scale[1]
 
-    def status(self) -> str:
-        """A short text for the helm's status line."""
+    def adaptation_text(self) -> str:
+        """A short text for the helm's status line: updates, K (1/s), T (s), ``ok`` when
+        determined."""
         return (f"ADAPT n {self.updates} K {self.K_hat:.3g} T {self.T_hat:.3g}"
                 f"{' ok' if self.determined() else ''}")
 

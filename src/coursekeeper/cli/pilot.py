@@ -52,8 +52,12 @@ def register(sub: Any) -> None:
                    help="udp://HOST:PORT, udp-listen://[HOST]:PORT[?send=HOST:PORT], "
                         "tcp://HOST:PORT, tcp-listen://[HOST]:PORT, serial:///dev/X?baud=4800")
     p.add_argument("--autopilot", help="autopilot name (default pid; in a replay the recorded one)")
-    p.add_argument("--ship-model", default="fuji", metavar="NAME",
-                   help="design model of the autopilot (default fuji)")
+    p.add_argument("--ship-model", metavar="NAME|FILE",
+                   help="design model of the autopilot, a built-in ship or a ship .toml "
+                        "(default fuji); with --autopilot adaptive optional: the model it "
+                        "starts from (without it: from --option L_m=M --option U_kn=KN)")
+    p.add_argument("--option", action="append", default=[], metavar="KEY=VALUE",
+                   help="an autopilot option, e.g. --option L_m=160 (repeatable)")
     p.add_argument("--set", type=float_in(-360, 360, "--set"), metavar="DEG",
                    help="set course; default: hold the heading found at engage")
     p.add_argument("--standby", action="store_true", help="start in STANDBY (no rudder orders)")
@@ -145,16 +149,52 @@ def _config(args: argparse.Namespace) -> Any:
                       alerts=args.alerts, alarm=alarm, accept_commands=accept)
 
 
-def build_helm(autopilot: str, ship_model: str, cfg: Any) -> Any:
+def _options(args: argparse.Namespace) -> dict:
+    """The autopilot options of ``--option KEY=VALUE`` (as ``simulate`` reads them)."""
+    from .simulate import _options as options
+    return options(args)
+
+
+#: the particulars the adaptive autopilot assumes at the helm when neither a ship model nor
+#: L_m / U_kn is given (a mid-size ship; docs/helm.md, "The adaptive autopilot")
+ADAPTIVE_L_M, ADAPTIVE_U_KN = 100.0, 12.0
+
+
+def _adaptive_start(ship_model: str | None, opts: dict) -> Any:
+    """The ship the adaptive autopilot starts from: the model given, else one made from the
+    particulars (``L_m``, ``U_kn``)."""
+    from ..autopilots.adaptive import prior_ship
+    from ..models import get_ship
+    from ..units import KNOT
+
+    if ship_model is not None:
+        opts.setdefault("start", "model")
+        return get_ship(ship_model)
+    try:
+        L, U = float(opts.get("L_m", ADAPTIVE_L_M)), float(opts.get("U_kn", ADAPTIVE_U_KN))
+    except (TypeError, ValueError):
+        raise ConfigError("--option L_m / U_kn: must be numbers (m, kn)") from None
+    if not (10.0 <= L <= 500.0 and 1.0 <= U <= 40.0):
+        raise ConfigError(f"--option L_m={L:g} U_kn={U:g}: accepted 10..500 m and 1..40 kn")
+    return prior_ship(L, U * KNOT)
+
+
+def build_helm(autopilot: str, ship_model: str | None, cfg: Any,
+               opts: dict | None = None) -> Any:
     """The autopilot for the ship model at the loop's rate, checked to run without the true
-    plant state, inside a :class:`~coursekeeper.helm.loop.Helm`."""
+    plant state, inside a :class:`~coursekeeper.helm.loop.Helm`.  ``ship_model`` None: fuji,
+    or for ``adaptive`` its start from the particulars in ``opts`` (autopilot options)."""
     from ..autopilots.base import Measurement
     from ..autopilots.registry import make_autopilot
     from ..helm.loop import Helm
     from ..models import get_ship
 
-    ship = get_ship(ship_model)
-    probe = make_autopilot(autopilot, ship, {"dt": cfg.dt})
+    o = dict(opts or {}, dt=cfg.dt)
+    if autopilot == "adaptive":
+        ship = _adaptive_start(ship_model, o)
+    else:
+        ship = get_ship("fuji" if ship_model is None else ship_model)
+    probe = make_autopilot(autopilot, ship, dict(o))
     if probe.needs_true_state:
         raise ConfigError(f"autopilot {autopilot!r} needs the simulator's true plant state; a "
                           "ship has only heading, rate, rudder and speed: use pid, lqr-observer, "
@@ -166,12 +206,13 @@ def build_helm(autopilot: str, ship_model: str, cfg: Any) -> Any:
     except (TypeError, IndexError, KeyError, ConfigError) as e:
         raise ConfigError(f"autopilot {autopilot!r} cannot run from sensor data alone "
                           f"({type(e).__name__}: {e})") from None
-    ap = make_autopilot(autopilot, ship, {"dt": cfg.dt})
+    ap = make_autopilot(autopilot, ship, o)
     return Helm(ap, cfg, ship)
 
 
 def _meta(args: argparse.Namespace, cfg: Any) -> dict[str, Any]:
     return {"autopilot": args.autopilot, "ship_model": args.ship_model,
+            "autopilot_options": _options(args),
             "rate_hz": cfg.rate_hz, "time_factor": args.time_factor,
             "heading_source": cfg.heading_source, "monitor_source": cfg.monitor_source,
             "variation_deg": cfg.variation / DEG, "talker": cfg.talker_out,
@@ -215,7 +256,8 @@ def _replay(args: argparse.Namespace) -> int:
     meta, events = load(args.replay)
     cfg = config_from_meta(meta)
     ap_name = args.autopilot or meta.get("autopilot", "pid")
-    helm = build_helm(ap_name, meta.get("ship_model", args.ship_model), cfg)
+    helm = build_helm(ap_name, meta.get("ship_model", args.ship_model), cfg,
+                      meta.get("autopilot_options") or _options(args))
     res = replay(events, helm, args.replay_speed)
     res["autopilot"] = ap_name
     res["summary"] = helm.summary()
@@ -251,12 +293,14 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError("--connect ADDRESS is required (or --replay FILE)")
     cfg = _config(args)
     args.autopilot = args.autopilot or "pid"
-    helm = build_helm(args.autopilot, args.ship_model, cfg)
+    if args.ship_model is None and args.autopilot != "adaptive":
+        args.ship_model = "fuji"
+    helm = build_helm(args.autopilot, args.ship_model, cfg, _options(args))
     plan = schedule(args)
     tr = open_transport(args.connect)
     rec = Recorder(args.record, _meta(args, cfg)) if args.record else None
     prio = set_priority(args.priority)
-    print(f"pilot: {args.autopilot} ({args.ship_model}) on {args.connect} at {cfg.rate_hz:g} Hz"
+    print(f"pilot: {args.autopilot} ({args.ship_model or 'no design model'}) on {args.connect} at {cfg.rate_hz:g} Hz"
           + (f", x{args.time_factor:g}" if args.time_factor != 1 else "") + f", {prio}, "
           + ("commands from the connection ACCEPTED" if cfg.accept_commands
              else "commands from the connection refused"), file=sys.stderr, flush=True)

@@ -277,7 +277,13 @@ class Helm:
                 f"{' LIMIT' if self.at_limit else ''} deg | alarms {self.am.summary()} | "
                 f"rx {self.counts['rx']} rej {rej}"
                 + (f" drop {self.counts['input_dropped']}" if self.counts["input_dropped"]
-                   else "") + (f" | {self.link}" if self.link else ""))
+                   else "") + (f" | {self.ap.adaptation_text()}" if self._adapts else "")
+                + (f" | {self.link}" if self.link else ""))
+
+    @property
+    def _adapts(self) -> bool:
+        """The autopilot identifies its ship on line (``adaptive``)."""
+        return callable(getattr(self.ap, "adaptation", None))
 
     def summary(self) -> dict[str, Any]:
         """Counts, state and the kept events and alarm history (with their totals)."""
@@ -297,4 +303,5 @@ class Helm:
                 "alarm_history": [(t, n, e) for t, n, e in self.am.history],
                 "alarm_history_total": self.am.history.total,
                 "alarms": self.am.current(), "events": list(self.log),
+                "adaptation": self.ap.adaptation() if self._adapts else None,
                 "events_total": self.log.total}

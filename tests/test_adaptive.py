@@ -1,0 +1,166 @@
+"""The adaptive autopilot (no design model): the on-line identification against known ships,
+the excitation check, bumpless redesign, batch refusal, and software in the loop at the helm
+(the Mariner in sea state 4 against an LQG designed on its published Nomoto fit)."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from coursekeeper.autopilots.adaptive import prior_ship
+from coursekeeper.autopilots.registry import make_autopilot
+from coursekeeper.cli.common import to_json
+from coursekeeper.cli.pilot import build_helm
+from coursekeeper.engine import simulate, simulate_batch
+from coursekeeper.errors import ConfigError
+from coursekeeper.helm import nmea
+from coursekeeper.helm.loop import HelmConfig
+from coursekeeper.helm.simship import SimShip
+from coursekeeper.models import get_ship
+from coursekeeper.scenario import build
+from coursekeeper.units import DEG, KNOT
+
+
+def test_identifies_a_linear_nomoto1_ship_within_ten_percent():
+    """On a ship that *is* Nomoto-1 (fuji1: K = 0.16 1/s, T = 8 s), course changes of +-20 deg every 300 s
+    excite enough for the RLS estimate to land within 10 % of the truth, and the design
+    follows it; the start (from L, U only) was 2.7x off in T."""
+    ship = get_ship("fuji1")
+    ap = make_autopilot("adaptive", ship, {"dt": 0.1, "id_dt": 0.5})
+    assert ap.T_hat == pytest.approx(2.0 * ship.L_m / ship.U0)  # the start knows L, U only
+    changes = tuple((t, (20 * DEG if i % 2 else -20 * DEG)) for i, t in
+                    enumerate(range(0, 1500, 300)))
+    b = build(ship="fuji1", autopilot="none", duration=1500.0, heading_sigma=0.05 * DEG,
+              course_changes=changes)
+    simulate(ship, ap, b.scenario, seed=1)
+    a = ap.adaptation()
+    assert a["updates"] > 50 and a["designs"] >= 1
+    assert a["model"]["K_1_s"] == pytest.approx(ship.K, rel=0.10)
+    assert a["model"]["T_s"] == pytest.approx(ship.T, rel=0.10)
+    lo, hi = a["ci95"]["T_s"]
+    assert lo < a["model"]["T_s"] < hi
+
+
+def test_no_excitation_no_update():
+    """Straight ahead in calm water: the fuji1 (symmetric, no disturbance) never varies and the
+    model stays where it started (not one update).  The Mariner needs -1.1 deg of rudder to go
+    straight: finding it excites a little at the start, then nothing moves for 800 s."""
+    for name in ("fuji1", "mariner"):
+        ship = get_ship(name)
+        ap = make_autopilot("adaptive", ship, {"dt": 0.1})
+        K0, T0 = ap.K_hat, ap.T_hat
+        b = build(ship=name, autopilot="none", duration=1200.0)
+        res = simulate(ship, ap, b.scenario, seed=0)
+        late = res.t >= 400.0
+        n = res["ap.updates"]
+        assert n[late].min() == n[late].max()
+        assert float(np.max(res["ap.excited"][late])) == 0.0
+        assert np.ptp(res["ap.K_hat"][late]) == 0.0
+        if name == "fuji1":
+            assert ap.updates == 0 and ap.designs == 0
+            assert (ap.K_hat, ap.T_hat) == (K0, T0)
+
+
+def test_redesign_is_bumpless_and_batch_is_refused():
+    """Every change of law keeps the order continuous (the largest order step at a take-over
+    is no larger than the largest step of the run elsewhere), and a batch says why it cannot
+    run."""
+    ship = get_ship("mariner")
+    ap = make_autopilot("adaptive", ship, {"dt": 0.1})
+    b = build(ship="mariner", autopilot="none", duration=900.0, heading_sigma=0.05 * DEG,
+              course_change=30 * DEG, course_change_at=10.0)
+    res = simulate(ship, ap, b.scenario, seed=2)
+    des = res["ap.designs"]
+    k = np.flatnonzero(np.diff(des) > 0) + 1
+    assert len(k) >= 1
+    dc = np.abs(np.diff(res["delta_c"]))
+    others = np.delete(dc, np.concatenate([k - 1, k]))
+    assert dc[k - 1].max() <= others.max()
+    with pytest.raises(ConfigError, match="does not run vectorised"):
+        simulate_batch(ship, make_autopilot("adaptive", ship, {}), b.scenario, seeds=[0, 1])
+
+
+def test_options_and_start():
+    ship = get_ship("mariner")
+    with pytest.raises(ConfigError, match="does not take option"):
+        make_autopilot("adaptive", ship, {"gain": 1})
+    with pytest.raises(ConfigError, match="start"):
+        make_autopilot("adaptive", ship, {"start": "guess"})
+    ap = make_autopilot("adaptive", ship, {"start": "model"})
+    assert (ap.K_hat, ap.T_hat) == pytest.approx(ship.nomoto1())
+    ap = make_autopilot("adaptive", ship, {"L_m": 100.0, "U_kn": 10.0})
+    assert ap.K_hat == pytest.approx(4.0 * 10 * KNOT / 100.0)
+    with pytest.raises(ConfigError, match="L_m"):
+        build_helm("adaptive", None, HelmConfig(), {"L_m": 5000})
+
+
+def _sil(autopilot, ship_model, opts, until, rate_hz=5.0, seed=3):
+    """SimShip (Mariner, sea state 4) and the pilot's Helm on one ship-time axis at ``rate_hz``;
+    a 30 deg course change at 10 s.  Returns (t, heading deg unwrapped, helm)."""
+    b = build(ship="mariner", autopilot="none", duration=until, sea_state=4, seed=seed,
+              heading_sigma=0.05 * DEG)
+    sim = SimShip.from_scenario(b.ship, b.scenario, seed=seed)
+    helm = build_helm(autopilot, ship_model, HelmConfig(rate_hz=rate_hz), opts)
+    helm.command(0.0, "auto")
+    h = 1.0 / rate_hz
+    ts, psi = [], []
+    for k in range(int(round(until / h))):
+        t = k * h
+        sim.advance_to(t)
+        for ln in sim.sentences():
+            helm.feed(ln, t + 0.001)
+        if k == int(round(10.0 / h)):
+            helm.command(t, "set 30")
+        for s in helm.tick(t + 0.002):
+            if isinstance(nmea.parse(s), nmea.RudderOrder):
+                sim.handle(s)
+        ts.append(t)
+        psi.append(sim.psi)
+    return np.array(ts), np.unwrap(np.array(psi)) / DEG, helm
+
+
+def test_sil_mariner_cold_start_course_change_and_sea_state_4():
+    """The pilot is told only L = 160.93 m and U = 15 kn (not the ship): from a cold start it
+    steers the Mariner 30 deg (overshoot <= 2 deg), identifies it, redesigns, and keeps course
+    in sea state 4 with a heading RMS within 20 % of an LQG designed on the Mariner's published
+    Nomoto-2 fit (K, T1, T2, T3 = 0.185, 118, 7.8, 18.5; rho = 1 with integral action, as
+    docs/seaway.md).  700 ship seconds each at 5 Hz; RMS of the true heading over 400-700 s."""
+    until = 700.0
+    t, psi, helm = _sil("adaptive", None, {"L_m": 160.93, "U_kn": 15.0}, until)
+    assert helm.ap.K_hat != pytest.approx(prior_ship(160.93, 15 * KNOT).K)  # it moved
+    overshoot = psi[t > 10].max() - 30.0
+    assert overshoot <= 2.0
+    keep = t >= 400.0
+    rms = math.sqrt(float(np.mean((psi[keep] - 30.0) ** 2)))
+    t2, psi2, helm2 = _sil("lqg", "mariner", {"rho": 1.0, "integral": True}, until)
+    assert get_ship("mariner").nomoto2() == (0.185, 118.0, 7.8, 18.5)
+    rms_lqg = math.sqrt(float(np.mean((psi2[t2 >= 400.0] - 30.0) ** 2)))
+    assert rms <= 1.2 * rms_lqg, (rms, rms_lqg)
+    # what the pilot shows: the status line and the JSON summary's key "adaptation"
+    a = json.loads(to_json(helm.summary()))["adaptation"]
+    assert a["updates"] == helm.ap.updates > 0 and a["designs"] >= 1
+    lo, hi = a["ci95"]["K_1_s"]
+    assert lo < a["model"]["K_1_s"] < hi
+    assert f"ADAPT n {a['updates']}" in helm.status_line(until)
+    assert json.loads(to_json(helm2.summary()))["adaptation"] is None
+    print(f"overshoot {overshoot:.3f} deg, RMS {rms:.4f} vs LQG {rms_lqg:.4f} deg, "
+          f"{a['updates']} updates, {a['designs']} designs, K {a['model']['K_1_s']:.4f} 1/s, "
+          f"T {a['model']['T_s']:.1f} s")
+
+
+def test_sil_from_a_ship_file(tmp_path):
+    """Started from a ship TOML (what ``commission`` writes; here written by the test with the
+    Mariner's Nomoto-1 equivalent K = 0.185 1/s, T = 107.3 s) the pilot starts from that model
+    and still identifies on line."""
+    f = tmp_path / "ship.toml"
+    f.write_text('name = "trial"\nmodel = "nomoto1"\nK_1_s = 0.185\nT_s = 107.3\n'
+                 'L_m = 160.93\nU_kn = 15.0\ndelta_max_deg = 35.0\ndelta_rate_max_deg_s = 2.5\n')
+    try:
+        get_ship(str(f))
+    except ConfigError as e:
+        pytest.fail(f"ship file not accepted: {e}")
+    t, psi, helm = _sil("adaptive", str(f), {}, 300.0)
+    a = helm.summary()["adaptation"]
+    assert a["start"] == "model trial"
+    assert psi[t > 10].max() - 30.0 <= 2.0
+    assert a["updates"] > 0
