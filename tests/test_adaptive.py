@@ -22,9 +22,9 @@ from coursekeeper.units import DEG, KNOT
 
 
 def test_identifies_a_linear_nomoto1_ship_within_ten_percent():
-    """On a ship that *is* Nomoto-1 (fuji1: K = 0.16 1/s, T = 8 s), course changes of +-20 deg every 300 s
-    excite enough for the RLS estimate to land within 10 % of the truth, and the design
-    follows it; the start (from L, U only) was 2.7x off in T."""
+    """On a ship that *is* Nomoto-1 (fuji1: K = 0.16 1/s, T = 8 s), course changes of +-20 deg
+    every 300 s (1500 s, blocks of 0.5 s) excite enough for the RLS estimate to land within
+    10 % of the truth, and the design follows it; the start (from L, U only) was 4x off in T."""
     ship = get_ship("fuji1")
     ap = make_autopilot("adaptive", ship, {"dt": 0.1, "id_dt": 0.5})
     assert ap.T_hat == pytest.approx(2.0 * ship.L_m / ship.U0)  # the start knows L, U only

@@ -300,7 +300,8 @@ def run(args: argparse.Namespace) -> int:
     tr = open_transport(args.connect)
     rec = Recorder(args.record, _meta(args, cfg)) if args.record else None
     prio = set_priority(args.priority)
-    print(f"pilot: {args.autopilot} ({args.ship_model or 'no design model'}) on {args.connect} at {cfg.rate_hz:g} Hz"
+    model = args.ship_model or "no design model"
+    print(f"pilot: {args.autopilot} ({model}) on {args.connect} at {cfg.rate_hz:g} Hz"
           + (f", x{args.time_factor:g}" if args.time_factor != 1 else "") + f", {prio}, "
           + ("commands from the connection ACCEPTED" if cfg.accept_commands
              else "commands from the connection refused"), file=sys.stderr, flush=True)
