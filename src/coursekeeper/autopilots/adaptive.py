@@ -28,7 +28,7 @@ is forgotten, so the covariance does not blow up on a steady course (no "burstin
 **Bounds.**  An update whose model leaves ``K' = K L/U`` or ``T' = T U/L`` in
 ``[NONDIM_MIN, NONDIM_MAX]`` (course-stable ships only) is rejected and counted.
 
-**Redesign.**  When the 95 % intervals of K and T (delta method on ``sigma^2 P``) are within
+**Redesign.**  After at least :data:`MIN_UPDATES` updates, when the 95 % intervals of K and T (delta method on ``sigma^2 P``) are within
 ``ci_rel`` of the estimate, the estimate differs from the design model by more than
 ``redesign_rel`` and at least ``redesign_min_s`` passed since the last design, the PID is
 redesigned on the new K, T.  The new law first runs in the shadow for ``warmup_s`` (its filter
@@ -72,6 +72,8 @@ R_MAX_FRACTION = 0.7
 #: design starts and takes over only then, never in the middle of a course change
 ON_COURSE = 1.0 * DEG
 ON_COURSE_RATE = 0.05 * DEG
+#: updates before the model can count as determined
+MIN_UPDATES = 20
 #: z for a 95 % interval
 Z95 = 1.959963984540054
 
@@ -257,9 +259,11 @@ class Adaptive(Autopilot):
         return min(R_MAX_FRACTION * self.U / (TURN_RADIUS_L * self.L), 1.0 * DEG)
 
     def determined(self) -> bool:
-        """Both 95 % half-intervals within ``ci_rel`` of the estimate."""
+        """At least :data:`MIN_UPDATES` updates (early intervals are optimistic) and both 95 %
+        half-intervals within ``ci_rel`` of the estimate."""
         (k0, k1), (t0, t1) = self.ci["K_1_s"], self.ci["T_s"]
-        return bool((k1 - k0) / 2 <= self.ci_rel * self.K_hat and
+        return bool(self.updates >= MIN_UPDATES and
+                    (k1 - k0) / 2 <= self.ci_rel * self.K_hat and
                     (t1 - t0) / 2 <= self.ci_rel * self.T_hat)
 
     def _maybe_redesign(self, t: float, meas: Measurement, psi_set: Value) -> None:
