@@ -10,8 +10,17 @@ from scipy import stats
 from coursekeeper.cli import main
 from coursekeeper.errors import DataError
 from coursekeeper.models import get_ship
-from coursekeeper.trials import (TrialPoint, fit_files, fit_speed_loss, read_log, read_summary,
-                                 simulate_trials, synthetic_trials, write_log, write_summary)
+from coursekeeper.trials import (
+    TrialPoint,
+    fit_files,
+    fit_speed_loss,
+    read_log,
+    read_summary,
+    simulate_trials,
+    synthetic_trials,
+    write_log,
+    write_summary,
+)
 from coursekeeper.units import DEG, KNOT
 
 DATA = Path(__file__).resolve().parent.parent / "src" / "coursekeeper" / "data"
@@ -92,7 +101,8 @@ def test_summary_with_log_distance_and_duration(tmp_path):
 
 @pytest.mark.parametrize("text, msg", [
     ("kind,delta_rms_deg,u_kn\nspiral,5,14\n", r"t\.csv:1: missing column u0_kn"),
-    ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,five,15,14\n", r"t\.csv:2: field delta_rms_deg = 'five'"),
+    ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,five,15,14\n",
+     r"t\.csv:2: field delta_rms_deg = 'five'"),
     ("kind,delta_rms_deg,u0_kn,u_kn\nturn,5,15,14\n", r"t\.csv:2: field kind = 'turn'"),
     ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,5,0,14\n", r"t\.csv:2: field u0_kn = 0 must be > 0"),
     ("kind,delta_rms_deg,u0_kn,u_kn\nspiral,5,15\n", r"t\.csv:2: 3 fields"),

@@ -18,7 +18,7 @@ from ..errors import CourseKeeperError
 
 #: sub-command modules, in the order of ``coursekeeper --help``
 COMMANDS = ("demo", "ships", "simulate", "maneuver", "design", "identify", "reproduce", "kb",
-            "sweep", "sim_server", "pilot")
+            "sweep", "sim_server", "pilot", "commission")
 
 
 #: values that start with "-" but are numbers, not flags: -1, -.5, -1e9, -inf, -nan and
@@ -34,7 +34,7 @@ class _Parser(argparse.ArgumentParser):
         super().__init__(*a, **kw)
         self._negative_number_matcher = _NEGATIVE
 
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str):
         self.exit(2, f"error: {one_line_usage_error(message)} (see {self.prog} --help)\n")
 
 

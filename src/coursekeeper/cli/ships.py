@@ -6,7 +6,6 @@ from ..results import round_for_people
 from ..units import KNOT
 from .common import emit_json
 
-
 #: catalogue keys converted from SI for people: rounded (30, not 29.999999999999996)
 _PEOPLE_SUFFIXES = ("_deg", "_deg_s", "_kn")
 
@@ -33,7 +32,8 @@ def run(args) -> int:
     if args.json:
         emit_json(cat)
         return 0
-    hdr = f"{'name':<18} {'model':<12} {'L [m]':>7} {'U [kn]':>7} {'δmax°':>6} {'δ̇max°/s':>8}  description"
+    hdr = (f"{'name':<18} {'model':<12} {'L [m]':>7} {'U [kn]':>7} {'δmax°':>6} "
+           f"{'δ̇max°/s':>8}  description")
     print(hdr)
     print("-" * len(hdr))
     for c in cat:

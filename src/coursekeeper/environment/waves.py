@@ -79,8 +79,6 @@ SEA_STATES = {
     8: (9.0, 14.0, 11.5, 16.4),
     9: (14.0, float("inf"), 14.0, 20.0),
 }
-SEA_STATE_NAMES = ("calm (glassy)", "calm (rippled)", "smooth", "slight", "moderate", "rough",
-                   "very rough", "high", "very high", "phenomenal")
 
 
 def sea_state(code: int) -> tuple[float, float]:
@@ -206,7 +204,8 @@ class ShapingFilter:
     def psd(self, w):
         """One-sided output spectrum ``|h(jw)|^2 / pi`` (unit^2 s/rad)."""
         w = np.asarray(w, dtype=float)
-        return (self.K_w * w) ** 2 / ((self.w0 ** 2 - w * w) ** 2 + (2 * self.lam * self.w0 * w) ** 2) / math.pi
+        den = (self.w0 ** 2 - w * w) ** 2 + (2 * self.lam * self.w0 * w) ** 2
+        return (self.K_w * w) ** 2 / den / math.pi
 
     def state_space(self):
         A = np.array([[0.0, 1.0], [-self.w0 ** 2, -2.0 * self.lam * self.w0]])
@@ -443,7 +442,7 @@ class WaveYaw:
         self.batch = np.ndim(seeds) != 0
         self.seeds = [int(s) for s in (seeds if self.batch else [seeds])]
         self.beta, self.filter = self._beta0, self._filter0
-        self._old = None
+        self._old: tuple[float, _Phasors] | None = None   # the bank being faded out
         if self.field.Hs == 0:
             self._mode = "calm"
             return
