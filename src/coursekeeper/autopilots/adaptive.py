@@ -1,10 +1,12 @@
-"""The adaptive autopilot: a PID that identifies its ship on line and redesigns itself.
+"""The adaptive autopilot: an LQG (or PID) that identifies its ship on line and redesigns
+itself.
 
 It needs no design model.  It starts from a conservative Nomoto-1 guess made from the ship's
 length ``L`` and speed ``U`` alone (or from a model file, e.g. the one ``commission`` writes),
 identifies a discrete Nomoto-1 model of the rate of turn from the rudder angle while it steers,
-and re-places the PID's poles (Fossen's rule, :meth:`~coursekeeper.autopilots.pid.PID.for_ship`)
-when the model is determined well enough.
+and redesigns its law on that model when the model is determined well enough: the ``lqg`` of
+:mod:`~coursekeeper.autopilots.lqr` (rho = 1, integral action, the turn reference) by default,
+or the PID by Fossen's pole placement (:meth:`~coursekeeper.autopilots.pid.PID.for_ship`).
 
 **Model.**  The rate of turn and the rudder angle pass the same low-pass filter (two
 first-order stages of time constant ``id_dt``: wave yaw rate and sensor noise are kept out, and
@@ -28,15 +30,16 @@ is forgotten, so the covariance does not blow up on a steady course (no "burstin
 **Bounds.**  An update whose model leaves ``K' = K L/U`` or ``T' = T U/L`` in
 ``[NONDIM_MIN, NONDIM_MAX]`` (course-stable ships only) is rejected and counted.
 
-**Redesign.**  After at least :data:`MIN_UPDATES` updates, when the 95 % intervals of K and T (delta method on ``sigma^2 P``) are within
-``ci_rel`` of the estimate, the estimate differs from the design model by more than
-``redesign_rel`` and at least ``redesign_min_s`` passed since the last design, the PID is
-redesigned on the new K, T.  The new law first runs in the shadow for ``warmup_s`` (its filter
-settles on the same measurements) and takes over on a steady course only; the change is
-bumpless: its integrator takes the difference of the two orders, so the order is continuous
-and the neutral rudder carries over.  PID rather than LQG: it needs only the two parameters
-identified (an LQG needs a noise model too that the data do not give reliably), and it keeps
-the reference model, feed-forward and anti-windup of :class:`~coursekeeper.autopilots.pid.PID`.
+**Redesign.** After at least :data:`MIN_UPDATES` updates, when the 95 % intervals of K and T
+(delta method on ``sigma^2 P``) are within ``ci_rel`` of the estimate, the estimate differs from
+the design model by more than ``redesign_rel`` and at least ``redesign_min_s`` passed since the
+last design, the law is redesigned on the new K, T. The new law first runs in the shadow for
+``warmup_s`` (its filter settles on the same measurements) and takes over on a steady course
+only; the change is bumpless: its integrator takes the difference of the two orders, so the
+order is continuous and the neutral rudder carries over. LQG by default: it needs only the two
+parameters identified (its noise model is the fixed default of ``lqg``), and its Kalman filter
+keeps wave yaw out of the rudder, which the PID's rate feedback passes on (docs/helm.md, "The
+adaptive autopilot", has the figures).
 
 The 95 % intervals assume white equation errors; wave yaw makes them coloured, so in a
 seaway they are optimistic.  One run only (``vectorized = False``): ``simulate_batch``
@@ -91,7 +94,8 @@ def prior_ship(L_m: float, U: float, K: float | None = None, T: float | None = N
 
 
 class Adaptive(Autopilot):
-    """Adaptive PID on a recursively identified Nomoto-1 model (see the module docstring).
+    """Adaptive LQG or PID on a recursively identified Nomoto-1 model (see the module
+    docstring).
 
     Parameters
     ----------
@@ -115,6 +119,15 @@ class Adaptive(Autopilot):
         PID damping and rate-filter time constant (:class:`PID`; defaults 1, 0).
     start_ci_rel : -
         Relative 1-sigma uncertainty of the start (default 1: a weak prior).
+    source : str
+        Where the start came from (``L/U``, ``model NAME``), for people.
+    law : ``"lqg"`` or ``"pid"``
+        The law designed on the model (default lqg).
+    rho : 1/rad^2
+        The LQG's rudder weight (default 1).
+    warmup_s, bump_s : s
+        Time a new law runs in the shadow before it takes over (default 60 s); decay of the
+        order difference at a take-over for a law without integrator (default 20 s).
     """
 
     name = "adaptive"
@@ -158,7 +171,7 @@ class Adaptive(Autopilot):
             raise ConfigError("adaptive options rho, bump_s: must be > 0; warmup_s >= 0")
         self.law, self.rho, self.warmup_s, self.bump_s = law, rho, warmup_s, bump_s
         self.law_ap = self._design(start.K, start.T)
-        self.shadow: Autopilot | None = None
+        self.shadow: Any = None  # the next law (LQG or PID), running in the shadow
         self.K_design, self.T_design = start.K, start.T
         self.t_design = -math.inf
 
@@ -242,7 +255,7 @@ class Adaptive(Autopilot):
         self.ci = self._interval()
 
     # ------------------------------------------------------------------ design
-    def _design(self, K: float, T: float) -> Autopilot:
+    def _design(self, K: float, T: float) -> Any:
         """The law designed on ``K, T``: LQG (``law = lqg``) or PID (Fossen's rule)."""
         from .registry import make_autopilot
         ship = prior_ship(self.L, self.U, K, T, self.start.steering.delta_max)
@@ -279,7 +292,7 @@ class Adaptive(Autopilot):
         # on a steady course: its reference starts on the set course at rest (not at the
         # measured, wave-disturbed rate, which its reference model would turn into a turn);
         # its filter finds the small heading error during the warm-up
-        self.shadow.reset(self.ops, None, meas._replace(psi=psi_set, r=0.0), psi_set)
+        self.shadow.reset(self.ops, None, meas._replace(psi=float(psi_set), r=0.0), psi_set)
         self.shadow_model = (self.K_hat, self.T_hat)
         self.t_shadow = t
 
@@ -289,7 +302,7 @@ class Adaptive(Autopilot):
         return abs(float(wrap_pi(meas.psi - psi_set))) < ON_COURSE and abs(meas.r) < ON_COURSE_RATE
 
     @staticmethod
-    def _follow(shadow: Autopilot, u: float, u_own: float) -> None:
+    def _follow(shadow: Any, u: float, u_own: float) -> None:
         """The shadow LQG's Kalman filter predicts with the order that is applied (``u``), not
         with its own (``u_own``), so that its state estimate is right when it takes over."""
         kf = getattr(shadow, "kf", None)

@@ -11,7 +11,6 @@ from ..units import DEG
 from .common import float_in, to_json
 
 
-
 def _at(text: str) -> tuple[float, str]:
     """``T:COMMAND`` checked with the pilot's own command parser (no side effect)."""
     from ..helm.commands import parse_command

@@ -277,13 +277,17 @@ class Helm:
                 f"{' LIMIT' if self.at_limit else ''} deg | alarms {self.am.summary()} | "
                 f"rx {self.counts['rx']} rej {rej}"
                 + (f" drop {self.counts['input_dropped']}" if self.counts["input_dropped"]
-                   else "") + (f" | {self.ap.adaptation_text()}" if self._adapts else "")
+                   else "") + (f" | {self._ap_any.adaptation_text()}" if self._adapts else "")
                 + (f" | {self.link}" if self.link else ""))
 
     @property
     def _adapts(self) -> bool:
         """The autopilot identifies its ship on line (``adaptive``)."""
         return callable(getattr(self.ap, "adaptation", None))
+
+    @property
+    def _ap_any(self) -> Any:
+        return self.ap
 
     def summary(self) -> dict[str, Any]:
         """Counts, state and the kept events and alarm history (with their totals)."""
@@ -303,5 +307,5 @@ class Helm:
                 "alarm_history": [(t, n, e) for t, n, e in self.am.history],
                 "alarm_history_total": self.am.history.total,
                 "alarms": self.am.current(), "events": list(self.log),
-                "adaptation": self.ap.adaptation() if self._adapts else None,
+                "adaptation": self._ap_any.adaptation() if self._adapts else None,
                 "events_total": self.log.total}
