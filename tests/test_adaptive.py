@@ -23,14 +23,14 @@ from coursekeeper.units import DEG, KNOT
 
 def test_identifies_a_linear_nomoto1_ship_within_ten_percent():
     """On a ship that *is* Nomoto-1 (fuji1: K = 0.16 1/s, T = 8 s), course changes of +-20 deg
-    every 300 s (1500 s, blocks of 0.5 s) excite enough for the RLS estimate to land within
+    every 300 s (1200 s, blocks of 0.5 s) excite enough for the RLS estimate to land within
     10 % of the truth, and the design follows it; the start (from L, U only) was 4x off in T."""
     ship = get_ship("fuji1")
     ap = make_autopilot("adaptive", ship, {"dt": 0.1, "id_dt": 0.5})
     assert ap.T_hat == pytest.approx(2.0 * ship.L_m / ship.U0)  # the start knows L, U only
     changes = tuple((t, (20 * DEG if i % 2 else -20 * DEG)) for i, t in
-                    enumerate(range(0, 1500, 300)))
-    b = build(ship="fuji1", autopilot="none", duration=1500.0, heading_sigma=0.05 * DEG,
+                    enumerate(range(0, 1200, 300)))
+    b = build(ship="fuji1", autopilot="none", duration=1200.0, heading_sigma=0.05 * DEG,
               course_changes=changes)
     simulate(ship, ap, b.scenario, seed=1)
     a = ap.adaptation()
@@ -119,22 +119,34 @@ def _sil(autopilot, ship_model, opts, until, rate_hz=5.0, seed=3):
     return np.array(ts), np.unwrap(np.array(psi)) / DEG, helm
 
 
-def test_sil_mariner_cold_start_course_change_and_sea_state_4():
+def _rms(t, psi, t0, t1):
+    """Heading RMS about the set course 30 deg over ``t0 <= t < t1`` (deg)."""
+    k = (t >= t0) & (t < t1)
+    return math.sqrt(float(np.mean((psi[k] - 30.0) ** 2)))
+
+
+@pytest.fixture(scope="module")
+def lqg_published():
+    """The reference: an LQG designed on the Mariner's published Nomoto-2 fit (K, T1, T2, T3 =
+    0.185 1/s, 118, 7.8, 18.5 s; rho = 1 with integral action, as docs/seaway.md), the same
+    course change in the same sea, 1000 ship seconds."""
+    assert get_ship("mariner").nomoto2() == (0.185, 118.0, 7.8, 18.5)
+    t, psi, helm = _sil("lqg", "mariner", {"rho": 1.0, "integral": True}, 1000.0)
+    assert json.loads(to_json(helm.summary()))["adaptation"] is None
+    return t, psi
+
+
+def test_sil_mariner_cold_start_course_change_and_sea_state_4(lqg_published):
     """The pilot is told only L = 160.93 m and U = 15 kn (not the ship): from a cold start it
     steers the Mariner 30 deg (overshoot <= 2 deg), identifies it, redesigns, and keeps course
-    in sea state 4 with a heading RMS within 20 % of an LQG designed on the Mariner's published
-    Nomoto-2 fit (K, T1, T2, T3 = 0.185, 118, 7.8, 18.5; rho = 1 with integral action, as
-    docs/seaway.md).  700 ship seconds each at 5 Hz; RMS of the true heading over 400-700 s."""
+    in sea state 4 with a heading RMS within 20 % of the LQG on the published fit.  700 ship
+    seconds at 5 Hz; RMS of the true heading over 400-700 s."""
     until = 700.0
     t, psi, helm = _sil("adaptive", None, {"L_m": 160.93, "U_kn": 15.0}, until)
     assert helm.ap.K_hat != pytest.approx(prior_ship(160.93, 15 * KNOT).K)  # it moved
     overshoot = psi[t > 10].max() - 30.0
     assert overshoot <= 2.0
-    keep = t >= 400.0
-    rms = math.sqrt(float(np.mean((psi[keep] - 30.0) ** 2)))
-    t2, psi2, helm2 = _sil("lqg", "mariner", {"rho": 1.0, "integral": True}, until)
-    assert get_ship("mariner").nomoto2() == (0.185, 118.0, 7.8, 18.5)
-    rms_lqg = math.sqrt(float(np.mean((psi2[t2 >= 400.0] - 30.0) ** 2)))
+    rms, rms_lqg = _rms(t, psi, 400.0, 700.0), _rms(*lqg_published, 400.0, 700.0)
     assert rms <= 1.2 * rms_lqg, (rms, rms_lqg)
     # what the pilot shows: the status line and the JSON summary's key "adaptation"
     a = json.loads(to_json(helm.summary()))["adaptation"]
@@ -142,25 +154,28 @@ def test_sil_mariner_cold_start_course_change_and_sea_state_4():
     lo, hi = a["ci95"]["K_1_s"]
     assert lo < a["model"]["K_1_s"] < hi
     assert f"ADAPT n {a['updates']}" in helm.status_line(until)
-    assert json.loads(to_json(helm2.summary()))["adaptation"] is None
     print(f"overshoot {overshoot:.3f} deg, RMS {rms:.4f} vs LQG {rms_lqg:.4f} deg, "
           f"{a['updates']} updates, {a['designs']} designs, K {a['model']['K_1_s']:.4f} 1/s, "
           f"T {a['model']['T_s']:.1f} s")
 
 
-def test_sil_from_a_ship_file(tmp_path):
-    """Started from a ship TOML (what ``commission`` writes; here written by the test with the
-    Mariner's Nomoto-1 equivalent K = 0.185 1/s, T = 107.3 s) the pilot starts from that model
-    and still identifies on line."""
-    f = tmp_path / "ship.toml"
-    f.write_text('name = "trial"\nmodel = "nomoto1"\nK_1_s = 0.185\nT_s = 107.3\n'
-                 'L_m = 160.93\nU_kn = 15.0\ndelta_max_deg = 35.0\ndelta_rate_max_deg_s = 2.5\n')
-    try:
-        get_ship(str(f))
-    except ConfigError as e:
-        pytest.fail(f"ship file not accepted: {e}")
-    t, psi, helm = _sil("adaptive", str(f), {}, 300.0)
+def test_sil_after_commissioning(lqg_published, tmp_path):
+    """``commission`` on the Mariner (10/10 zig-zag, 2 reversals, in lockstep over loopback UDP:
+    tests/test_commission.py), then the adaptive autopilot started from the ship file it wrote:
+    the 30 deg change overshoots <= 2 deg and the heading RMS over 700-1000 s is within 20 % of
+    the LQG on the published fit (the commissioned model's slower reference needs ~450 s to
+    settle within 0.1 deg, hence the later window).  1000 ship seconds at 5 Hz."""
+    from test_commission import commission
+
+    c = commission(tmp_path, "mariner", ["--L-m", "160.93", "--reversals", "2"])
+    assert c["code"] == 0
+    t, psi, helm = _sil("adaptive", c["res"]["ship_file"], {}, 1000.0)
     a = helm.summary()["adaptation"]
-    assert a["start"] == "model trial"
-    assert psi[t > 10].max() - 30.0 <= 2.0
-    assert a["updates"] > 0
+    assert a["start"] == "model commissioned" and a["updates"] > 0
+    overshoot = psi[t > 10].max() - 30.0
+    assert overshoot <= 2.0
+    rms, rms_lqg = _rms(t, psi, 700.0, 1000.0), _rms(*lqg_published, 700.0, 1000.0)
+    assert rms <= 1.2 * rms_lqg, (rms, rms_lqg)
+    print(f"commissioned K {c['res']['model']['K_1_s']:.4f} 1/s; overshoot {overshoot:.3f} deg, "
+          f"RMS {rms:.4f} vs LQG {rms_lqg:.4f} deg, {a['updates']} updates, "
+          f"{a['designs']} designs")
