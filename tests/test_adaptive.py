@@ -178,4 +178,4 @@ def test_sil_after_commissioning(lqg_published, tmp_path):
     assert rms <= 1.2 * rms_lqg, (rms, rms_lqg)
     print(f"commissioned K {c['res']['model']['K_1_s']:.4f} 1/s; overshoot {overshoot:.3f} deg, "
           f"RMS {rms:.4f} vs LQG {rms_lqg:.4f} deg, {a['updates']} updates, "
-          f"{a['designs']} designs")
+          f"{a['designs']} designs, K {a['model']['K_1_s']:.4f} 1/s, T {a['model']['T_s']:.1f} s")
