@@ -256,6 +256,12 @@ class _Windows:
     samples, the recent rows for validation, and :meth:`residual`.  Needs ``prior, h,
     window_s, forget, n_keep`` and ``model``."""
 
+    prior: RBFYaw
+    h: float
+    window_s: float
+    forget: float
+    n_keep: int
+
     def _setup(self):
         if not (0 < self.forget <= 1):
             raise ConfigError(f"identifier forget = {self.forget}: accepted 0 < forget <= 1")
@@ -516,4 +522,5 @@ def f_error(model: YawModel, ref: YawModel, r_span: float, n: int = 201) -> floa
     ``||f - f_ref|| / ||f_ref||`` (the figure the adaptation targets are stated in)."""
     rr = np.linspace(-r_span, r_span, n)
     fr = np.asarray(ref.f(rr))
-    return float(np.linalg.norm(np.asarray(model.f(rr)) - fr) / max(np.linalg.norm(fr), 1e-30))
+    return float(np.linalg.norm(np.asarray(model.f(rr)) - fr)
+                 / max(float(np.linalg.norm(fr)), 1e-30))
