@@ -361,9 +361,10 @@ class KBHybrid(Autopilot):
             out = self._order
         if self.identify:                   # every mode: the KB's own decisions excite too
             self.idf.update(r, d)
-            if kb_tick and self._rebuild_now():
-                self._maybe_rebuild(t)
-                self.id_history.append((t, self.idf.model.params()))
+            if kb_tick:
+                if self._rebuild_now():
+                    self._maybe_rebuild(t)
+                self.id_history.append((t, self.idf.model.params()))  # whatever the mode
         if self.dither > 0:
             out = self._dithered(t, out)
         if self.mode != old:
