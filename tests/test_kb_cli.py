@@ -11,7 +11,8 @@ SMALL = "dr_deg_s=0.05,de_deg=0.5,e_max_deg=20,ddelta_deg=5,e0_deg=1,r0_deg_s=0.
 
 def test_kb_build_from_ship_json(tmp_path, capsys):
     out = tmp_path / "kb.npz"
-    assert main(["kb", "build", "--ship", "mariner", "--grid", SMALL, "--out", str(out), "--json"]) == 0
+    assert main(["kb", "build", "--ship", "mariner", "--grid", SMALL, "--out", str(out),
+                 "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert set(d) >= {"nodes", "k_max", "finite_fraction", "build_s"}
     kb = KnowledgeBase.load(out)

@@ -95,7 +95,8 @@ def test_rbf_approximator_converges_on_norrbin_nonlinearity():
     rr = np.linspace(-0.4, 0.4, 9) * DEG
     scale = np.max(np.abs(model.f(rr)))
     def err():
-        return np.max(np.abs(rbf_features(rr, law.centres, law.sigma) @ law.theta - model.f(rr))) / scale
+        f_hat = rbf_features(rr, law.centres, law.sigma) @ law.theta
+        return np.max(np.abs(f_hat - model.f(rr))) / scale
     assert err() == pytest.approx(1.0)
     square = lambda t: 20 * DEG if (t // 200) % 2 == 0 else -20 * DEG
     st = _run_fl(law, model, square, 0.0, 1000.0, (0.0, 0.0, 0.0))
@@ -109,7 +110,8 @@ def test_projection_keeps_gain_estimate_positive():
     gains = FLGains(gamma_b=1.0, b0=2e-4, b_min=1e-4)
     law = FLAdaptive(35 * DEG, 0.2, gains, None)
     seen = []
-    for _ in range(2000):      # heading far to port, rudder to starboard: delta * s < 0 drives b down
+    # heading far to port, rudder to starboard: delta * s < 0 drives b down
+    for _ in range(2000):
         law.command(-0.5, -0.01, 0.3, 0.0)
         seen.append(law.b_hat)
     assert min(seen) >= 1e-4 and law.b_hat == pytest.approx(1e-4)
@@ -190,7 +192,7 @@ def test_switches_are_bumpless(experiment):
     _, _, _, hy_res, ap = experiment
     assert ap.switch_log
     g = ap.ctl.kb.grid
-    for t, mode, before, after in ap.switch_log:
+    for t, mode, _, after in ap.switch_log:
         k = int(round(t / 0.2))
         delta = hy_res["delta"][k]
         if mode == FL:       # FL starts from the measured rudder angle
@@ -216,7 +218,8 @@ def test_observer_keeps_the_kb_steady_under_heavy_sensor_noise(mariner):
     from coursekeeper.reproduce.borkowski import _compare, _scenario, default_reference
     from coursekeeper.sensors import Sensor
     ship, gear, prior, kb, _, _ = mariner
-    sc = _scenario(gear, heading_sensor=Sensor(sigma=0.5 * DEG), rate_sensor=Sensor(sigma=0.05 * DEG))
+    sc = _scenario(gear, heading_sensor=Sensor(sigma=0.5 * DEG),
+                   rate_sensor=Sensor(sigma=0.05 * DEG))
     alts, *_ = _compare(ship, gear, kb, prior, {"ref": default_reference()}, {}, sc)
     for a in alts:
         assert a["settling_s"]["hybrid"]["1deg"] < a["settling_s"]["fl"]["1deg"]

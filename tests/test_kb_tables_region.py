@@ -5,8 +5,14 @@ import pytest
 
 from coursekeeper.errors import ConfigError
 from coursekeeper.kb.model import NorrbinYaw, fit_rbf
-from coursekeeper.kb.region import (INF, KnowledgeBase, build_region, build_region_plain,
-                                    check_region, walk_check)
+from coursekeeper.kb.region import (
+    INF,
+    KnowledgeBase,
+    build_region,
+    build_region_plain,
+    check_region,
+    walk_check,
+)
 from coursekeeper.kb.tables import Grid, build_tables, inter, paper_inter, tables_from_log
 from coursekeeper.steering import SteeringGear
 from coursekeeper.units import DEG
@@ -27,7 +33,8 @@ def test_inter_exact_at_nodes_and_linear_between():
     assert inter(1.0, 1.0, 3.0, 5.0, 9.0) == 5.0
     assert inter(3.0, 1.0, 3.0, 5.0, 9.0) == 9.0
     assert inter(2.0, 1.0, 3.0, 5.0, 9.0) == 7.0
-    # the paper's corrected formula: grid of 5 nodes, step 0.5 centred on 0 -> node 2 (1-based) = -0.5
+    # the paper's corrected formula: grid of 5 nodes, step 0.5 centred on 0
+    # -> node 2 (1-based) = -0.5
     assert paper_inter(5.0, 9.0, -0.5, 0.5, 2, 5) == pytest.approx(5.0)
     assert paper_inter(5.0, 9.0, 0.0, 0.5, 2, 5) == pytest.approx(9.0)
     assert paper_inter(5.0, 9.0, -0.25, 0.5, 2, 5) == pytest.approx(7.0)
@@ -56,7 +63,8 @@ def test_tables_physics_zero_node_and_symmetry():
     # odd model: R(-r, -d, -m) = -R(r, d, m)
     assert np.allclose(tb.R, -tb.R[::-1, ::-1, ::-1], atol=1e-15)
     # the rudder moves at most rate * dt
-    assert np.all(np.abs(tb.Delta - g.d_nodes()[None, :, None]) <= GEAR.delta_rate_max * g.dt + 1e-12)
+    assert np.all(np.abs(tb.Delta - g.d_nodes()[None, :, None])
+                  <= GEAR.delta_rate_max * g.dt + 1e-12)
 
 
 def test_region_invariants(small_kb):
@@ -117,13 +125,17 @@ def log_tables(n_blocks=1500):
     gs = Grid(**{**g.to_dict(), "m": g.m, "dt": h, "h": h})
     r, d, psi = 0.0, 0.0, 0.0
     T, P, Rr, D, O = [], [], [], [], []
-    for blk in range(n_blocks):
+    for _ in range(n_blocks):
         r = g.r_nodes()[np.argmin(np.abs(g.r_nodes() - r))]
         d = g.d_nodes()[np.argmin(np.abs(g.d_nodes() - d))]
         i = rng.integers(len(g.m)) if abs(r) < 0.8 * g.r_max else (0 if r > 0 else len(g.m) - 1)
         order = float(g.orders(d)[i])
         for q in range(n_per + 1):     # the block's last sample is its end state
-            T.append(len(T) * h); P.append(psi); Rr.append(r); D.append(d); O.append(order)
+            T.append(len(T) * h)
+            P.append(psi)
+            Rr.append(r)
+            D.append(d)
+            O.append(order)
             if q < n_per:
                 ra, pa, da = _rk4_tables(MODEL, gs, GEAR, np.array([r]), np.array([d]),
                                          np.array([order]))

@@ -135,7 +135,8 @@ def _metrics(res, t2=800.0):
     for key, band in BANDS:
         m = compute_metrics(res, band)
         for i, lg in enumerate(m["legs"]):
-            legs.setdefault(i, {"t0_s": lg["t0_s"], "settling_s": {}, "overshoot_deg": lg["overshoot_deg"]})
+            legs.setdefault(i, {"t0_s": lg["t0_s"], "settling_s": {},
+                                "overshoot_deg": lg["overshoot_deg"]})
             legs[i]["settling_s"][key] = lg["settling_s"]
     m1 = compute_metrics(res, 1.0 * DEG)
     t = res.t
@@ -267,11 +268,6 @@ def _compare(ship, gear, kb, prior, fl_opts, hy_opts, sc, fl_res=None):
     return alts, summ, fl_res, hy_res, ap
 
 
-def _mean_impr(alts, key="1deg"):
-    v = [a["improvement_pct"][key] for a in alts]
-    return float(np.mean(v)) if all(np.isfinite(v)) else float("nan")
-
-
 def _fig3(fl_res, hy_res, ap, path):
     import matplotlib
     matplotlib.use("Agg")
@@ -279,7 +275,8 @@ def _fig3(fl_res, hy_res, ap, path):
     fig = plt.figure(figsize=(12, 9))
     ax1 = fig.add_subplot(3, 2, (1, 5))
     for res, ls, lab in ((hy_res, "-", "hybrid (KB + FL)"), (fl_res, "--", "FL adaptive")):
-        ax1.plot(res["y"] / 1000, res["x"] / 1000, ls, color="k" if ls == "-" else "tab:red", label=lab)
+        ax1.plot(res["y"] / 1000, res["x"] / 1000, ls,
+                 color="k" if ls == "-" else "tab:red", label=lab)
     ax1.set_xlabel("east y [km]")
     ax1.set_ylabel("north x [km]")
     ax1.set_aspect("equal", "box")
@@ -344,7 +341,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     t0 = clock()
     prior = identified_model(ship, gear, seed=0)
     grid = Grid(delta_max=gear.delta_max)
-    kb = KnowledgeBase.build(build_tables(prior, grid, gear, source="trial fit"), {"ship": "mariner"})
+    kb = KnowledgeBase.build(build_tables(prior, grid, gear, source="trial fit"),
+                             {"ship": "mariner"})
     prep_s = clock() - t0
     sc = _scenario(gear)
     fl_opts = {"ref": default_reference()}
@@ -375,7 +373,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     stage(f"robustness, readings and the fair baseline ({n_hy} runs of the hybrid, "
           f"{n_fl + 2} of the FL)")
     # robustness (always, also in quick mode)
-    noisy = _scenario(gear, heading_sensor=Sensor(sigma=0.1 * DEG), rate_sensor=Sensor(sigma=0.01 * DEG))
+    noisy = _scenario(gear, heading_sensor=Sensor(sigma=0.1 * DEG),
+                      rate_sensor=Sensor(sigma=0.01 * DEG))
     variant("sensor noise (gyro 0.1°, rate 0.01°/s rms)", sc=noisy)
     variant("wave-like yaw disturbance (1° rms equivalent rudder, 0.5 rad/s)",
             sc=_scenario(gear, disturbance=WaveYaw(1.0 * DEG)))
@@ -384,7 +383,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         bad.b *= fac
         bad.theta *= fac
         kb_bad = KnowledgeBase.build(build_tables(bad, grid, gear, source="mismatched"), {})
-        variant(f"mismatched initial model (b and f {lab}), identification on", kb=kb_bad, prior=bad)
+        variant(f"mismatched initial model (b and f {lab}), identification on", kb=kb_bad,
+                prior=bad)
         variant(f"mismatched initial model (b and f {lab}), identification off", kb=kb_bad,
                 prior=bad, identify=False)
     readings = _readings(ship, gear, grid, kb, prior, fl_opts, sc, hy_res, quick)
@@ -408,7 +408,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
             for gname, g in grids.items():
                 t1 = clock()
                 kb_g = KnowledgeBase.build(build_tables(prior, g, gear), {})
-                a, s, fr, _, _ = _compare(ship, gear, kb_g, prior, {"ref": default_reference(omega=wd)},
+                a, s, fr, _, _ = _compare(ship, gear, kb_g, prior,
+                                          {"ref": default_reference(omega=wd)},
                                           {}, sc, fl_cache.get(wd))
                 fl_cache[wd] = fr
                 sweep.append({"omega_d": wd, "grid": gname, "nodes": kb_g.region.size,
@@ -418,7 +419,8 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
     res = {
         "paper": "Borkowski, Adaptive ship course-keeping system",
         "ship": "mariner",
-        "stand_in": "de Wit-Oppe model unavailable; Mariner 3-DOF (Chislett & Strom-Tejsen 1965) stands in",
+        "stand_in": ("de Wit-Oppe model unavailable; Mariner 3-DOF (Chislett & Strom-Tejsen 1965) "
+                     "stands in"),
         "gear": {"delta_max_deg": 35.0, "delta_rate_max_deg_s": 2.5, "T_delta_s": 1.0},
         "quick": bool(quick),
         "kb": kb.summary(),
@@ -435,11 +437,13 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         "baseline": baseline,
         "paper_like": paper_like,
         "sweep": sweep,
-        "prior_steady_rate_deg_s": {str(d): prior.steady_rate(d * DEG) / DEG for d in (5, 10, 20, 35)},
+        "prior_steady_rate_deg_s": {str(d): prior.steady_rate(d * DEG) / DEG
+                                    for d in (5, 10, 20, 35)},
     }
     write_json(out / "results.json", res)
     (out / "report.md").write_text(_report(res))
-    if not quick: borkowski_adapt.extend(out, res, gear, prior, fl_opts, progress)  # noqa: E701
+    if not quick:
+        borkowski_adapt.extend(out, res, gear, prior, fl_opts, progress)
     return res
 
 
@@ -523,13 +527,13 @@ def _report(R) -> str:
     A = R["alterations"]
     S = R["summary"]
     L += ["# Borkowski, *Adaptive ship course-keeping system* — reproduction", ""]
-    L += ["**The paper's real object, de Wit & Oppe's ship model, is not available** (its equations "
-          "and coefficients were not found). The **Mariner 3-DOF nonlinear model** (Chislett & "
-          "Strøm-Tejsen 1965, 160.9 m, 15 kn) stands in for it, with a steering gear of 35°, "
-          "2.5°/s (just above the SOLAS minimum), T_δ = 1 s. The paper's other parameters "
+    L += ["**The paper's real object, de Wit & Oppe's ship model, is not available** (its "
+          "equations and coefficients were not found). The **Mariner 3-DOF nonlinear model** "
+          "(Chislett & Strøm-Tejsen 1965, 160.9 m, 15 kn) stands in for it, with a steering gear "
+          "of 35°, 2.5°/s (just above the SOLAS minimum), T_δ = 1 s. The paper's other parameters "
           "(grids, gains, refs [7, 14]) are not given; ours are listed in `docs/borkowski.md`. "
-          "Numbers below are therefore *our system on our ship*, to be compared with the paper "
-          "in kind, not digit by digit.", ""]
+          "Numbers below are therefore *our system on our ship*, to be compared with the paper in "
+          "kind, not digit by digit.", ""]
     L += ["## Set-up", "",
           "- Knowledge base built **once beforehand** from an RBF model `r' = θᵀξ(r) + bδ` "
           "fitted to a 1200 s open-loop random-step rudder trial of the Mariner (the controller "
@@ -538,39 +542,47 @@ def _report(R) -> str:
                                  for v in R["prior_steady_rate_deg_s"].values()) +
           " °/s (the Mariner itself: 0.42, 0.51, 0.59, 0.62 °/s): the 1-DOF fit is poor above 20° "
           "— the KB's model is imperfect, as it would be at sea.",
-          f"- Region cube {R['kb']['shape']} = {R['kb']['nodes']} nodes, k_max = {R['kb']['k_max']}, "
-          f"finite fraction {R['kb']['finite_fraction']:.3f}, built in {1000 * R['kb']['build_s']:.0f} ms.",
-          "- Both runs: identical FL (ω_n = 0.05 rad/s, ζ = 1, Γ = 1e-3, γ_b = 1e-4, b̂(0) = 0.002 s⁻², "
-          "θ̂(0) = 0), identical reference model (ω_d = 0.06 rad/s, ζ = 1, r_max = 0.5°/s, "
-          "a_max = 0.05°/s²), plant step 0.2 s, KB period 2 s, switching counters 5/5.",
+          f"- Region cube {R['kb']['shape']} = {R['kb']['nodes']} nodes, "
+          f"k_max = {R['kb']['k_max']}, finite fraction {R['kb']['finite_fraction']:.3f}, "
+          f"built in {1000 * R['kb']['build_s']:.0f} ms.",
+          "- Both runs: identical FL (ω_n = 0.05 rad/s, ζ = 1, Γ = 1e-3, γ_b = 1e-4, "
+          "b̂(0) = 0.002 s⁻², θ̂(0) = 0), identical reference model (ω_d = 0.06 rad/s, ζ = 1, "
+          "r_max = 0.5°/s, a_max = 0.05°/s²), plant step 0.2 s, KB period 2 s, "
+          "switching counters 5/5.",
           "- Scenario: 1600 s; ψ_set = 90° at t = 0 (starboard), 0° at t = 800 s (port).", ""]
     L += ["## Settling on the new course", "",
-          "| alteration | band | FL [s] | hybrid [s] | hybrid shorter by |", "|---|---|---|---|---|"]
+          "| alteration | band | FL [s] | hybrid [s] | hybrid shorter by |",
+          "|---|---|---|---|---|"]
     for a in A:
         for k, _ in BANDS:
-            L.append(f"| {a['name']} | {k.replace('deg', '°')} | {_fmt(a['settling_s']['fl'][k])} | "
+            L.append(f"| {a['name']} | {k.replace('deg', '°')} | "
+                     f"{_fmt(a['settling_s']['fl'][k])} | "
                      f"{_fmt(a['settling_s']['hybrid'][k])} | {_fmt(a['improvement_pct'][k])} % |")
     mi = R["mean_improvement_pct"]
-    L += ["", f"Mean improvement: **{_fmt(mi['1deg'])} %** in the 1° band, **{_fmt(mi['0.5deg'])} %** "
-          f"in the 0.5° band. The paper reports 1–28 % shorter settling for its hybrid; ours lands "
+    L += ["", f"Mean improvement: **{_fmt(mi['1deg'])} %** in the 1° band, "
+          f"**{_fmt(mi['0.5deg'])} %** in the 0.5° band. The paper reports 1–28 % shorter "
+          "settling for its hybrid; ours lands "
           + ("inside" if PAPER_RANGE_PCT[0] <= mi["1deg"] <= PAPER_RANGE_PCT[1] else "outside")
           + " that range in the 1° band.", ""]
     L += ["| | FL | hybrid |", "|---|---|---|"]
     for a in A:
         L.append(f"| overshoot, {a['name']} [°] | {_fmt(a['overshoot_deg']['fl'], 2)} | "
                  f"{_fmt(a['overshoot_deg']['hybrid'], 2)} |")
-    for key, lab in (("rudder_max_deg", "max \\|δ\\| [°]"), ("rudder_travel_deg", "rudder travel ∫\\|δ̇\\|dt [°]"),
-                     ("rudder_reversals", "rudder reversals"), ("koyama", "∫(e² + 0.1 δ²)dt [rad² s]")):
+    for key, lab in (("rudder_max_deg", "max \\|δ\\| [°]"),
+                     ("rudder_travel_deg", "rudder travel ∫\\|δ̇\\|dt [°]"),
+                     ("rudder_reversals", "rudder reversals"),
+                     ("koyama", "∫(e² + 0.1 δ²)dt [rad² s]")):
         nd = 3 if key == "koyama" else 0 if key == "rudder_reversals" else 1
         L.append(f"| {lab} | {_fmt(S['fl'][key], nd)} | {_fmt(S['hybrid'][key], nd)} |")
     L.append(f"| share of time in KB mode | 0 % | {100 * S['hybrid']['kb_share']:.0f} % |")
-    L.append(f"| mode switches / table rebuilds | — | {S['hybrid']['switches']} / {S['hybrid']['rebuilds']} |")
+    L.append(f"| mode switches / table rebuilds | — | "
+             f"{S['hybrid']['switches']} / {S['hybrid']['rebuilds']} |")
     L += ["", "![Fig. 3](fig3.png)", "",
           "The FL follows its reference model: a smooth turn at the preset 0.5°/s and a slow, "
           "overshoot-free approach. The hybrid starts in FL and hands over to the knowledge base "
           "(whose cube covers the whole circle of heading errors) once its decisions lead to "
-          "lower region indices for 5 consecutive periods (here at " + " and ".join(f"{x:.1f}°"
-                                                           for x in R["handover_to_kb_error_deg"])
+          "lower region indices for 5 consecutive periods (here at "
+          + " and ".join(f"{x:.1f}°" for x in R["handover_to_kb_error_deg"])
           + " off course), which then turns harder (up to full rudder) and checks the swing "
           "nearly time-optimally; near the set course it holds the rudder the ship needs (fine "
           "orders, λ on the rudder change, an estimated rudder bias as integral action), at an "
@@ -579,16 +591,20 @@ def _report(R) -> str:
           "where the FL ends at " + _pair(R["offset_last_200s_deg"]["fl"], 3)
           + "°. It pays for the speed with more rudder travel and a small overshoot.", ""]
     L += ["## Robustness and readings (honest results)", "",
-          "| variant | alteration | FL 1° [s] | hybrid 1° [s] | impr. 1° | FL 0.5° [s] | hybrid 0.5° [s] | impr. 0.5° | KB share | switches / rebuilds |",
+          "| variant | alteration | FL 1° [s] | hybrid 1° [s] | impr. 1° | FL 0.5° [s] "
+          "| hybrid 0.5° [s] | impr. 0.5° | KB share | switches / rebuilds |",
           "|---|---|---|---|---|---|---|---|---|---|"]
     for v in R["variants"]:
         for a in v["alterations"]:
             L.append(f"| {v['name']} | {a['name']} | {_fmt(a['settling_s']['fl']['1deg'])} | "
-                     f"{_fmt(a['settling_s']['hybrid']['1deg'])} | {_fmt(a['improvement_pct']['1deg'])} % | "
-                     f"{_fmt(a['settling_s']['fl']['0.5deg'])} | {_fmt(a['settling_s']['hybrid']['0.5deg'])} | "
+                     f"{_fmt(a['settling_s']['hybrid']['1deg'])} | "
+                     f"{_fmt(a['improvement_pct']['1deg'])} % | "
+                     f"{_fmt(a['settling_s']['fl']['0.5deg'])} | "
+                     f"{_fmt(a['settling_s']['hybrid']['0.5deg'])} | "
                      f"{_fmt(a['improvement_pct']['0.5deg'])} % | "
                      f"{100 * v['summary']['hybrid'].get('kb_share', 0):.0f} % | "
-                     f"{v['summary']['hybrid']['switches']} / {v['summary']['hybrid']['rebuilds']} |")
+                     f"{v['summary']['hybrid']['switches']} / "
+                     f"{v['summary']['hybrid']['rebuilds']} |")
     def gains(v, band="1deg"):
         return _pair([x["improvement_pct"][band] for x in v["alterations"]], 1) + " %"
 
@@ -633,15 +649,21 @@ def _report(R) -> str:
     L += [""]
     if R["sweep"]:
         L += ["## Sweep: grid and FL reference model", "",
-              "| ω_d [rad/s] | grid | nodes | cube build [ms] | FL 1° (stbd/port) [s] | hybrid 1° [s] | impr. 1° | impr. 0.5° | KB share |",
+              "| ω_d [rad/s] | grid | nodes | cube build [ms] | FL 1° (stbd/port) [s] "
+              "| hybrid 1° [s] | impr. 1° | impr. 0.5° | KB share |",
               "|---|---|---|---|---|---|---|---|---|"]
         for s in R["sweep"]:
             a = s["alterations"]
-            L.append(f"| {s['omega_d']} | {s['grid']} | {s['nodes']} | {1000 * s['cube_build_s']:.0f} | "
-                     f"{_fmt(a[0]['settling_s']['fl']['1deg'])} / {_fmt(a[1]['settling_s']['fl']['1deg'])} | "
-                     f"{_fmt(a[0]['settling_s']['hybrid']['1deg'])} / {_fmt(a[1]['settling_s']['hybrid']['1deg'])} | "
-                     f"{_fmt(a[0]['improvement_pct']['1deg'])} / {_fmt(a[1]['improvement_pct']['1deg'])} % | "
-                     f"{_fmt(a[0]['improvement_pct']['0.5deg'])} / {_fmt(a[1]['improvement_pct']['0.5deg'])} % | "
+            L.append(f"| {s['omega_d']} | {s['grid']} | {s['nodes']} | "
+                     f"{1000 * s['cube_build_s']:.0f} | "
+                     f"{_fmt(a[0]['settling_s']['fl']['1deg'])} / "
+                     f"{_fmt(a[1]['settling_s']['fl']['1deg'])} | "
+                     f"{_fmt(a[0]['settling_s']['hybrid']['1deg'])} / "
+                     f"{_fmt(a[1]['settling_s']['hybrid']['1deg'])} | "
+                     f"{_fmt(a[0]['improvement_pct']['1deg'])} / "
+                     f"{_fmt(a[1]['improvement_pct']['1deg'])} % | "
+                     f"{_fmt(a[0]['improvement_pct']['0.5deg'])} / "
+                     f"{_fmt(a[1]['improvement_pct']['0.5deg'])} % | "
                      f"{100 * (s['kb_share'] or 0):.0f} % |")
         by_w: dict[float, list] = {}
         by_g: dict[str, list] = {}
@@ -659,24 +681,24 @@ def _report(R) -> str:
               "the coarse grids a run can stay outside the band for hundreds of seconds (the "
               "table's worst cells).", ""]
     else:
-        L += ["*(quick mode: the grid / reference-model sweep and the reading variants were skipped; "
-              "run without `--quick`.)*", ""]
+        L += ["*(quick mode: the grid / reference-model sweep and the reading variants were "
+              "skipped; run without `--quick`.)*", ""]
     L += ["## What differs from the paper", "",
           "- Stand-in ship (above); the paper's grids, gains and J weight are not published — ours "
           "are listed in docs/borkowski.md.",
           "- FL → KB hand-over: we count the KB's decisions evaluated alongside the FL as 'leading "
           "to a lower region index' (min K < current index). Read literally as drops of the "
-          "*measured* index under the FL's own rudder, the condition almost never holds on approach "
-          "and the KB takes over late (" + ("the row 'hand-over literal' of the readings "
-                                           "table)." if not R["quick"] else
-                                           "a row of the readings table without `--quick`)."),
+          "*measured* index under the FL's own rudder, the condition almost never holds on "
+          "approach and the KB takes over late ("
+          + ("the row 'hand-over literal' of the readings table)." if not R["quick"] else
+             "a row of the readings table without `--quick`)."),
           "- J near the zero region: a look-ahead cost (the heading 20 s ahead) whose λ weighs the "
           "rudder *change*, over orders in 0.1° steps, and the KB decides on the rudder angle "
           "plus an estimated bias (integral action); each departure and the paper-literal "
           "combination are rows of the readings table above.",
-          "- The FL's estimates are frozen while the KB steers; the on-line identifier (window RLS "
-          "on the same base functions) runs while FL steers and rebuilds tables and cube when "
-          "θ̂ or b̂ moved by more than 10 %.",
-          "- Waves act as an equivalent rudder angle (the engine's disturbance input), not as a term "
-          "added to r as in Borkowski 2018.", ""]
+          "- The FL's estimates are frozen while the KB steers; the on-line identifier "
+          "(window RLS on the same base functions) runs while FL steers and rebuilds tables and "
+          "cube when θ̂ or b̂ moved by more than 10 %.",
+          "- Waves act as an equivalent rudder angle (the engine's disturbance input), "
+          "not as a term added to r as in Borkowski 2018.", ""]
     return "\n".join(L) + "\n"
