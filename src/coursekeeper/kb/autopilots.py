@@ -44,7 +44,7 @@ INTEGRAL_K = 2
 
 
 def default_reference(r_max: float = 0.5 * DEG, omega: float = 0.06) -> ReferenceModel3:
-    """Reference model of the FL (design note §3): ``omega = 0.06 rad/s``, ``zeta = 1``."""
+    """Reference model of the FL (docs/borkowski.md §4): ``omega = 0.06 rad/s``, ``zeta = 1``."""
     return ReferenceModel3(omega=omega, zeta=1.0, r_max=r_max, a_max=0.05 * DEG)
 
 

@@ -8,19 +8,21 @@ Every decision period ``dt``, for the measured ``(r, e, delta)`` with ``e = ssa(
 3. near the zero region (``min K <= near_k``): the decision with the smallest ``J_i`` among those
    with ``K_i <= min K + j_slack`` (the paper: ``min K`` or ``min K + 1``);
 4. far from it: among ``K_i = min K``, those with the largest ``K*_i`` (eq 12): the number of
-   second-step decisions whose state at ``t + 2 dt`` has Region ``min K - 1`` (design note
-   §2.6; ``kstar="literal"`` counts those equal to the minimum of the second-step vector);
+   second-step decisions whose state at ``t + 2 dt`` has Region ``min K - 1`` (docs/borkowski.md
+   §3; ``kstar="literal"`` counts those equal to the minimum of the second-step vector);
    ties broken by the smallest ``J_i``;
 5. ``min K = INF``: no decision (the caller's fallback steers).
 
 ``J`` (eq 10, index 11):
 
 * ``j_mode="literal"``: ``j_i = e'_i^2 + lam (r(t)/rate_max)^2 delta'_i^2`` as printed;
-* ``j_mode="lookahead"``: ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam (delta'_i/delta0)^2`` (note §2.6,
-  the heading ``tau`` seconds ahead; avoids the myopic hovering of the literal cost);
+* ``j_mode="lookahead"``: ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam (delta'_i/delta0)^2``
+  (docs/borkowski.md §3, the heading ``tau`` seconds ahead; avoids the myopic hovering of the
+  literal cost);
 * ``j_mode="change"`` (default):
-  ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam ((delta'_i - delta)/delta0)^2``: lambda weighs the rudder *change*, as the paper reads it after eq (11) ("a compromise between
-  course deviation (yawing) and change of rudder angle (load on the steering gear)").  The two
+  ``J_i = ((e'_i + tau r'_i)/e0)^2 + lam ((delta'_i - delta)/delta0)^2``: lambda weighs the rudder
+  *change*, as the paper reads it after eq (11) ("a compromise between course deviation
+  (yawing) and change of rudder angle (load on the steering gear)").  The two
   other forms pull the rudder toward zero, not toward the rudder the ship needs on course (the
   Mariner needs about -1.1 deg), and the KB cycled between orders around it.
 
@@ -103,7 +105,7 @@ class KBController:
         ``min K <= near_k`` selects by J (``0``: inside O_0 only).
     j_slack : int
         J-mode candidates: ``K_i <= min K + j_slack`` (the paper's ``min K`` or ``min K + 1``:
-        1, the default; the design note's prototype used 0, which settled 10-15 % slower in
+        1, the default; our first prototype used 0, which settled 10-15 % slower in
         the 0.5 deg band on the Mariner).
     kstar : {"note", "literal"}
         Reading of eq (12) (see module docstring).

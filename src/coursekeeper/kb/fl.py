@@ -1,6 +1,6 @@
 """Feedback-linearising adaptive course keeping with a base-function approximator (Borkowski §2.4).
 
-Design model (design note §3; Norrbin form): ``psi' = r``, ``r' = f(r) + b delta``, with ``f``
+Design model (docs/borkowski.md §4; Norrbin form): ``psi' = r``, ``r' = f(r) + b delta``, with ``f``
 unknown and approximated by Gaussian base functions ``f_hat(r) = theta^T xi(r)`` and the gain
 ``b`` by ``b_hat`` (Zwierzewicz's "base-function approximators", refs [13, 14] of the paper).
 
@@ -36,7 +36,7 @@ from .model import RBFYaw, rbf_features
 
 @dataclass(frozen=True)
 class FLGains:
-    """Gains of the FL adaptive law (design note §3, prototype values).
+    """Gains of the FL adaptive law (docs/borkowski.md §4).
 
     Parameters
     ----------

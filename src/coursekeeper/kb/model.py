@@ -1,7 +1,7 @@
 """Internal yaw models of the knowledge base: ``r' = f(r) + b delta`` (Borkowski §2.1, §2.4).
 
 The knowledge base needs a computer model of the ship's yaw dynamics to fill its tables
-(:mod:`coursekeeper.kb.tables`).  Its design model is the Norrbin form (design note §3)::
+(:mod:`coursekeeper.kb.tables`).  Its design model is the Norrbin form (docs/borkowski.md §4)::
 
     psi' = r,     r' = f(r) + b delta,     f(r) = -H(r)/T,  H(r) = n3 r^3 + n1 r,  b = K/T
 
@@ -86,7 +86,7 @@ class NorrbinYaw(YawModel):
 
 
 def rbf_centres(r_span: float = 1.0 * DEG, m: int = 11) -> np.ndarray:
-    """``m`` evenly spaced centres on ``[-r_span, r_span]`` (rad/s) (design note §3)."""
+    """``m`` evenly spaced centres on ``[-r_span, r_span]`` (rad/s) (docs/borkowski.md §4)."""
     if m < 2 or not (r_span > 0):
         raise ConfigError(f"RBF centres m={m}, r_span={r_span}: need m >= 2 and r_span > 0")
     return np.linspace(-r_span, r_span, m)
@@ -111,7 +111,7 @@ def rbf_features(r, centres, sigma):
 
 @dataclass
 class RBFYaw(YawModel):
-    """``f(r) = theta^T xi(r)`` with Gaussian base functions (Borkowski §2.4; note §3).
+    """``f(r) = theta^T xi(r)`` with Gaussian base functions (Borkowski §2.4; docs/borkowski.md §4).
 
     Beyond the outermost centres the Gaussians fade out; ``f`` is extended linearly there
     (slope of the last interval) so that the model stays course-stable in extrapolation.
@@ -296,7 +296,9 @@ class _Windows:
 
 @dataclass
 class WindowRLS(_Windows):
-    """On-line identifier of ``r' = theta^T xi(r) + b delta`` (Borkowski §2.4, note §3 variant).
+    """On-line identifier of ``r' = theta^T xi(r) + b delta``.
+
+    Borkowski §2.4; the base functions of docs/borkowski.md §4.
 
     Recursive least squares with exponential forgetting on the window regressors of
     :func:`window_regressors`, fed sample by sample.  Starts from a prior model whose

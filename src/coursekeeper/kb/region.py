@@ -4,7 +4,7 @@
 in ``O_k*``, the set of states from which at most ``k*`` decisions (each held for ``dt``) reach
 the zero region ``O_0`` (eq 8); :data:`INF` where ``O_0`` cannot be reached within ``k_max``.
 
-Successors use nearest-node rounding (design note §2.5)::
+Successors use nearest-node rounding (docs/borkowski.md §2)::
 
     j' = round((R[j,l,i] - r_1)/dr),  k' = k + round(Psi[j,l,i]/de),  l' = round((Delta - d_1)/dd)
 
@@ -57,7 +57,7 @@ class Successors:
 
 
 def successors(tables: Tables) -> Successors:
-    """Nearest-node successors of the tables (design note §2.5 step 1)."""
+    """Nearest-node successors of the tables (docs/borkowski.md §2)."""
     g = tables.grid
     with np.errstate(invalid="ignore"):
         j = np.rint((tables.R + g.r_max) / g.dr)
@@ -77,7 +77,7 @@ def zero_region(grid: Grid) -> np.ndarray:
 
 
 def build_region_plain(tables: Tables, k_max: int | None = None, return_sweeps: bool = False):
-    """Region cube by plain value iteration (the reference builder, design note §2.5 step 3).
+    """Region cube by plain value iteration (the reference builder, docs/borkowski.md §2).
 
     ``Region <- min(Region, 1 + min_i Region[succ(n, i)])`` over the full cube until nothing
     changes.  Returns the cube ``(n_r, n_e, n_d)`` int32 (and the number of sweeps).
@@ -281,7 +281,7 @@ class KnowledgeBase:
 
 
 def check_region(kb: KnowledgeBase) -> dict:
-    """Invariants of the cube (design note §2.5 step 4); raises nothing, returns a report.
+    """Invariants of the cube (docs/borkowski.md §2); raises nothing, returns a report.
 
     * ``zero_ok``: O_0 nodes have index 0 and no other node has;
     * ``successor_ok``: every finite node ``v >= 1`` has a successor with ``v - 1`` and none lower;
@@ -311,7 +311,9 @@ def check_region(kb: KnowledgeBase) -> dict:
 
 def walk_check(kb: KnowledgeBase, model, gear, n: int = 50, rng: np.random.Generator | None = None,
                max_steps: int | None = None, decide=None) -> dict:
-    """Drive the internal model from random finite nodes with the decision rule (note §2.5).
+    """Drive the internal model from random finite nodes with the decision rule.
+
+    See docs/borkowski.md §2.
 
     From node ``(r_j, e_k, delta_l)`` each period takes the decision ``decide(r, e, delta)``
     (default: :class:`~coursekeeper.kb.controller.KBController`, K then K*), holds that order

@@ -2,7 +2,7 @@
 (Borkowski §2.4).
 
 The paper's rule, evaluated once per KB decision period with the Region index ``k`` of the
-measured state (design note §4):
+measured state (docs/borkowski.md §5):
 
 * **KB -> FL** after ``n_pr_lf`` consecutive periods in which the index was *not* reduced
   (``k(t) >= k(t - dt)``) and the state was not close to the zero region (``k > k_close``) —
@@ -15,8 +15,8 @@ measured state (design note §4):
   slower-than-optimal FL lowers the index by only 0.2-0.5 per period — and the KB took over
   only once FL had settled (measured on the Mariner, 90 deg alteration).
 
-Counters reset whenever their condition breaks (hysteresis).  The ``"simple"`` rule of the
-design note's prototype switches to KB whenever it has a finite decision.
+Counters reset whenever their condition breaks (hysteresis).  The ``"simple"`` rule (ours,
+docs/borkowski.md §5) switches to KB whenever it has a finite decision.
 """
 from __future__ import annotations
 

@@ -9,9 +9,9 @@ one decision period ``dt`` later, starting from heading 0::
     Delta[j, l, i] = delta(t + dt)             (rad)
 
 The heading does not enter the yaw dynamics, so the tables need only ``(r, delta)``; the
-heading error enters through the increment ``Psi`` (design note §2.1).  Tables are built from a
+heading error enters through the increment ``Psi`` (docs/borkowski.md §1).  Tables are built from a
 model (:func:`build_tables`: RK4 vectorised over all nodes and decisions at once, with the
-plant's own steering gear) or from recorded signals (:func:`tables_from_log`, note §2.3b).
+plant's own steering gear) or from recorded signals (:func:`tables_from_log`, docs/borkowski.md §1).
 
 Between nodes they are read by bilinear interpolation (eqs 5-7 with the paper's ``inter``
 typo corrected, :func:`inter` / :func:`paper_inter`).
@@ -33,7 +33,7 @@ _TOL = 1e-12
 
 @dataclass(frozen=True)
 class Grid:
-    """Grids, decisions and zero region of the knowledge base (design note §2.2).
+    """Grids, decisions and zero region of the knowledge base (docs/borkowski.md §1).
 
     Parameters
     ----------
@@ -149,7 +149,7 @@ class Grid:
                 np.abs(self.d_nodes()) <= self.delta0 + _TOL)
 
     def check_sizing(self, gear: SteeringGear) -> list[str]:
-        """Warnings for the sizing rules of design note §2.2 (empty if all hold)."""
+        """Warnings for the grid's sizing rules, docs/borkowski.md §1 (empty if all hold)."""
         w = []
         if self.step_dec * max(abs(x) for x in self.m) > gear.delta_rate_max * self.dt + 1e-12:
             w.append(f"largest decision {max(abs(x) for x in self.m) * self.step_dec / DEG:g} deg "
@@ -206,7 +206,7 @@ def inter(x, xa, xb, ya, yb):
 
 
 def paper_inter(x1, x2, x3, x4, x5, x6):
-    """The paper's ``inter(x1..x6)`` with the misplaced bracket corrected (design note §2.4).
+    """The paper's ``inter(x1..x6)`` with the misplaced bracket corrected (docs/borkowski.md §1).
 
     ``x1, x2``: table values at the lower and the next node; ``x3``: the measured value;
     ``x4``: grid step; ``x5``: 1-based index of the lower node; ``x6``: grid size (odd, centred
@@ -302,7 +302,7 @@ def _rk4_tables(model, grid: Grid, gear: SteeringGear, r0, d0, order):
 
 def build_tables(model, grid: Grid = Grid(), gear: SteeringGear = SteeringGear(),
                  source: str = "model") -> Tables:
-    """Fill R, Psi, Delta from an internal model (design note §2.3a).
+    """Fill R, Psi, Delta from an internal model (docs/borkowski.md §1).
 
     One RK4 integration (step ``grid.h``) over all ``n_r * n_d * n_dec`` starts at once.
 
@@ -312,7 +312,7 @@ def build_tables(model, grid: Grid = Grid(), gear: SteeringGear = SteeringGear()
         ``rdot(r, delta)`` vectorised (rad/s^2), e.g. :class:`~coursekeeper.kb.model.RBFYaw`.
     grid : Grid
     gear : SteeringGear
-        The plant's steering gear (the same limits as the ship's, note §5.2).
+        The plant's steering gear (the same limits as the ship's, docs/borkowski.md §1).
     """
     R0, D0 = np.meshgrid(grid.r_nodes(), grid.d_nodes(), indexing="ij")
     R0 = np.repeat(R0[:, :, None], grid.n_dec, axis=2)
@@ -326,7 +326,7 @@ def build_tables(model, grid: Grid = Grid(), gear: SteeringGear = SteeringGear()
 def tables_from_log(t, psi, r, delta, order, grid: Grid = Grid(),
                     gear: SteeringGear = SteeringGear(), fill_model=None, min_count: int = 1,
                     snap_tol: float = 0.5, source: str = "log") -> Tables:
-    """Tables from recorded signals (design note §2.3b; Borkowski 2017's inference engine).
+    """Tables from recorded signals (docs/borkowski.md §1; Borkowski 2017's inference engine).
 
     For every window ``[t, t + dt]`` of the log during which the order was constant, the start
     is binned to the nearest ``(r_j, delta_l)`` node and to the decision ``i`` whose offset
