@@ -31,6 +31,9 @@ bench: $(STAMP)
 	$(BIN)/python bench/sweep.py
 	$(BIN)/python bench/kb.py
 	$(BIN)/python bench/helm.py
+	$(BIN)/python bench/helm.py --flood
+	$(BIN)/python bench/scheduling.py
+	$(BIN)/python bench/full_cases.py
 
 clean:
 	rm -rf $(VENV) out
