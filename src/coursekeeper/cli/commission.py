@@ -12,6 +12,7 @@ from typing import Any, Callable
 from ..errors import ConfigError
 from ..units import DEG, KNOT
 from .common import float_in, int_in, to_json
+from .pilot import _config, add_helm_flags
 
 #: design speed of the holding autopilot when neither --speed-kn nor --ship-model is given
 DEFAULT_DESIGN_KN = 12.0
@@ -22,7 +23,7 @@ def register(sub: Any) -> None:
         "commission", help="automatic zig-zag at the helm: identify the ship, write a ship file",
         description="With the operator's consent, hold the present heading, run an a/b "
                     "zig-zag around it in rudder mode over NMEA 0183 (HDT/ROT/RSA/VHW in, "
-                    "ROR out), identify Nomoto 1 and 2 with 95 %% intervals and write "
+                    "ROR out), identify Nomoto 1 and 2 with 95 % intervals and write "
                     "DIR/ship.toml, DIR/report.md and DIR/fit.png.  Aborts and returns to the "
                     "initial heading on any alarm or beyond the off-heading limit (exit 1).")
     p.add_argument("--connect", required=True, metavar="ADDRESS",
@@ -52,20 +53,7 @@ def register(sub: Any) -> None:
     p.add_argument("--yes", action="store_true",
                    help="consent: run the zig-zag without asking (needed when standard input "
                    "is not a terminal)")
-    p.add_argument("--rate", type=float_in(1.0, 50.0, "--rate"), default=10.0, metavar="HZ",
-                   help="loop rate, ship time (default 10)")
-    p.add_argument("--time-factor", type=float_in(0.0, 100.0, "--time-factor", lo_open=True),
-                   default=1.0, metavar="X", help="ship seconds per wall second (simulation)")
-    p.add_argument("--rudder-limit", type=float_in(1.0, 45.0, "--rudder-limit"),
-                   metavar="DEG", help="rudder-order limit (default: the design model's gear)")
-    p.add_argument("--heading-source", default="HDT", help="as pilot (default HDT)")
-    p.add_argument("--accept-commands", action=argparse.BooleanOptionalAction, default=None,
-                   help="obey HTC and ACK/ACN from the connection (as pilot: default on for "
-                   "serial://, off for network addresses)")
-    p.add_argument("--local-control", action="store_true",
-                   help="read pilot commands from standard input (standby aborts the program)")
-    p.add_argument("--status-every", type=float_in(0.0, 1e6, "--status-every"), default=1.0,
-                   metavar="S", help="status line every S wall seconds (0: none)")
+    add_helm_flags(p)  # as pilot: rate, sources, alarms, rudder limit, commands, status
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
 
@@ -84,18 +72,6 @@ def consent(args: argparse.Namespace, ask: Callable[[str], str] = input) -> None
         raise ConfigError("commission: not confirmed; nothing done")
 
 
-def helm_config(args: argparse.Namespace) -> Any:
-    """The pilot's :class:`HelmConfig` with the pilot's defaults and our flags."""
-    from . import build_parser
-    from .pilot import _config
-
-    pa = build_parser().parse_args(["pilot", "--connect", args.connect])
-    pa.rate, pa.heading_source, pa.rudder_limit = args.rate, args.heading_source, \
-        args.rudder_limit
-    pa.accept_commands = args.accept_commands
-    return _config(pa)
-
-
 def build(args: argparse.Namespace) -> Any:
     """The Helm (a PID on the design model) wrapped in the commissioning program."""
     from ..autopilots.registry import make_autopilot
@@ -103,7 +79,7 @@ def build(args: argparse.Namespace) -> Any:
     from ..helm.loop import Helm
     from ..models import get_ship
 
-    cfg = helm_config(args)
+    cfg = _config(args)  # the pilot's HelmConfig, from the flags both commands share
     if args.ship_model:
         design = get_ship(args.ship_model)
     else:

@@ -60,10 +60,7 @@ def register(sub: Any) -> None:
     p.add_argument("--set", type=float_in(-360, 360, "--set"), metavar="DEG",
                    help="set course; default: hold the heading found at engage")
     p.add_argument("--standby", action="store_true", help="start in STANDBY (no rudder orders)")
-    p.add_argument("--rate", type=float_in(1.0, 50.0, "--rate"), default=10.0, metavar="HZ",
-                   help="loop rate (ship time, default 10; 10-20 designed)")
-    p.add_argument("--time-factor", type=float_in(0.0, 100.0, "--time-factor", lo_open=True),
-                   default=1.0, metavar="X", help="simulation only: the sim-server's factor")
+    add_helm_flags(p)
     p.add_argument("--duration", type=float_in(0.0, 1e7, "--duration", lo_open=True),
                    metavar="S", help="stop after S ship seconds")
     p.add_argument("--record", metavar="FILE", help="record every sentence (JSON lines)")
@@ -72,6 +69,29 @@ def register(sub: Any) -> None:
                         "rudder orders with the recorded ones (exit 1 if they differ)")
     p.add_argument("--replay-speed", type=float_in(0.0, 1e6, "--replay-speed"), default=0.0,
                    metavar="X", help="replay pace: X times real time (0: as fast as possible)")
+    p.add_argument("--course-change", type=_course_change, action="append", default=[],
+                   metavar="T:DEG", help="at ship time T set the course to DEG (repeatable)")
+    p.add_argument("--at", action="append", default=[], metavar="T:COMMAND",
+                   help="local command at ship time T: 'set DEG', '+DEG', 'standby', "
+                        "'auto', 'rudder DEG', 'ack' (repeatable; checked at start)")
+    p.add_argument("--sync", choices=("heading", "clock"), default="heading",
+                   help="tick on the heading sentence (default) or on the clock only")
+    p.add_argument("--stats-after", type=float_in(0.0, 1e7, "--stats-after"), default=0.0,
+                   metavar="S", help="keep loop timings only after S ship seconds (warm-up)")
+    p.add_argument("--priority", choices=("normal", "high", "realtime"), default="normal",
+                   help="process priority: high = nice -10, realtime = SCHED_FIFO (root)")
+    p.add_argument("--json", action="store_true", help="print a JSON summary at the end")
+    p.set_defaults(func=run)
+
+
+def add_helm_flags(p: argparse.ArgumentParser) -> None:
+    """The flags of the Helm and its real-time loop, shared by ``pilot`` and ``commission``
+    (read back by :func:`_config`): loop rate and time factor, heading sources, alarm
+    settings, rudder limit, talkers, commands from the wire, local control, status line."""
+    p.add_argument("--rate", type=float_in(1.0, 50.0, "--rate"), default=10.0, metavar="HZ",
+                   help="loop rate (ship time, default 10; 10-20 designed)")
+    p.add_argument("--time-factor", type=float_in(0.0, 100.0, "--time-factor", lo_open=True),
+                   default=1.0, metavar="X", help="simulation only: the sim-server's factor")
     p.add_argument("--heading-source", default="HDT", metavar="SENTENCE",
                    help="the one heading steered on: a talker and sentence (HEHDT), or HDT, "
                         "HDG, HDM, THS alone to latch the first talker heard (default HDT); "
@@ -96,27 +116,14 @@ def register(sub: Any) -> None:
                    help="alarm sentences: ALR (0183 v3, default), ALF (IEC 61162-1 ed. 5), both")
     p.add_argument("--accept-talkers", metavar="IDS",
                    help="comma-separated talker IDs accepted on input (default: any)")
-    p.add_argument("--course-change", type=_course_change, action="append", default=[],
-                   metavar="T:DEG", help="at ship time T set the course to DEG (repeatable)")
-    p.add_argument("--at", action="append", default=[], metavar="T:COMMAND",
-                   help="local command at ship time T: 'set DEG', '+DEG', 'standby', "
-                        "'auto', 'rudder DEG', 'ack' (repeatable; checked at start)")
     p.add_argument("--accept-commands", action=argparse.BooleanOptionalAction, default=None,
                    help="obey HTC and ACK/ACN from the connection.  WARNING: anyone who can "
                         "reach the port can then steer the ship.  Default: on for serial:// "
                         "(a control unit on a wire), off for network addresses")
     p.add_argument("--local-control", action="store_true",
                    help="read the same commands (and 'quit') from standard input")
-    p.add_argument("--sync", choices=("heading", "clock"), default="heading",
-                   help="tick on the heading sentence (default) or on the clock only")
     p.add_argument("--status-every", type=float_in(0.0, 1e6, "--status-every"), default=1.0,
                    metavar="S", help="status line every S wall seconds (0: none)")
-    p.add_argument("--stats-after", type=float_in(0.0, 1e7, "--stats-after"), default=0.0,
-                   metavar="S", help="keep loop timings only after S ship seconds (warm-up)")
-    p.add_argument("--priority", choices=("normal", "high", "realtime"), default="normal",
-                   help="process priority: high = nice -10, realtime = SCHED_FIFO (root)")
-    p.add_argument("--json", action="store_true", help="print a JSON summary at the end")
-    p.set_defaults(func=run)
 
 
 def accept_commands_default(address: str | None) -> bool:
