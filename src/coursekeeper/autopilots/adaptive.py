@@ -82,15 +82,19 @@ Z95 = 1.959963984540054
 
 
 def prior_ship(L_m: float, U: float, K: float | None = None, T: float | None = None,
-               delta_max: float = 35 * DEG, name: str = "adaptive-start") -> Nomoto1:
-    """The Nomoto-1 ship the adaptive autopilot starts from: ``K = K' U/L``, ``T = T' L/U``
-    with :data:`K_PRIME_START`, :data:`T_PRIME_START` unless given (1/s, s)."""
+               delta_max: float = 35 * DEG, name: str = "adaptive-start",
+               K_prime: float = K_PRIME_START, T_prime: float = T_PRIME_START) -> Nomoto1:
+    """A conservative Nomoto-1 design model from the length and speed alone: ``K = K' U/L``,
+    ``T = T' L/U`` unless ``K``, ``T`` (1/s, s) are given.  The adaptive autopilot starts from
+    it (:data:`K_PRIME_START`, :data:`T_PRIME_START`); commissioning holds and returns the
+    ship with it (``K' = 3``)."""
     if not (L_m > 0 and U > 0):
-        raise ConfigError(f"adaptive: L_m = {L_m}, U = {U} m/s: must be > 0")
-    K = K_PRIME_START * U / L_m if K is None else K
-    T = T_PRIME_START * L_m / U if T is None else T
+        raise ConfigError(f"{name}: L_m = {L_m}, U = {U} m/s: must be > 0")
+    K = K_prime * U / L_m if K is None else K
+    T = T_prime * L_m / U if T is None else T
     return Nomoto1(name, K, T, L_m, U, SteeringLimits(delta_max, 2.5 * DEG),
-                   source="adaptive autopilot start")
+                   source=f"nominal K' = {K_prime:g}, T' = {T_prime:g} at L = {L_m:g} m, "
+                          f"U = {U:g} m/s")
 
 
 class Adaptive(Autopilot):

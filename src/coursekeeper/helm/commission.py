@@ -354,17 +354,12 @@ def choose(fit1: Any, fit2: Any | None) -> Any:
 
 
 def nominal_ship(L_m: float, U: float, delta_max: float = 35 * DEG) -> Any:
-    """A conservative first-order design model from the length and speed alone, for the
-    autopilot that holds the heading and brings the ship back: ``K' = 3``, ``T' = 2`` (Nomoto
-    ``K = K' U / L``, ``T = T' L / U``; merchant ships lie around K' 1.5-4, T' 0.5-6 -
-    FUJI 2.6 / 0.5, the Mariner 3.9 / 5.1 - and a high K' gives low gains)."""
-    from ..models import Nomoto1, SteeringLimits
+    """The design model of the autopilot that holds the heading and brings the ship back, from
+    the length and speed alone: ``K' = 3``, ``T' = 2`` (merchant ships lie around K' 1.5-4,
+    T' 0.5-6 - FUJI 2.6 / 0.5, the Mariner 3.9 / 5.1 - and a high K' gives low gains)."""
+    from ..autopilots.adaptive import prior_ship
 
-    if not (L_m > 0 and U > 0):
-        raise ConfigError(f"nominal ship: L = {L_m} m, U = {U} m/s must be > 0")
-    return Nomoto1("nominal", K=3.0 * U / L_m, T=2.0 * L_m / U, L_m=L_m, U0=U,
-                   steering=SteeringLimits(delta_max, 2.5 * DEG, 1.0),
-                   source=f"nominal K' = 3, T' = 2 at L = {L_m:g} m, U = {U:g} m/s")
+    return prior_ship(L_m, U, delta_max=delta_max, name="nominal", K_prime=3.0, T_prime=2.0)
 
 
 # ---- identification and design ------------------------------------------------------------
