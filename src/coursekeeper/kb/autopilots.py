@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 import numpy as np
 
@@ -33,6 +34,8 @@ from .region import INF, KnowledgeBase
 from .switching import FL, KB, Switch
 from .tables import Grid, build_tables
 
+#: identified models kept in KBHybrid.id_history (at 2 s periods: 5.6 h)
+ID_HISTORY = 10_000
 REBUILD_AT = ("fl-start", "fl", "always")
 
 
@@ -272,7 +275,9 @@ class KBHybrid(Autopilot):
         self.rebuild_s: list[float] = []
         self.switch_log: list[tuple] = []   # (t, new mode, order before, order after)
         self._last_rebuild_t = -math.inf
-        self.id_history: list[tuple] = []    # (t, identified [theta..., b]) every KB period
+        # (t, identified [theta..., b]) every KB period, the last ID_HISTORY of them (a pilot
+        # runs for days: 43 200 periods a day)
+        self.id_history: deque[tuple] = deque(maxlen=ID_HISTORY)
         self._fl_start = False
         if self.identify:
             assert self.prior is not None, "identification starts from a prior model"
