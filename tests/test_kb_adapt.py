@@ -260,7 +260,7 @@ def test_a_failed_background_build_keeps_the_old_tables():
     kb = ap.ctl.kb
     fut = Future()
     fut.set_exception(MemoryError("no room for the cube"))
-    ap._pending, ap._steady = (fut, prior.copy(), 0.0), STEADY_PERIODS
+    ap._pending, ap._steady = (fut, prior.copy(), 0.0, None), STEADY_PERIODS
     ap._steady_rebuild(REBUILD_LEAD_S)
     assert ap.ctl.kb is kb and ap.rebuilds == 0 and ap._pending is None
     assert ap.rebuild_errors == [f"{REBUILD_LEAD_S:.1f} s: MemoryError: no room for the cube"]

@@ -22,6 +22,7 @@ from collections import deque
 import numpy as np
 
 from ..autopilots.base import Autopilot, Measurement, OpenLoop, Value
+from ..autopilots.scheduling import pop_schedule
 from ..errors import ConfigError
 from ..guidance import ReferenceModel3
 from ..ops import SCALAR, Ops
@@ -30,7 +31,16 @@ from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
-from .model import PEIdentifier, RBFYaw, ScaleIdentifier, fit_rbf, yaw_model_of
+from .model import (
+    FroudeIdentifier,
+    PEIdentifier,
+    RBFYaw,
+    ScaleIdentifier,
+    at_speed_ratio,
+    fit_rbf,
+    project,
+    yaw_model_of,
+)
 from .region import INF, KnowledgeBase
 from .switching import FL, KB, Switch
 from .tables import Grid, build_tables
@@ -40,7 +50,7 @@ ID_HISTORY = 10_000
 #: rebuild policies (KBHybrid ``rebuild_at``); the first is the default
 REBUILD_AT = ("steady", "fl-start", "fl", "always")
 #: on-line identifiers (KBHybrid ``id_model``); the first is the default
-ID_MODELS = {"full": PEIdentifier, "scale": ScaleIdentifier}
+ID_MODELS = {"full": PEIdentifier, "scale": ScaleIdentifier, "froude": FroudeIdentifier}
 #: "steady": KB periods in a row with the state in the zero region and the order moving by at
 #: most STEADY_DORDER per period: a steady course (the zero region alone admits 5 deg of rudder,
 #: and a KB with a wrong model cycles through it)
@@ -53,6 +63,12 @@ REBUILD_LEAD_S = 10.0
 #: "steady": after this long (s) with a rebuild due and no steady course, the zero region alone
 #: is safe enough: a KB whose wrong tables keep it cycling on course never holds still
 REBUILD_WAIT_S = 120.0
+
+#: speed scheduling of the tables (``schedule``): time constant (s) of the filter on the speed
+#: measured on a steady course, the speed the tables are built for
+SCHED_TAU = 30.0
+#: ... and the default relative change of that speed from the tables' that rebuilds them
+SCHED_TOL = 0.05
 
 _BUILDER = None
 
@@ -222,7 +238,16 @@ class KBHybrid(Autopilot):
         Persistent-excitation threshold of the identifier (:class:`PEIdentifier`).
     id_model : str
         ``"full"`` (default): :class:`PEIdentifier`, ``f`` and ``b`` free; ``"scale"``:
-        :class:`ScaleIdentifier`, the prior's shape kept and one time scale identified.
+        :class:`ScaleIdentifier`, the prior's shape kept and one time scale identified;
+        ``"froude"``: :class:`FroudeIdentifier`, a three-function ``f`` on rows normalised by
+        the measured speed (needs ``U0``).
+    U0 : m/s or None
+        The design speed of the prior (the factories give the ship's).
+    schedule : bool
+        The tables follow the speed measured on a steady course (filter ``schedule_tau``, s):
+        rebuilt from the model Froude-scaled to it (:meth:`_tables_model`) once it has moved
+        by more than ``schedule_tol`` (relative) from the tables' speed, through the steady
+        policy's worker thread and bumpless swap; ``sched_log`` lists ``(t, speed)``.
     id_sd_max : - or None
         Largest relative standard error of ``b`` (of the time scale, with ``"scale"``) at
         which the identifier moves; None: the identifier's default (0.03 full, 0.15 scale).
@@ -274,7 +299,9 @@ class KBHybrid(Autopilot):
                  id_forget: float = 0.995, id_pe_min: float = 2.0, dither: float = 0.0,
                  dither_hold: float = 4.0, dither_seed: int = 0, rebuild_at: str = "steady",
                  id_cover_min: float = 0.1, id_sd_max: float | None = None,
-                 id_model: str = "full", clock=time.perf_counter):
+                 id_model: str = "full", U0: float | None = None, schedule: bool = False,
+                 schedule_tol: float = SCHED_TOL, schedule_tau: float | None = None,
+                 clock=time.perf_counter):
         super().__init__(dt)
         g = kb.grid
         q = g.dt / self.dt
@@ -304,6 +331,22 @@ class KBHybrid(Autopilot):
         if id_model not in ID_MODELS:
             raise ConfigError(f"id_model {id_model!r}: accepted {', '.join(ID_MODELS)}")
         self.id_model = id_model
+        self.U0 = U0
+        if (id_model == "froude" or schedule) and not (U0 is not None and U0 > 0):
+            raise ConfigError(f"kb speed scheduling and id_model froude need the model's speed "
+                              f"U0 > 0 m/s, got {U0}")
+        self.schedule = bool(schedule) and prior is not None
+        if schedule and prior is None:
+            raise ConfigError("kb option schedule needs the prior model of its knowledge base")
+        if schedule and identify and id_model == "froude":
+            raise ConfigError("kb options schedule and id_model=froude: the froude identifier "
+                              "already builds its tables at the speed of its data; use one")
+        if not (0 < schedule_tol <= 0.5):
+            raise ConfigError(f"kb option schedule_tol = {schedule_tol}: accepted 0 < tol <= 0.5")
+        self.schedule_tol = float(schedule_tol)
+        self.schedule_tau = SCHED_TAU if schedule_tau is None else float(schedule_tau)
+        if not (self.schedule_tau > 0):
+            raise ConfigError(f"kb option schedule_tau = {schedule_tau}: accepted > 0 s")
         if rebuild_at not in REBUILD_AT:
             raise ConfigError(f"rebuild_at {rebuild_at!r}: accepted {', '.join(REBUILD_AT)}")
         self.rebuild_at = rebuild_at
@@ -340,9 +383,9 @@ class KBHybrid(Autopilot):
         self.rebuild_s: list[float] = []
         self.switch_log: list[tuple] = []   # (t, new mode, order before, order after)
         self._last_rebuild_t = -math.inf
-        # (t, identified [theta..., b], b_info, b_sd) every KB period: the model and the
-        # excitation check's two figures, the last ID_HISTORY of them (a pilot
-        # runs for days: 43 200 periods a day)
+        # (t, identified [theta..., b], b_info, b_sd, the same at U0) every KB period, in any
+        # mode: the model, the excitation check's two figures and the model at the design
+        # speed (id_model=froude), the last ID_HISTORY of them (43 200 periods a day)
         self.id_history: deque[tuple] = deque(maxlen=ID_HISTORY)
         self._fl_start = False
         self._steady = 0                    # KB periods in a row in the zero region
@@ -356,9 +399,14 @@ class KBHybrid(Autopilot):
         self.swaps: list[tuple] = []
         self.rebuild_t: list[float] = []    # ship times of the rebuilds (s)
         self.rebuild_errors: list[str] = []  # builds that failed (the old tables kept)
+        self._u_tab = self.U0               # speed (m/s) the tables are built for
+        self._u_on = None                   # filtered speed measured on a steady course
+        self.sched_log: list[tuple] = []    # (t, speed of the new tables m/s) per reschedule
         if self.identify:
             assert self.prior is not None, "identification starts from a prior model"
-            sd = {} if self.id_sd_max is None else {"b_sd_max": self.id_sd_max}
+            sd: dict[str, float] = {} if self.id_sd_max is None else {"b_sd_max": self.id_sd_max}
+            if self.id_model == "froude" and self.U0 is not None:      # checked > 0 above
+                sd["U0"] = self.U0
             self.idf = ID_MODELS[self.id_model](self.prior, self.dt, window_s=self.kb0.grid.dt,
                                                 forget=self.id_forget, pe_min=self.id_pe_min,
                                                 **sd)
@@ -417,9 +465,37 @@ class KBHybrid(Autopilot):
         ``fl-start`` and ``always`` policies)."""
         if self._rebuild_due(t):
             m = self.idf.model.copy()
-            self._swap(t, m, *_build_kb(m, self.kb0.grid, self.gear, t, self.clock))
+            self._swap(t, m, *_build_kb(self._tables_model(m, self._u_tab), self.kb0.grid,
+                                        self.gear, t, self.clock), u=self._u_tab)
 
-    def _swap(self, t, model, kb, wall_s):
+    def _tables_model(self, model, u):
+        """The model the tables are built from: ``model`` (at the design speed ``U0``) at the
+        speed ``u`` (m/s) by Froude scaling (:func:`~coursekeeper.kb.model.at_speed_ratio`:
+        ``f_u(r) = q^2 f(r / q)``, ``b_u = q^2 b``, ``q = u / U0``) with ``schedule``; else
+        ``model`` itself."""
+        if not self.schedule or u is None or abs(u / self.U0 - 1.0) < 1e-12:
+            return model
+        q = u / self.U0
+        # slower: f_u on [-span, span] would read f beyond its centres, where it is only
+        # extrapolated (the stand-in's 10 kn model came out 12 % off on +-0.3 deg/s); fit
+        # where it is known and let the basis extrapolate beyond, as the model itself does
+        span = float(np.max(np.abs(model.centres))) * min(1.0, q)
+        return project(at_speed_ratio(model, q), model, span)
+
+    def _due(self, t):
+        """``(model at U0, speed)`` of tables to build now, or None: the identified model when
+        a rebuild is due (:meth:`_rebuild_due`), else with ``schedule`` the present model at
+        the steady-course speed once that has moved by more than ``schedule_tol`` from the
+        tables'."""
+        u = self._u_on if (self.schedule and self._u_on is not None) else self._u_tab
+        if self.identify and self.rebuild_at == "steady" and self._rebuild_due(t):
+            return self.idf.model.copy(), u
+        if self.schedule and abs(u / self._u_tab - 1.0) > self.schedule_tol:
+            base = self._kb_model if self.identify else self.prior
+            return base.copy(), u
+        return None
+
+    def _swap(self, t, model, kb, wall_s, u=None):
         """The tables of ``model`` take over.  Bumpless: the observer's rudder bias ``d`` is
         carried over so that the new model predicts the yaw acceleration the old one did at the
         observer's state, ``f_new(r) + b_new (delta + d_new) = f_old(r) + b_old (delta +
@@ -427,12 +503,16 @@ class KBHybrid(Autopilot):
         self.ctl.set_kb(kb)
         self.rebuild_s.append(wall_s)
         self._built_from = model.params().copy()
+        tm = self._tables_model(model, u)
         if self.obs is not None:
             o, d = self.obs, self._meas_delta
             acc = float(o.model.rdot(o.r, d + o.d))
             if self.integral:
-                o.d = (acc - float(model.f(o.r))) / model.b - d
-            o.model = model
+                o.d = (acc - float(tm.f(o.r))) / tm.b - d
+            o.model = tm
+        if u is not None and u != self._u_tab:
+            self.sched_log.append((float(t), float(u)))
+            self._u_tab = u
         self._kb_model = model.copy()
         self._last_rebuild_t = t
         self.rebuild_t.append(float(t))
@@ -442,17 +522,19 @@ class KBHybrid(Autopilot):
         """The ``steady`` policy, at a KB period before the decision: start a build when one is
         due at a safe moment; swap a finished one ``REBUILD_LEAD_S`` later at a safe moment."""
         if self._pending is None:
-            if not self._rebuild_due(t):
+            due = self._due(t)
+            if due is None:
                 self._due_since = None
                 return
             if self._due_since is None:
                 self._due_since = t
             if self._safe(t):
-                m = self.idf.model.copy()
-                fut = _builder().submit(_build_kb, m, self.kb0.grid, self.gear, t, self.clock)
-                self._pending = (fut, m, t)
+                m, u = due
+                fut = _builder().submit(_build_kb, self._tables_model(m, u), self.kb0.grid,
+                                        self.gear, t, self.clock)
+                self._pending = (fut, m, t, u)
             return
-        fut, m, t0 = self._pending
+        fut, m, t0, u = self._pending
         if t - t0 < REBUILD_LEAD_S - 1e-9 or not self._safe(t):
             return
         self._pending = None
@@ -466,7 +548,7 @@ class KBHybrid(Autopilot):
         except Exception as exc:            # noqa: BLE001 - the old tables keep steering
             self.rebuild_errors.append(f"{t:.1f} s: {type(exc).__name__}: {exc}")
             return
-        self._swap(t, m, *built)
+        self._swap(t, m, *built, u=u)
         bias = self.obs.d if self.integral else 0.0
         new = self.ctl.decide(r_k, e, d_kb + bias).order - bias
         no_carry = self.ctl.decide(r_k, e, d_kb + bias_old).order - bias_old
@@ -495,7 +577,7 @@ class KBHybrid(Autopilot):
         # +-5 deg on course from a 0.5 deg dither; a halved-model KB then never settled)
         d_kb = d - self._dither_x
         old = self.mode
-        if kb_tick and self.identify and self.rebuild_at == "steady":
+        if kb_tick and ((self.identify and self.rebuild_at == "steady") or self.schedule):
             self._meas_delta, self._kb_state = d, (r_k, e, d_kb)
             self._steady_rebuild(t)
             bias = self.obs.d if self.integral else 0.0
@@ -510,6 +592,12 @@ class KBHybrid(Autopilot):
                 self._order = min(max(dec.order - bias, -dm), dm)
             steady = self.k_now == 0 and abs(self._order - prev) <= STEADY_DORDER
             self._steady = self._steady + 1 if steady else 0
+            if self.schedule and self._steady >= STEADY_PERIODS and meas.u > 0:
+                # the speed the tables follow: measured on a steady course only (a turn's own
+                # speed loss belongs to the ship's dynamics, which the model already holds)
+                a = min(1.0, self.kb0.grid.dt / self.schedule_tau)
+                self._u_on = meas.u if self._u_on is None else self._u_on + a * (
+                    meas.u - self._u_on)
         if self.mode == FL:
             if old == KB:                   # bumpless KB -> FL
                 self.law.reinit(psi, r, d)
@@ -520,13 +608,13 @@ class KBHybrid(Autopilot):
                 self.law.command(psi, r, d, psi_set, adapt=True)
             out = self._order
         if self.identify:                   # every mode: the KB's own decisions excite too
-            self.idf.update(r, d)
+            self.idf.update(r, d, meas.u)
             if kb_tick:
                 self._meas_delta = d
                 if self.rebuild_at != "steady" and self._rebuild_now():
                     self._maybe_rebuild(t)
                 self.id_history.append((t, self.idf.model.params(), self.idf.b_info,
-                                        self.idf.b_sd))        # whatever the mode
+                                        self.idf.b_sd, self.idf.model_u0.params()))
         if self.dither > 0:
             out = self._dithered(t, out)
         if self.mode != old:
@@ -684,7 +772,8 @@ def make_kb_hybrid(ship, opts: dict) -> KBHybrid:
     yaw acceleration), ``integral`` (True: the KB decides on the rudder plus an estimated
     bias), switch options ``rule`` (paper/simple), ``n_pr_lf``, ``n_lf_pr``, ``k_close``,
     ``identify`` (True), ``rebuild_tol`` (0.1), identification ``id_forget`` (0.995),
-    ``id_pe_min`` (2), ``id_model`` (full / scale), ``id_sd_max`` (0.03 full, 0.15 scale),
+    ``id_pe_min`` (2), ``id_model`` (full / scale / froude), ``id_sd_max`` (0.03 full and
+    froude, 0.15 scale), ``schedule`` (False), ``schedule_tau`` (30 s), ``schedule_tol`` (0.05),
     ``id_cover_min`` (0.1), ``rebuild_at`` (steady / fl / fl-start / always),
     ``rebuild_gain`` (0.8), dither ``dither_deg`` (0: off), ``dither_hold_s`` (4),
     ``dither_seed`` (0)."""
@@ -734,9 +823,15 @@ def _make_hybrid(ship, opts, name, rule, identify):
     obs = bool(opts.pop("observer", True))
     integral = bool(opts.pop("integral", True))
     idk = _pop_ident(opts)
+    idk["schedule"], idk["schedule_tau"] = pop_schedule(opts)
+    if "schedule_tol" in opts:
+        try:
+            idk["schedule_tol"] = float(opts.pop("schedule_tol"))
+        except (TypeError, ValueError):
+            raise ConfigError("option schedule_tol: expected a number") from None
     _check_empty(name, opts)              # before the (costly) knowledge base is built
     kb, prior = _pop_kb(ship, kb_opts, gear, law)
     ap = KBHybrid(kb, law, gear, ctl, sw, ident, prior, tol, adapt_fl_in_kb=adapt, dt=dt,
-                  observer=obs, integral=integral, **idk)
+                  observer=obs, integral=integral, U0=ship.U0, **idk)
     ap.name = name
     return ap

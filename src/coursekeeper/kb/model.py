@@ -22,6 +22,7 @@ All functions take and return SI units (rad, rad/s, s).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TypeVar
 
 import numpy as np
 
@@ -300,6 +301,11 @@ class _Windows:
             del self._rows[0]
         return row
 
+    @property
+    def model_u0(self) -> RBFYaw:
+        """The identified model at the design speed (for these models: :attr:`model`)."""
+        return self.model
+
     def residual(self, model: RBFYaw) -> float:
         """RMS one-window prediction error (rad/s^2) of ``model`` on the recent windows (nan if
         none): the identifier's model must beat the knowledge base's on fresh data before the
@@ -357,8 +363,9 @@ class WindowRLS(_Windows):
         self._w = self.model.params()
         self._P = self.p0 * np.eye(self.prior.centres.size + 1)
 
-    def update(self, r: float, delta: float) -> None:
-        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
+    def update(self, r: float, delta: float, u: float | None = None) -> None:
+        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)
+        (the speed ``u``, m/s, is not used by this model)."""
         row = self._row(r, delta)
         if row is None:
             return
@@ -469,7 +476,7 @@ class PEIdentifier(_Windows):
         n = self._R.shape[0]
         ev, V = np.linalg.eigh(self._R)
         U = np.zeros((np.size(r), n))
-        U[:, :-1] = rbf_features(np.atleast_1d(r), self.model.centres, self.model.sigma)
+        U[:, :-1] = self._f_features(np.atleast_1d(r))
         q = np.einsum("ij,ij->i", U @ V, (U @ V) / (ev + 1e-9))
         return 1.0 / q
 
@@ -479,8 +486,9 @@ class PEIdentifier(_Windows):
         sides are rebuilt."""
         return self.b_determined and bool(np.all(self.f_info(r) >= info_min))
 
-    def update(self, r: float, delta: float) -> None:
-        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
+    def update(self, r: float, delta: float, u: float | None = None) -> None:
+        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)
+        (the speed ``u``, m/s, is not used by this model)."""
         row = self._row(r, delta)
         if row is None:
             return
@@ -496,7 +504,7 @@ class PEIdentifier(_Windows):
 
     def _solve(self):
         R, z = self._R, self._z
-        w = self.model.params() * self._sc         # scaled parameters: phi^T w = xm^T params
+        w = self._params() * self._sc              # scaled parameters: phi^T w = xm^T params
         n = w.size
         ev, V = np.linalg.eigh(R)
         inv = V @ np.diag(1.0 / (ev + 1e-9)) @ V.T
@@ -514,9 +522,20 @@ class PEIdentifier(_Windows):
         w = w + V @ ((V.T @ (z - R @ w)) / (ev + self.ridge))
         w = w / self._sc
         w[-1] = max(w[-1], self.b_min)
+        self._set_params(w)
+        self.n_updates += 1
+
+    def _params(self) -> np.ndarray:
+        """The identified parameters the regression rows are linear in."""
+        return self.model.params()
+
+    def _set_params(self, w: np.ndarray) -> None:
         self.model.theta[:] = w[:-1]
         self.model.b = float(w[-1])
-        self.n_updates += 1
+
+    def _f_features(self, r) -> np.ndarray:
+        """Rows ``u`` with ``f(r) = u^T params[:-1]`` at the rates ``r`` (rad/s, 1-D)."""
+        return rbf_features(r, self.model.centres, self.model.sigma)
 
 
 @dataclass
@@ -576,8 +595,9 @@ class ScaleIdentifier(_Windows):
         """``f`` is the prior's shape times ``c``: determined wherever ``c`` is."""
         return self.b_determined
 
-    def update(self, r: float, delta: float) -> None:
-        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)."""
+    def update(self, r: float, delta: float, u: float | None = None) -> None:
+        """Feed one sample: yaw rate ``r`` (rad/s) and measured rudder angle ``delta`` (rad)
+        (the speed ``u``, m/s, is not used by this model)."""
         row = self._row(r, delta)
         if row is None:
             return
@@ -600,6 +620,198 @@ class ScaleIdentifier(_Windows):
             self.model.theta *= self.c
             self.model.b *= self.c
             self.n_updates += 1
+
+
+#: rate scale of the speed-normalised model's quadratic term (rad/s): f = a0 + a1 r + a2 r|r|/R
+R_REF = 1.0 * DEG
+
+
+@dataclass
+class PolyYaw(YawModel):
+    """``f(r) = a0 + a1 r + a2 r|r| / R_REF`` (rad/s^2), ``r' = f(r) + b delta``: three base
+    functions — a rudder bias, a linear damping, and Norrbin's quadratic damping ``r|r|``
+    (Fossen 2021, §7.1; the form of Bech's and Norrbin's steady-turn maps).
+
+    Parameters
+    ----------
+    a : shape (3,), ``[rad/s^2, 1/s, rad/s^2]``
+    b : 1/s^2, > 0
+    """
+
+    a: np.ndarray
+    b: float = 0.0
+
+    def __post_init__(self):
+        self.a = np.asarray(self.a, dtype=float).copy()
+        if self.a.shape != (3,):
+            raise ConfigError(f"PolyYaw a shape {self.a.shape}: expected (3,)")
+
+    def f(self, r):
+        r = np.asarray(r, dtype=float)
+        return self.a[0] + self.a[1] * r + self.a[2] * r * np.abs(r) / R_REF
+
+    def params(self) -> np.ndarray:
+        return np.append(self.a, self.b)
+
+    def copy(self) -> "PolyYaw":
+        return PolyYaw(self.a.copy(), self.b)
+
+    @staticmethod
+    def features(r) -> np.ndarray:
+        """``[1, r, r|r| / R_REF]`` per rate (shape (n, 3) for an array ``r``)."""
+        r = np.asarray(r, dtype=float)
+        return np.stack([np.ones_like(r), r, r * np.abs(r) / R_REF], axis=-1)
+
+
+_Basis = TypeVar("_Basis", "RBFYaw", "PolyYaw")
+
+
+def project(model: YawModel, basis: _Basis, r_span: float, n: int = 201) -> _Basis:
+    """``basis`` (a :class:`PolyYaw` or :class:`RBFYaw`, whose coefficients are replaced) with
+    the least-squares fit of ``model.f`` on ``[-r_span, r_span]`` and ``model``'s ``b``."""
+    rr = np.linspace(-r_span, r_span, n)
+    if isinstance(basis, PolyYaw):
+        X = PolyYaw.features(rr)
+    else:
+        X = rbf_features(rr, basis.centres, basis.sigma)
+    out = basis.copy()
+    w = np.linalg.lstsq(X, np.asarray(model.f(rr)), rcond=None)[0]
+    if isinstance(out, PolyYaw):
+        out.a = w
+    else:
+        out.theta = w
+    out.b = float(model.b)
+    return out
+
+
+class _AtSpeed(YawModel):
+    def __init__(self, model: YawModel, q: float):
+        self.m, self.q, self.b = model, float(q), q * q * model.b
+
+    def f(self, r):
+        return self.q * self.q * self.m.f(np.asarray(r, dtype=float) / self.q)
+
+
+def at_speed_ratio(model: YawModel, q: float) -> YawModel:
+    """``model`` (at ``U0``) at the speed ``q U0``: ``f_q(r) = q^2 f(r / q)``, ``b_q = q^2 b``
+    (:func:`froude_rows`)."""
+    return _AtSpeed(model, q)
+
+
+def froude_rows(r, delta, q, h: float, n_win: int, centres=None, sigma=None):
+    """Window rows of the speed-normalised model ``r' = q^2 (F(r / q) + b delta)``, ``q = U /
+    U0`` (Froude scaling at constant length: ``K ~ U/L, T ~ L/U``, so ``f`` and ``b`` scale
+    with ``q^2`` and rates with ``q``; Fossen 2021, §7.1).  With ``centres`` the RBF form,
+    ``[q^2 xi(r / q), q^2 delta]``; without, the :class:`PolyYaw` form ``[q^2, q r, r|r| /
+    R_REF, q^2 delta]``.  Trapezoidal window means as :func:`window_regressors`; ``y`` the
+    window slopes (rad/s^2)."""
+    r, delta, q = (np.asarray(a, dtype=float) for a in (r, delta, q))
+    q2 = (q * q)[:, None]
+    if centres is None:
+        F = PolyYaw.features(r / q) * q2
+    else:
+        F = rbf_features(r / q, centres, sigma) * q2
+    X = window_means(np.column_stack([F, q2[:, 0] * delta]), n_win)
+    return X, (r[n_win:] - r[:-n_win]) / (n_win * h)
+
+
+def fit_froude(r, delta, u, h: float, U0: float, window_s: float = 2.0,
+               r_span: float = 1.0 * DEG, m: int = 11, ridge: float = 1e-6) -> RBFYaw:
+    """Least-squares fit of the speed-normalised :class:`PolyYaw` model (:func:`froude_rows`) to
+    a log with speed ``u`` (m/s), the model at ``U0``, as an RBF model on ``m`` centres over
+    ``[-r_span, r_span]`` (the knowledge base's and the FL's basis)."""
+    n_win = max(1, int(round(window_s / h)))
+    X, y = froude_rows(r, delta, np.asarray(u, float) / U0, h, n_win)
+    w = ridge_ls(X, y, ridge)
+    if not (w[-1] > 0):
+        raise DataError(f"fitted rudder gain b = {w[-1]:.3g} 1/s^2 is not positive: the log does "
+                        "not excite the rudder enough (use a zig-zag or random-step trial)")
+    return project(PolyYaw(w[:-1], float(w[-1])), RBFYaw.zeros(1.0, r_span, m), r_span)
+
+
+@dataclass
+class FroudeIdentifier(PEIdentifier):
+    """:class:`PEIdentifier` on the speed-normalised three-function model (``id_model=froude``):
+    ``r' = q^2 (F(r / q) + b delta)``, ``F`` a :class:`PolyYaw`, ``q = u / U0`` from the
+    measured speed (:func:`froude_rows`).  The same forgetting, iterated-ridge step and
+    excitation check (on ``b``), on four parameters instead of the RBF model's twelve.
+
+    Why (docs/borkowski.md §8): in closed loop the rudder follows the yaw rate, and twelve free
+    parameters let the fit trade ``f`` against ``b`` (the Mariner's closed-loop RBF fit had a
+    course-unstable ``f`` near r = 0); and the ship slows in its turns (the Mariner by 18 %),
+    which a model at one speed reads as a weaker rudder.  ``model`` is the identified ``F`` at
+    ``U0`` projected on the prior's RBF basis, for the tables; :meth:`residual` judges models
+    on Froude-normalised rows.
+
+    Parameters: those of :class:`PEIdentifier`, and ``U0`` (m/s), the speed of the model (the
+    knowledge base's build speed).
+    """
+
+    U0: float = 1.0
+
+    def __post_init__(self):
+        if not (self.U0 > 0):
+            raise ConfigError(f"identifier U0 = {self.U0}: must be > 0 m/s")
+        self.r_span = float(max(abs(self.prior.centres[0]), abs(self.prior.centres[-1])))
+        super().__post_init__()
+
+    def reset(self):
+        self._clear()
+        self.poly = project(self.prior, PolyYaw(np.zeros(3), self.prior.b), self.r_span)
+        self._sc = np.array([1.0, R_REF, R_REF, 0.1])      # regressors O(1), rudder per 0.1 rad
+        self._R = np.zeros((4, 4))
+        self._z = np.zeros(4)
+        self._yy = self._n = 0.0
+        self.n_windows = 0
+        self.b_info = 0.0
+        self.b_sd = float("inf")
+        self.n_excited = 0
+        self._buf_q: list[float] = []
+        self._sq = 0.0              # forgotten sum of the windows' mean speed ratios
+        self.q_mean = 1.0           # the data's speed ratio: the tables' model is F at it
+
+    def _params(self) -> np.ndarray:
+        return self.poly.params()
+
+    def _set_params(self, w: np.ndarray) -> None:
+        self.poly = PolyYaw(w[:-1], float(w[-1]))
+        self.model = project(at_speed_ratio(self.poly, self.q_mean), self.model, self.r_span)
+
+    def _f_features(self, r) -> np.ndarray:
+        return PolyYaw.features(r)
+
+    @property
+    def model_u0(self) -> RBFYaw:
+        """The identified ``F`` (at ``U0``) on the prior's RBF basis."""
+        return project(self.poly, self.model, self.r_span)
+
+    def update(self, r: float, delta: float, u: float | None = None) -> None:
+        """Feed one sample: yaw rate ``r`` (rad/s), measured rudder angle ``delta`` (rad) and
+        speed through the water ``u`` (m/s; None or not positive: ``U0``)."""
+        q = float(u) / self.U0 if (u is not None and u > 0) else 1.0
+        self._buf_q.append(q)
+        self._buf_r.append(float(r))
+        self._buf_d.append(float(delta))
+        if len(self._buf_r) <= self.n_win:
+            return
+        ra, da, qa = (np.asarray(b) for b in (self._buf_r, self._buf_d, self._buf_q))
+        self._buf_r, self._buf_d, self._buf_q = [float(r)], [float(delta)], [q]
+        X, y = froude_rows(ra, da, qa, self.h, self.n_win)
+        Xr, _ = froude_rows(ra, da, qa, self.h, self.n_win, self.model.centres, self.model.sigma)
+        y = float(y[0])
+        self._rows.append((Xr[0], y))
+        if len(self._rows) > self.n_keep:
+            del self._rows[0]
+        phi = X[0] / self._sc
+        lam = self.forget
+        self._R = lam * self._R + np.outer(phi, phi)
+        self._z = lam * self._z + phi * y
+        self._yy = lam * self._yy + y * y
+        self._sq = lam * self._sq + float(qa.mean())
+        self._n = lam * self._n + 1.0
+        self.q_mean = self._sq / self._n
+        self.n_windows += 1
+        self._solve()
 
 
 def window_row(r, delta, h: float, centres, sigma):
