@@ -31,8 +31,14 @@ from pathlib import Path
 import numpy as np
 
 from ..engine import Scenario, simulate
-from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
-from ..kb.model import RBFYaw, f_error, fit_rbf
+from ..kb.autopilots import (
+    default_reference,
+    identified_model,
+    make_fl_adaptive,
+    make_kb_hybrid,
+    trial_log,
+)
+from ..kb.model import RBFYaw, f_error, fit_froude, fit_rbf
 from ..kb.region import KnowledgeBase
 from ..kb.tables import Grid, build_tables
 from ..models import get_ship
@@ -114,13 +120,14 @@ def _scaled(model: RBFYaw, fac: float) -> RBFYaw:
     return m
 
 
-def _errors(ap, refs, n_legs) -> list:
+def _errors(ap, refs, n_legs, k=1) -> list:
     """(b error %, f error %) of the identified model at the end of each alteration, against
-    ``refs[i]`` (the reference model of leg i)."""
+    ``refs[i]`` (the reference model of leg i); ``k`` = 4: the model at the design speed
+    (``id_model=froude``), else the tables' model."""
     out = []
     for i in range(n_legs):
         t_end = (i + 1) * LEG_S - 1.0
-        p = min(ap.id_history, key=lambda h: abs(h[0] - t_end))[1]
+        p = min(ap.id_history, key=lambda h: abs(h[0] - t_end))[k]
         ref = refs[i]
         m = RBFYaw(ref.centres, ref.sigma, p[:-1], float(p[-1]))
         out.append((100.0 * (m.b / ref.b - 1.0), 100.0 * f_error(m, ref, F_SPAN)))
@@ -138,7 +145,8 @@ def _pe(ap, n_legs) -> list:
     return out
 
 
-def _run(ship, gear, model, sc, fl_s, n_legs, refs=None, fl_opts=None, cl_ref=None, **opts):
+def _run(ship, gear, model, sc, fl_s, n_legs, refs=None, fl_opts=None, cl_ref=None,
+         froude_ref=None, **opts):
     """One hybrid run: gains per alteration, rebuilds, identification errors against ``refs``
     (and against ``cl_ref``, a closed-loop fit, if given), the excitation check (windows that
     moved the model; b's information and relative standard error at the end of each
@@ -155,6 +163,10 @@ def _run(ship, gear, model, sc, fl_s, n_legs, refs=None, fl_opts=None, cl_ref=No
         row["pe"] = _pe(ap, n_legs)
         if cl_ref is not None:
             row["id_err_cl_pct"] = _errors(ap, [cl_ref] * n_legs, n_legs)
+        if froude_ref is not None and ap.id_model == "froude":
+            row["id_err_u0_pct"] = _errors(ap, [froude_ref] * n_legs, n_legs, k=4)
+    if getattr(ap, "sched_log", None):
+        row["sched"] = [(float(t), float(u)) for t, u in ap.sched_log]
     kb_swaps = [sw for sw in ap.swaps if sw[5]]
     if kb_swaps:
         row["swap_jump_deg"] = max(abs(sw[2] - sw[1]) for sw in kb_swaps) / DEG
@@ -174,7 +186,7 @@ def closed_loop_fit(ship, gear, trial: RBFYaw, fl_opts, n_legs, dither_deg) -> R
 
 
 def wrong_model(ship, gear, trial: RBFYaw, fl_opts, n_legs=4, dither_deg=0.0,
-                closed_loop=False, probe=False, scale=False) -> dict:
+                closed_loop=False, probe=False, scale=False, froude=False) -> dict:
     """Experiments 1/2 on ``ship``: KBs on the trial fit scaled by 0.5 and 2, identification
     on (the default rebuild policy, ``steady``, and the paper's ``fl``); the correct-model KB
     with identification off (the reference gain) and on.  With ``closed_loop`` also the
@@ -183,12 +195,19 @@ def wrong_model(ship, gear, trial: RBFYaw, fl_opts, n_legs=4, dither_deg=0.0,
     excitation check holds it: the dither at its budget's maximum (a tenth of the rudder
     limit), and the check on b's relative standard error relaxed from 3 to 6 %.  With
     ``scale`` rows with the time-scale identifier (``id_model=scale``: the prior's shape kept,
-    one scale identified), with the dither too if ``dither_deg``."""
+    one scale identified), with the dither too if ``dither_deg``.  With ``froude`` rows with
+    the speed-normalised identifier (``id_model=froude``), its default check and the check
+    relaxed to 7 %, its model at the design speed also against the same fit to the trial
+    (:func:`~coursekeeper.kb.model.fit_froude`)."""
     sc = _scenario(gear, n_legs)
     fl_s = _settle(simulate(ship, make_fl_adaptive(ship, {"gear": gear, **fl_opts}), sc), n_legs)
     refs = [trial] * n_legs
     cl = closed_loop_fit(ship, gear, trial, fl_opts, n_legs, dither_deg) if closed_loop else None
-    kw = {"fl_opts": fl_opts, "cl_ref": cl}
+    fr = None
+    if froude:
+        tl = trial_log(ship, gear)
+        fr = fit_froude(tl["r"], tl["delta"], tl["u"], float(tl.t[1] - tl.t[0]), ship.U0)
+    kw = {"fl_opts": fl_opts, "cl_ref": cl, "froude_ref": fr}
     rows = {"correct, identification off": _run(ship, gear, trial, sc, fl_s, n_legs,
                                                 fl_opts=fl_opts, identify=False),
             "correct, identification on": _run(ship, gear, trial, sc, fl_s, n_legs, refs, **kw)}
@@ -216,7 +235,16 @@ def wrong_model(ship, gear, trial: RBFYaw, fl_opts, n_legs=4, dither_deg=0.0,
                 rows[f"{lab}, time-scale identifier, dither {dither_deg}°"] = _run(
                     ship, gear, bad, sc, fl_s, n_legs, refs, id_model="scale",
                     dither_deg=dither_deg, **kw)
+        if froude:
+            rows[f"{lab}, speed-normalised identifier"] = _run(
+                ship, gear, bad, sc, fl_s, n_legs, refs, id_model="froude", **kw)
+            rows[f"{lab}, speed-normalised identifier, check relaxed (b's standard error ≤ 7 %)"] \
+                = _run(ship, gear, bad, sc, fl_s, n_legs, refs, id_model="froude",
+                       id_sd_max=0.07, **kw)
     out = {"ship": ship.name, "fl_settling_s": fl_s, "rows": rows}
+    if fr is not None:
+        out["froude_trial"] = {"b_rel_trial": fr.b / trial.b,
+                               "f_err_trial_pct": 100.0 * f_error(fr, trial, F_SPAN)}
     if cl is not None:
         out["closed_loop_fit"] = {"b_rel_trial": cl.b / trial.b,
                                   "f_err_trial_pct": 100.0 * f_error(cl, trial, F_SPAN)}
@@ -241,7 +269,10 @@ def speed_change(gear, fl_opts, t_switch=2 * LEG_S, n_legs=6) -> dict:
             "KB at 15 kn, identification on, rebuild while FL steers (paper)": _run(
                 ship, gear, m15, sc, fl_s, n_legs, refs, fl_opts, rebuild_at="fl"),
             "KB at 15 kn, identification off": _run(ship, gear, m15, sc, fl_s, n_legs,
-                                                    fl_opts=fl_opts, identify=False)}
+                                                    fl_opts=fl_opts, identify=False),
+            "KB at 15 kn, tables follow the speed (schedule), identification off": _run(
+                ship, gear, m15, sc, fl_s, n_legs, fl_opts=fl_opts, identify=False,
+                schedule=True)}
     # the reference after the change: a KB built at 10 kn (on the 10 kn legs only)
     ref10 = _run(ship, gear, m10, sc, fl_s, n_legs, fl_opts=fl_opts, identify=False)
     rows["KB at 10 kn (reference for the 10 kn legs), identification off"] = ref10
@@ -259,7 +290,7 @@ def extend(out_dir, res: dict, gear, prior: RBFYaw, fl_opts: dict, progress=None
     out = Path(out_dir)
     sd = standin()
     ad = {"mariner": wrong_model(get_ship("mariner"), gear, prior, fl_opts, dither_deg=0.5,
-                                 closed_loop=True, probe=True, scale=True),
+                                 closed_loop=True, probe=True, scale=True, froude=True),
           "standin": wrong_model(sd, gear, identified_model(sd, gear), fl_opts, scale=True),
           # at 10 kn the stand-in turns at most 0.4 deg/s: a reference at 0.3 deg/s for both
           "speed_change": speed_change(gear, {"ref": default_reference(r_max=0.3 * DEG)}),
@@ -319,7 +350,7 @@ def _verdict(exp, ref_row="correct, identification off", legs=(2, 3), err="id_er
     ref = exp["rows"][ref_row]["gain_pct"]
     out = []
     for name, row in exp["rows"].items():
-        if not name.startswith(("halved", "doubled")):
+        if not name.startswith(("halved", "doubled")) or err not in row:
             continue
         b, f = row[err][1]
         dg = [row["gain_pct"][i] - ref[i] for i in legs]
@@ -342,10 +373,10 @@ def _mariner_text(M: dict) -> str:
     cl, rows = M["closed_loop_fit"], M["rows"]
     ref = rows["correct, identification off"]["gain_pct"]
     cl_g = rows["closed-loop fit, identification off"]["gain_pct"]
-    probe = ("budget", "relaxed", "time-scale")
+    probe = ("budget", "relaxed", "time-scale", "speed-normalised")
     dflt = {k: r for k, r in rows.items() if "pe" in r and not any(p in k for p in probe)}
     moved = {k: r for k, r in rows.items()
-             if "pe" in r and r["id_updates"] > 0 and "time-scale" not in k}
+             if "pe" in r and r["id_updates"] > 0 and not any(p in k for p in probe[2:])}
     scl = {k: r for k, r in rows.items() if "time-scale" in k}
     still = [k for k in dflt if dflt[k]["id_updates"] == 0]
     L = ["On the Mariner the closed-loop data do not determine the trial fit. The trial "
@@ -419,6 +450,11 @@ def report(A: dict) -> str:
     L += [f"- {v}" for v in _verdict(M, "closed-loop fit, identification off",
                                      err="id_err_cl_pct")] + [""]
     L += [_mariner_text(M), ""]
+    if "froude_trial" in M:
+        L += ["Against the speed-normalised identifier's own fit to the trial (its model at "
+              "the design speed):", ""]
+        L += [f"- {v}" for v in _verdict(M, err="id_err_u0_pct")
+              if "speed-normalised" in v] + ["", _froude_text(M), ""]
     L += _table(A["standin"], "1-DOF stand-in (Norrbin, Mariner-like K, T), KB on its trial "
                               "fit scaled ×0.5 / ×2")
     L += [f"- {v}" for v in _verdict(A["standin"])] + [""]
@@ -437,7 +473,48 @@ def report(A: dict) -> str:
           "10 kn alteration; the gains differ from those of the KB built at 10 kn by "
           + " / ".join(_f(g - r) for g, r in zip(on["gain_pct"][n15:], ref["gain_pct"][n15:]))
           + " pp.", ""]
+    sch = next((v for k, v in S["rows"].items() if "schedule" in k), None)
+    if sch is not None:
+        st = next(v for k, v in S["rows"].items() if k == "KB at 15 kn, identification off")
+        L += [f"With `schedule=true` the tables of the 15 kn KB (identification off) were "
+              f"rebuilt {len(sch.get('sched', []))} times from the Froude-scaled model at the "
+              "speed measured on a steady course ("
+              + ", ".join(f"{u / KNOT:.2f} kn at {t:.0f} s" for t, u in sch.get("sched", []))
+              + "); its gains on the 10 kn alterations differ from those of the KB built at "
+              "10 kn by "
+              + " / ".join(_f(g - r) for g, r in zip(sch["gain_pct"][n15:], ref["gain_pct"][n15:]))
+              + " pp (the stale KB's: "
+              + " / ".join(_f(g - r) for g, r in zip(st["gain_pct"][n15:], ref["gain_pct"][n15:]))
+              + " pp).", ""]
     return "\n".join(L) + "\n"
+
+
+def _froude_text(M: dict) -> str:
+    """The speed-normalised identifier's rows on the Mariner, in words."""
+    ft, rows = M["froude_trial"], M["rows"]
+    ref = rows["correct, identification off"]["gain_pct"]
+    fr = {k: r for k, r in rows.items() if "speed-normalised" in k}
+    parts = []
+    for k, r in fr.items():
+        b2, f2 = r["id_err_u0_pct"][1]
+        parts.append(f"{k}: {r['id_updates']} windows moved it, b's standard error "
+                     + " / ".join(_f(sd) for _, sd in r["pe"]) + " % at the ends of the "
+                     f"alterations; after two alterations b {_f(b2)} %, f {_f(f2)} % from the "
+                     "same fit to the trial (at the design speed), rebuilds "
+                     f"{r['rebuilds']}, gain on alterations 3–4 "
+                     + " / ".join(_f(g - f) for g, f in zip(r["gain_pct"][2:], ref[2:]))
+                     + " pp")
+    return ("The speed-normalised identifier (`id_model=froude`: `r' = q² (F(r/q) + bδ)`, "
+            "`q = u/U0` from the measured speed, F with three base functions: a rudder bias, "
+            "a linear and Norrbin's r|r| damping; the tables get F at the data's mean speed) "
+            "takes the turns' speed loss out of the data (the Mariner slows by up to 18 % in "
+            "these turns, and a model at one speed reads that as a weaker rudder). Its fit to "
+            f"the trial has, at the design speed, b = {ft['b_rel_trial']:.2f} × the RBF trial "
+            f"fit's and f {_f(ft['f_err_trial_pct'])} % from it. " + "; ".join(parts) + ". "
+            "It does not meet the targets either: the residual misfit (the ship's sway, which "
+            "no model of r and δ alone holds) keeps b's standard error above 3 %, and with the "
+            "check relaxed its b comes near that fit's while its f does not, and the rebuilt KB "
+            "loses points on the later alterations (above).")
 
 
 # --- Study (not in the report): which fit of the closed-loop data gives the model the KB needs
