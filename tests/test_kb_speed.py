@@ -116,7 +116,7 @@ def test_scheduled_tables_follow_a_slowing_ship_like_tables_built_at_its_new_spe
     """The stand-in slows from 15 to 10 kn at 1600 s (the adaptation experiment's ship); the KB
     was built at 15 kn, identification off.  With ``schedule`` its tables are rebuilt from the
     Froude-scaled model at the speed measured on a steady course, ending within the tolerance
-    (5 %) of 10 kn, and the alterations after that settle as fast as with a KB built at 10 kn
+    (2 %) of 10 kn, and the alterations after that settle as fast as with a KB built at 10 kn
     (within 0.3 points of gain over the FL); the stale KB stays more than 1 point behind."""
     fast, slow = standin(15 * KNOT, "fast"), standin(10 * KNOT, "slow")
     ship = ScheduledSwitch(fast, slow, 2 * LEG_S)
@@ -139,7 +139,7 @@ def test_scheduled_tables_follow_a_slowing_ship_like_tables_built_at_its_new_spe
     gs, ap = gains(m15, schedule=True)
     t_last, u_last = ap.sched_log[-1]
     assert len(ap.sched_log) >= 3 and all(t > 2 * LEG_S for t, _ in ap.sched_log)
-    assert abs(u_last / (10 * KNOT) - 1) <= 0.05 and t_last < 4 * LEG_S
+    assert abs(u_last / (10 * KNOT) - 1) <= 0.02 and t_last < 4 * LEG_S
     q = u_last / fast.U0
     assert ap.obs.model.b == pytest.approx(q * q * m15.b, rel=1e-12)
     assert np.all(np.abs(gs[3:] - g10[3:]) <= 0.3)

@@ -68,7 +68,7 @@ REBUILD_WAIT_S = 120.0
 #: measured on a steady course, the speed the tables are built for
 SCHED_TAU = 30.0
 #: ... and the default relative change of that speed from the tables' that rebuilds them
-SCHED_TOL = 0.05
+SCHED_TOL = 0.02
 
 _BUILDER = None
 
@@ -773,7 +773,7 @@ def make_kb_hybrid(ship, opts: dict) -> KBHybrid:
     bias), switch options ``rule`` (paper/simple), ``n_pr_lf``, ``n_lf_pr``, ``k_close``,
     ``identify`` (True), ``rebuild_tol`` (0.1), identification ``id_forget`` (0.995),
     ``id_pe_min`` (2), ``id_model`` (full / scale / froude), ``id_sd_max`` (0.03 full and
-    froude, 0.15 scale), ``schedule`` (False), ``schedule_tau`` (30 s), ``schedule_tol`` (0.05),
+    froude, 0.15 scale), ``schedule`` (False), ``schedule_tau`` (30 s), ``schedule_tol`` (0.02),
     ``id_cover_min`` (0.1), ``rebuild_at`` (steady / fl / fl-start / always),
     ``rebuild_gain`` (0.8), dither ``dither_deg`` (0: off), ``dither_hold_s`` (4),
     ``dither_seed`` (0)."""
