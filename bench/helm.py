@@ -51,6 +51,33 @@ def echo_server(port: int, seconds: float) -> None:
             s.sendto(reply, peer)
 
 
+def gc_reference() -> tuple[float, float]:
+    """Seconds of one full collection of the pilot's start-up heap (its modules imported),
+    as the automatic collector makes it, and the same after ``gc.freeze()`` (the pilot's
+    idle collector, :class:`~coursekeeper.helm.realtime.IdleGC`); median of 5."""
+    import gc
+    import statistics
+
+    import coursekeeper.cli.pilot  # noqa: F401 - the pilot's heap
+    import coursekeeper.helm.signalk  # noqa: F401
+
+    def timed() -> float:
+        out = []
+        for _ in range(5):
+            w0 = time.perf_counter()
+            gc.collect()
+            out.append(time.perf_counter() - w0)
+        return statistics.median(out)
+
+    full = timed()
+    gc.freeze()
+    try:
+        frozen = timed()
+    finally:
+        gc.unfreeze()
+    return full, frozen
+
+
 def sleep_loop(seconds: float) -> list:
     """The plain jitter reference: ``time.sleep`` to a 20 Hz monotonic schedule, nothing else;
     returns |spacing - period| (s)."""
@@ -203,6 +230,13 @@ def report(n_s, priority):
           f"{pct(cpu, 50) * 1e6:.0f} us, p99 {pct(cpu, 99) * 1e6:.0f} us")
     st = loop["stage_p99_ms"]
     print("  pilot stage p99 (ms): " + ", ".join(f"{k} {v:.3f}" for k, v in st.items()))
+    g = loop["gc"]
+    full, frozen = gc_reference()
+    print(f"  pilot garbage collection in the idle time after each tick: p99 "
+          f"{g['idle_p99_ms']:.3f} ms, max {g['idle_max_ms']:.3f} ms ({g['idle_collections']} "
+          f"collections); reference, in process: a full collection of the pilot's start-up heap "
+          f"{full * 1e3:.1f} ms as the automatic collector would make it inside a tick, "
+          f"{frozen * 1e3:.3f} ms once frozen")
     print(f"  the feeder's own lateness (its jitter, what a synchronised loop inherits): p50 "
           f"{pct(late, 50) * 1e3:.3f}, p99 {pct(late, 99) * 1e3:.3f}, max {max(late) * 1e3:.3f} ms")
     print(f"  plain sleep loop at 20 Hz (jitter reference)           : p50 "

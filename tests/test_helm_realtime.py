@@ -343,3 +343,52 @@ def test_link_state_is_said_once_and_shown_in_the_helm() -> None:
     finally:
         srv.close()
         tr.close()
+
+
+def test_garbage_is_collected_between_ticks_not_during_them() -> None:
+    """The cyclic collector is off while a tick runs (a full collection of the pilot's heap
+    takes ~10 ms) and collects in the idle time after each tick: reference cycles made inside
+    the ticks are freed by the end of the run, one idle collection per tick, and the
+    collector is as it was afterwards (ship time on a fake clock)."""
+    import gc
+    import weakref
+
+    now = [0.0]
+    port = free_port(socket.SOCK_STREAM)
+    tr = open_transport(f"tcp://127.0.0.1:{port}", clock=lambda: now[0])
+    helm = build_helm("pid", "fuji", _config(pilot_args()))
+    made, freed, enabled_in_tick = [0], [0], []
+
+    class Node:
+        pass
+
+    decide = helm.decide
+
+    def decide_making_cycles(t: float) -> None:
+        enabled_in_tick.append(gc.isenabled())
+        for _ in range(50):
+            a, b = Node(), Node()
+            a.other, b.other = b, a          # a cycle: only the collector frees it
+            weakref.finalize(a, lambda: freed.__setitem__(0, freed[0] + 1))
+            made[0] += 1
+        decide(t)
+
+    helm.decide = decide_making_cycles  # type: ignore[method-assign]
+
+    def waiter(trs: Any, dt: float) -> bool:
+        now[0] += max(dt, 1e-3)
+        return False
+
+    was = gc.isenabled()
+    try:
+        loop = RealTimeLoop(helm, tr, 1.0, None, [], status_every=0, out=io.StringIO(),
+                            clock=lambda: now[0], waiter=waiter)
+        stats = loop.run(5.0)
+    finally:
+        tr.close()
+    ticks = helm.counts["ticks"]
+    assert ticks >= 45 and len(enabled_in_tick) == ticks and not any(enabled_in_tick)
+    assert gc.isenabled() == was
+    assert stats["gc"]["idle_collections"] == ticks
+    # every cycle made before the last tick's idle collection is gone (the last tick's too)
+    assert made[0] == 50 * ticks and freed[0] == made[0]

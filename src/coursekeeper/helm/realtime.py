@@ -5,6 +5,7 @@ status line; :func:`set_priority` raises the process's scheduling priority.
 """
 from __future__ import annotations
 
+import gc
 import select
 import sys
 import time
@@ -23,6 +24,59 @@ COMMAND_BUDGET = 8  #: operator commands kept per hand-over when input is coales
 PENDING_CAP = 1 << 14  #: lines held between hand-overs before they are coalesced
 
 Waiter = Callable[[Sequence[Transport], float], bool]
+
+#: wall seconds between the idle full collections of :class:`IdleGC`
+GC_FULL_EVERY_S = 30.0
+#: ticks between its collections of the middle generation
+GC_GEN1_EVERY = 10
+
+
+class IdleGC:
+    """Python's cyclic garbage collector off the latency path of a real-time loop.
+
+    Left to itself the collector runs whenever allocations cross its thresholds, that is, at
+    any point of a tick; a full collection of the pilot's start-up heap (numpy, scipy,
+    pynmeagps and the pilot: about 39 000 objects) takes 10-15 ms, which is a tick's
+    whole latency budget several times over (the bench saw a 13 ms spacing outlier).  So, for a
+    run: collect once and :func:`gc.freeze` what start-up made (it is never scanned again),
+    switch the automatic collector off, and collect in the idle time after each tick's output
+    is sent: the youngest generation every tick, the middle every :data:`GC_GEN1_EVERY`
+    ticks, everything every :data:`GC_FULL_EVERY_S` wall seconds (cheap once start-up is
+    frozen).  Cycles are still collected, just not in the middle of a tick.  :meth:`stop`
+    restores the collector as it was.
+    """
+
+    def __init__(self, clock: Callable[[], float]):
+        self.clock = clock
+        self.was_enabled = False
+        self.n = 0
+        self.collected = 0
+        self.times = Ring()
+        self._next_full = 0.0
+
+    def start(self) -> None:
+        self.was_enabled = gc.isenabled()
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        self._next_full = self.clock() + GC_FULL_EVERY_S
+
+    def tick(self) -> None:
+        """One idle collection (after the tick's output has gone)."""
+        self.n += 1
+        w0 = self.clock()
+        if w0 >= self._next_full:
+            gen = 2
+            self._next_full = w0 + GC_FULL_EVERY_S
+        else:
+            gen = 1 if self.n % GC_GEN1_EVERY == 0 else 0
+        self.collected += gc.collect(gen)
+        self.times.add(self.clock() - w0)
+
+    def stop(self) -> None:
+        gc.unfreeze()
+        if self.was_enabled:
+            gc.enable()
 
 
 def set_priority(kind: str) -> str:
@@ -222,6 +276,7 @@ class RealTimeLoop:
         self.reserve = max(1, feed_budget // 4)  # room always left for the read at a tick
         self.fed_max = 0  # most lines handed to the Helm in one tick period
         self.stage = {k: Ring() for k in ("read", "estimate", "decide", "command", "total")}
+        self.gc = IdleGC(clock)
         self.spacing = Ring()
         self.latency = Ring()
         self.overruns = 0
@@ -315,6 +370,7 @@ class RealTimeLoop:
         grace = 0.25 * period if self.sync == "heading" else 0.0
         intake, feed_budget = self.intake, self.intake.budget
         fed = 0  # lines handed to the Helm since the last tick
+        self.gc.start()
         try:
             while not self.stop:
                 now = clock()
@@ -390,6 +446,7 @@ class RealTimeLoop:
                     self._timings(t, period, r0, r1, e1, d1, c1, rx_heading_wall, last_tick)
                 rx_heading_wall = None
                 last_tick = r1
+                self.gc.tick()                  # idle time: the order has gone
                 if c1 - r0 > budget:
                     self.overruns += 1
                     self._warn(c1, f"overrun: tick took {(c1 - r0) * 1e3:.1f} ms "
@@ -409,6 +466,7 @@ class RealTimeLoop:
         except KeyboardInterrupt:
             pass
         finally:
+            self.gc.stop()
             if self.rec is not None:
                 self.rec.flush()
         return self.stats()
@@ -432,4 +490,7 @@ class RealTimeLoop:
                 "outliers": list(self.outliers), "samples": len(self.spacing.values()),
                 "input": {**self.intake.counts, "fed_max_per_tick": self.fed_max,
                           "feed_budget": self.intake.budget},
-                "link": self.tr.link, "transport": dict(self.tr.stats)}
+                "link": self.tr.link, "transport": dict(self.tr.stats),
+                "gc": {"idle_collections": self.gc.n, "objects_collected": self.gc.collected,
+                       "idle_p99_ms": ms(self.gc.times, 99),
+                       "idle_max_ms": ms(self.gc.times, 100)}}
