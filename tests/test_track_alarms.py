@@ -100,6 +100,24 @@ def test_end_of_track_warning():
     assert not am.alerts[al.END_OF_TRACK].active
 
 
+def test_end_of_track_is_latched_against_a_jittering_time_to_the_end():
+    """Near the warning time a noisy position moves the time to the end back and forth across
+    it: END OF TRACK is raised once and stays until track control ends, then can come again."""
+    ta, am = make(end_warning_s=60.0)
+    for k in range(0, 200):
+        t = 0.1 * k
+        jitter = 0.5 if k % 2 else -0.5           # +-0.5 s about the warning time
+        ta.update(t, cmd(), 0.0, 5.0, time_to_end_s=60.0 + jitter + max(0.0, 10.0 - t))
+        am.update(t)
+    # first below the warning time at k = 96 (9.6 s: 60 - 0.5 + 0.4), above it every other step
+    assert raised(am, al.END_OF_TRACK) == [pytest.approx(9.6)]
+    assert am.alerts[al.END_OF_TRACK].active
+    ta.stop(20.0)
+    assert not am.alerts[al.END_OF_TRACK].active and not ta.end_active
+    ta.update(21.0, cmd(), 0.0, 5.0, time_to_end_s=30.0)
+    assert raised(am, al.END_OF_TRACK) == [pytest.approx(9.6), 21.0]
+
+
 def test_position_failure_jump_and_monitor():
     ta, am = make(position_timeout=3.0, monitor_limit_m=30.0, monitor_delay=10.0)
     speed = 5.0

@@ -97,7 +97,7 @@ class Scenario:
         realisation, ``state.v`` of the Mariner), for observer and model studies.
     course_source : object or None
         The set course from the simulated state instead of the schedule:
-        ``reset(ship, dt_ap, x) -> psi_set`` before the run, then ``course(t, x) -> psi_set``
+        ``reset(ship, dt_ap, x, seed) -> psi_set`` before the run, then ``course(t, x) -> psi_set``
         (rad) at every later autopilot tick, with the plant state list ``x`` (e.g.
         :class:`coursekeeper.track.steer.TrackCourse`, which follows a route).  Single runs
         only (:func:`simulate`); the schedule then only sets the metrics' reference.
@@ -470,7 +470,7 @@ def _run(ship: ShipModel, ap: Autopilot, sc: Scenario, seeds: Any, batch: bool,
         if batch:
             raise ConfigError("a scenario with a course source (track guidance) runs one run "
                               "at a time: simulate its runs one by one")
-        psi_set = source.reset(ship, ap.dt, plant.s)
+        psi_set = source.reset(ship, ap.dt, plant.s, int(seeds))
     ap.reset(ops, N, meas, psi_set)
     log = _Log(ship, ap, sc, sink, N)
     record = log.recorder(plant)

@@ -22,7 +22,8 @@ the demo (one case) all call it, so a scenario means the same everywhere.  Its r
   duration defaults to the route's length at U0 plus 10 %; the autopilot is
   :func:`~coursekeeper.track.steer.track_autopilot` (the pilot's TRACK mode builds the same):
   the PID's ``wn`` defaults to ``TRACK_WN_FACTOR U0 / Delta`` (a heading loop several times
-  faster than the cross-track loop).
+  faster than the cross-track loop); with ``gnss_sigma`` (m; ``gnss_rate`` Hz, default 1) the
+  guidance steers on the fixes of a :class:`~coursekeeper.track.steer.PositionSensor`.
 
 What is accepted but means less than asked is returned as ``warnings`` (the CLI prints them
 on stderr); what cannot mean anything is a :class:`~coursekeeper.errors.ConfigError`.
@@ -82,6 +83,8 @@ class Spec:
     route: Any = None
     guidance: str | None = None
     lookahead: float | None = None
+    gnss_sigma: float | None = None
+    gnss_rate: float | None = None
     default_duration: float = 600.0
     default_dt: float | None = None
     sensor_defaults: tuple = (0.0, 0.0)
@@ -136,13 +139,13 @@ def build(spec: Spec | None = None, **overrides: Any) -> Built:
 def _track(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, kw: dict) -> Any:
     """The course source of the route (None without one); sets the start and duration."""
     if spec.route is None:
-        for name in ("guidance", "lookahead"):
+        for name in ("guidance", "lookahead", "gnss_sigma", "gnss_rate"):
             if getattr(spec, name) is not None:
                 raise ConfigError(f"{spec.label(name)} needs a route ({spec.label('route')})")
         return None
     from .track.guidance import TrackGuidance
     from .track.route import Route, read_route
-    from .track.steer import TrackCourse
+    from .track.steer import PositionSensor, TrackCourse
 
     if spec.turn_rate is not None or spec.turn_radius is not None:
         raise ConfigError(f"{spec.label('turn_rate')} / {spec.label('turn_radius')} with a "
@@ -153,7 +156,11 @@ def _track(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, kw: dict) -> A
     route = spec.route if isinstance(spec.route, Route) else read_route(spec.route)
     g = TrackGuidance(route, ship, spec.guidance or "ilos", lookahead_m=spec.lookahead,
                       gear=kw["steering"])
-    src = TrackCourse(g)
+    if spec.gnss_rate is not None and spec.gnss_sigma is None:
+        raise ConfigError(f"{spec.label('gnss_rate')} needs {spec.label('gnss_sigma')}")
+    pos = None if spec.gnss_sigma is None else PositionSensor(
+        spec.gnss_sigma, 1.0 if spec.gnss_rate is None else spec.gnss_rate)
+    src = TrackCourse(g, position=pos)
     chi0 = float(g.chi[0]) % (2 * math.pi)
     kw["psi0"] = chi0
     kw["course_changes"] = ((0.0, chi0),)

@@ -79,6 +79,12 @@ def add_route_flags(p) -> None:
                    help="guidance law on the legs (with --route; default ilos)")
     p.add_argument("--lookahead", type=float_in(0, 1e5, "--lookahead", lo_open=True),
                    metavar="M", help="look-ahead distance of the guidance (default 1.5 L)")
+    p.add_argument("--gnss-noise", type=float_in(0.0, 1000.0, "--gnss-noise"), metavar="M",
+                   help="with --route: the guidance steers on GNSS fixes with this position "
+                        "noise (m, seeded), dead-reckoned between fixes (default: the true "
+                        "position)")
+    p.add_argument("--gnss-rate", type=float_in(0.0, 20.0, "--gnss-rate", lo_open=True),
+                   metavar="HZ", help="fixes a second with --gnss-noise (default 1)")
 
 
 def add_seaway_flags(p, wave_dir_default: str) -> None:
@@ -120,7 +126,8 @@ FLAGS = {"ship": "--ship", "autopilot": "--autopilot", "duration": "--duration",
          "wave_spectrum": "--wave-spectrum", "wave_method": "--wave-method", "wind": "--wind",
          "current": "--current", "wave_filter": "--wave-filter", "rudder": "--rudder",
          "turn_rate": "--turn-rate", "turn_radius": "--turn-radius", "route": "--route",
-         "guidance": "--guidance", "lookahead": "--lookahead"}
+         "guidance": "--guidance", "lookahead": "--lookahead", "gnss_sigma": "--gnss-noise",
+         "gnss_rate": "--gnss-rate"}
 #: flags given in degrees (the spec is SI)
 _IN_DEG = ("course_change", "heading_sigma", "rate_sigma", "wave_dir", "rudder", "turn_rate")
 
@@ -229,11 +236,17 @@ def _run_route(args, b, progress) -> int:
     res = simulate(ship, ap, scenario, seed=seed, progress=progress)
     if progress is not None:
         progress.close()
+    pos = b.track.position
+    res.meta["route"] = {"name": b.track.guidance.route.name, "guidance": b.track.guidance.law,
+                         "gnss": None if pos is None else {"noise_m": pos.sigma,
+                                                           "rate_hz": pos.rate}}
     m = compute_metrics(res, band=args.band * DEG)
     m.update(track_metrics(b.track))
     final = final_state(res)
     g = b.track.guidance
     label = f"{ap.name} on {ship.name}, {g.law} along {g.route.name}"
+    if pos is not None:
+        label += f", GNSS {pos.sigma:g} m at {pos.rate:g} Hz"
     if args.out:
         from ..track.plots import plot_route_run
         d = _write_run(args.out, res, m, final, label)

@@ -28,6 +28,7 @@ from ..ops import SCALAR
 from ..rng import normal_source
 from ..sensors import Readout, Sensor
 from ..steering import SteeringGear
+from ..track.geo import PositionNoise
 from ..units import DEG, wrap_2pi
 from . import nmea
 from .transports import Transport, wait
@@ -76,16 +77,13 @@ class Gnss:
     one conversion of the package (:class:`coursekeeper.track.geo.LocalFrame`)."""
 
     def __init__(self, frame, sigma: float, seed: int, stream: str, talker: str):
-        if not (sigma >= 0 and math.isfinite(sigma)):
-            raise ConfigError(f"GNSS noise {sigma!r} m: must be >= 0")
-        self.frame, self.sigma, self.talker = frame, float(sigma), talker
-        self._noise: Callable[[], float] = normal_source(seed, stream)
+        self.frame, self.talker = frame, talker
+        self.noise = PositionNoise(sigma, seed, stream)
+        self.sigma = self.noise.sigma
 
     def fix(self, north: float, east: float, bias_east: float = 0.0) -> tuple[float, float]:
         """``(lat_deg, lon_deg)`` of one noisy fix."""
-        n = north + self.sigma * self._noise()
-        e = east + self.sigma * self._noise() + bias_east
-        lat, lon = self.frame.to_geodetic(n, e)
+        lat, lon = self.frame.to_geodetic(*self.noise.fix(north, east, bias_east))
         return float(lat), float(lon)
 
 

@@ -29,7 +29,7 @@ from ..alerts import AlertManager
 from ..errors import ConfigError, DataError
 from ..eventlog import EventLog
 from ..track.alarms import TrackAlarms, TrackAlarmSettings
-from ..track.geo import LocalFrame
+from ..track.geo import LocalFrame, dead_reckon
 from ..track.guidance import TrackCommand, TrackGuidance
 from ..track.route import Route
 from ..units import DEG, wrap_pi
@@ -268,8 +268,7 @@ class Tracking:
         g = self.inputs.ground_value(t)
         if g is None:
             return p.ne
-        dt = t - p.t_good
-        return p.ne[0] + g[0] * math.cos(g[1]) * dt, p.ne[1] + g[0] * math.sin(g[1]) * dt
+        return dead_reckon(p.ne, g[0], g[1], t - p.t_good)
 
     # ------------------------------------------------------------------ operator
     def engage(self, t: float, psi: float | None, u: float) -> None:

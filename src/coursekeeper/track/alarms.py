@@ -201,6 +201,7 @@ class TrackAlarms:
         self.course_timer = DelayTimer(settings.course_diff_delay)
         self.speed_timer = DelayTimer(settings.low_speed_delay)
         self.xte_active = self.course_active = self.low_speed = False
+        self.end_active = False  # END OF TRACK, latched until track control ends
         self._early_for: int | None = None  # the leg whose wheel-over was announced
         self.wheel_over_pending = False
         #: (t, name) of every alarm raised, in order (for reports and tests)
@@ -279,7 +280,11 @@ class TrackAlarms:
               and self._early_for != cmd.leg and not cmd.finished):
             self._early_for = cmd.leg
             self._set(t, al.EARLY_COURSE_CHANGE, True)
-        self._set(t, al.END_OF_TRACK, cmd.finished or time_to_end_s <= s.end_warning_s)
+        # latched: near the warning time a noisy position moves the time to the end back and
+        # forth across it, and the indication must not come and go (measured with 0.5 m of
+        # GNSS noise: raised twice in the same second before the latch)
+        self.end_active = self.end_active or cmd.finished or time_to_end_s <= s.end_warning_s
+        self._set(t, al.END_OF_TRACK, self.end_active)
 
     def confirm(self, t: float) -> bool:
         """The operator confirms the wheel-over (True if one was waiting)."""
@@ -293,7 +298,7 @@ class TrackAlarms:
     def stop(self, t: float) -> None:
         """Track control ended: its conditions clear (unacknowledged alarms stay listed as
         rectified until acknowledged); a waiting wheel-over confirmation is dropped."""
-        self.xte_active = self.course_active = self.low_speed = False
+        self.xte_active = self.course_active = self.low_speed = self.end_active = False
         for timer in (self.xte_timer, self.course_timer, self.speed_timer):
             timer.clear()
         self.wheel_over_pending = False

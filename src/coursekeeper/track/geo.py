@@ -20,6 +20,32 @@ import pymap3d
 from ..errors import ConfigError
 
 
+class PositionNoise:
+    """White Gaussian position noise of ``sigma`` metres on north and east, from the seeded
+    stream ``stream`` of ``seed`` (:mod:`coursekeeper.rng`): the one noise model of a GNSS fix,
+    used by the helm's simulated receivers and by the simulator's position sensor."""
+
+    def __init__(self, sigma: float, seed: int, stream: str):
+        from ..rng import normal_source
+
+        if not (sigma >= 0 and math.isfinite(sigma)):
+            raise ConfigError(f"GNSS noise {sigma!r} m: must be >= 0")
+        self.sigma = float(sigma)
+        self._noise = normal_source(seed, stream)
+
+    def fix(self, north: float, east: float, bias_east: float = 0.0) -> tuple[float, float]:
+        """``(north, east)`` (m) of one noisy fix of the true position."""
+        return (north + self.sigma * self._noise(),
+                east + self.sigma * self._noise() + bias_east)
+
+
+def dead_reckon(ne: tuple[float, float], sog: float, cog: float, dt: float
+                ) -> tuple[float, float]:
+    """A fix ``ne`` (north, east, m) carried ``dt`` seconds on with the motion over ground
+    (``sog`` m/s, ``cog`` rad): the position between fixes."""
+    return ne[0] + sog * math.cos(cog) * dt, ne[1] + sog * math.sin(cog) * dt
+
+
 def check_latlon(lat_deg: float, lon_deg: float, where: str) -> None:
     """:class:`ConfigError` naming ``where`` unless ``-90 <= lat <= 90``, ``-180 <= lon <= 180``
     (finite numbers, degrees)."""

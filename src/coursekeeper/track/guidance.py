@@ -529,6 +529,18 @@ class TrackGuidance:
         past = k == len(path) - 2 and f >= 1.0
         return xte, float(chi), float(kap), past
 
+    def planned_xte(self, north: float, east: float) -> float:
+        """The cross-track error (m, positive to starboard) of a position from the planned
+        track where the guidance now is (the present leg's straight, or its turn's arc): the
+        ``xte_m`` its last :meth:`step` would have given for that position, without changing
+        any state (for the true position when the guidance steers on measured ones)."""
+        p = np.array([north, east], dtype=float)
+        if self.in_turn:
+            tt = self.turns[self.leg]
+            assert tt is not None
+            return self._arc(tt, p)[0]
+        return self._line(self.leg, p)[1]
+
     # -- running --
     def start(self, north: float, east: float, psi: float, u: float) -> None:
         """Engage on leg 0 after the approach check (MSC.74(69) Annex 2, 4.2); raises

@@ -19,6 +19,8 @@ The run's track alarms are those of the helm: :class:`TrackCourse` feeds every c
 """
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
@@ -26,8 +28,10 @@ import numpy as np
 from ..alerts import AlertManager
 from ..autopilots.base import Autopilot
 from ..autopilots.registry import make_autopilot
+from ..errors import ConfigError
 from ..ops import SCALAR, Ops
 from .alarms import TrackAlarms, TrackAlarmSettings
+from .geo import PositionNoise, dead_reckon
 from .guidance import TrackCommand, TrackGuidance
 
 #: the PID's natural frequency in track control, in units of U0/Delta (docs/track.md,
@@ -86,6 +90,25 @@ def track_autopilot(name: str, ship: Any, opts: dict, source: CommandSource,
                           turn_ref=TrackReference(source))
 
 
+@dataclass(frozen=True)
+class PositionSensor:
+    """The simulator's GNSS receiver for track control: a fix of the true position with white
+    noise of ``sigma`` metres on north and east (:class:`~coursekeeper.track.geo.PositionNoise`,
+    the sim-server's receiver model; the run's seeded stream ``"gnss"``) every ``1 / rate``
+    seconds, dead-reckoned between fixes with the motion over ground
+    (:func:`~coursekeeper.track.geo.dead_reckon`, as the pilot does with VTG/RMC; here the
+    true motion of the last autopilot period)."""
+
+    sigma: float = 0.5
+    rate: float = 1.0
+
+    def __post_init__(self):
+        if not (self.sigma >= 0 and math.isfinite(self.sigma)):
+            raise ConfigError(f"GNSS noise {self.sigma!r} m: accepted 0 <= noise")
+        if not (0 < self.rate <= 20):
+            raise ConfigError(f"GNSS rate {self.rate!r} Hz: accepted 0 < rate <= 20")
+
+
 class TrackCourse:
     """The engine's course source from a :class:`TrackGuidance` (single runs).
 
@@ -94,13 +117,18 @@ class TrackCourse:
     :class:`~coursekeeper.track.alarms.TrackAlarms` with ``alarm_settings``, the helm's
     defaults unless given) was fed every command, the true heading and the speed through the
     water, as the pilot feeds it.  There is no operator: a wheel-over is confirmed at the
-    tick it is raised and nothing is acknowledged or escalated; there is no position sensor
-    to fail (the position is the true one).
+    tick it is raised and nothing is acknowledged or escalated.  Without ``position`` the
+    guidance steers on the true position; with a :class:`PositionSensor` on its fixes
+    (nothing fails: no cut, no bias), and the history's ``north, east, xte`` stay the true
+    ones (what the metrics judge) beside ``fix_north, fix_east, xte_fix`` (what the guidance
+    saw).
     """
 
     def __init__(self, guidance: TrackGuidance,
-                 alarm_settings: TrackAlarmSettings | None = None) -> None:
+                 alarm_settings: TrackAlarmSettings | None = None,
+                 position: PositionSensor | None = None) -> None:
         self.guidance = guidance
+        self.position = position
         self.alarm_settings = alarm_settings or TrackAlarmSettings()
         self.last: TrackCommand | None = None
         self._rows: list[tuple] = []
@@ -112,13 +140,20 @@ class TrackCourse:
         return TrackAlarms(self.alarm_settings, AlertManager(),
                            [g.xtd(i) for i in range(len(g.leg_len))])
 
-    def reset(self, ship: Any, dt: float, x: list) -> float:
-        """Engage (the approach check) at the initial state ``x``; the first set course."""
+    def reset(self, ship: Any, dt: float, x: list, seed: int = 0) -> float:
+        """Engage (the approach check) at the initial state ``x``; the first set course.
+        ``seed``: the run's, for the position sensor's noise."""
         self.ship, self.dt = ship, float(dt)
         self._rows, self.events, self.last = [], [], None
         self.alarms = self._alarms()
+        if self.position is not None:
+            self._noise = PositionNoise(self.position.sigma, seed, "gnss")
+            self._fix: tuple[float, float] | None = None
+            self._t_fix = self._t_next_fix = 0.0
+            self._prev: tuple[float, float, float] | None = None   # (t, north, east), true
         north, east, psi, u = self._pose(x)
-        self.guidance.start(north, east, psi, u)
+        fn, fe = self._measured(0.0, north, east)
+        self.guidance.start(fn, fe, psi, u)
         return self.course(0.0, x)
 
     def _pose(self, x: list) -> tuple[float, float, float, float]:
@@ -126,12 +161,31 @@ class TrackCourse:
         return (float(x[s.i_x]), float(x[s.i_y]), float(x[s.i_psi]),
                 float(s.speed(x, SCALAR)))
 
+    def _measured(self, t: float, north: float, east: float) -> tuple[float, float]:
+        """The position the guidance sees at ``t``: the true one, or the sensor's latest fix
+        dead-reckoned to ``t`` (a new fix every ``1 / rate`` s)."""
+        if self.position is None:
+            return north, east
+        if self._fix is None or t >= self._t_next_fix - 1e-9:
+            self._fix, self._t_fix = self._noise.fix(north, east), t
+            self._t_next_fix = t + 1.0 / self.position.rate
+        sog = cog = 0.0
+        if self._prev is not None and t > self._prev[0]:
+            t0, n0, e0 = self._prev
+            vn, ve = (north - n0) / (t - t0), (east - e0) / (t - t0)
+            sog, cog = math.hypot(vn, ve), math.atan2(ve, vn)
+        self._prev = (t, north, east)
+        return dead_reckon(self._fix, sog, cog, t - self._t_fix)
+
     def course(self, t: float, x: list) -> float:
         north, east, psi, u = self._pose(x)
-        cmd = self.guidance.step(t, north, east, psi, u, self.dt)
+        fn, fe = self._measured(t, north, east)     # at t = 0 the fix of the engagement
+        cmd = self.guidance.step(t, fn, fe, psi, u, self.dt)
         self.last = cmd
-        self._rows.append((t, north, east, psi, u, cmd.course, cmd.rate, cmd.xte_m, cmd.leg,
-                           cmd.track_course, float(cmd.in_turn), float(cmd.finished)))
+        xte = cmd.xte_m if self.position is None else self.guidance.planned_xte(north, east)
+        self._rows.append((t, north, east, psi, u, cmd.course, cmd.rate, xte, cmd.leg,
+                           cmd.track_course, float(cmd.in_turn), float(cmd.finished),
+                           fn, fe, cmd.xte_m))
         for e in cmd.events:
             self.events.append((t, e))
         self.alarms.update(t, cmd, psi, u)
@@ -140,7 +194,7 @@ class TrackCourse:
 
     #: the columns of :meth:`history`
     COLUMNS = ("t", "north", "east", "psi", "u", "course", "rate", "xte", "leg",
-               "track_course", "in_turn", "finished")
+               "track_course", "in_turn", "finished", "fix_north", "fix_east", "xte_fix")
 
     def history(self) -> dict[str, np.ndarray]:
         """The commands of the run by :attr:`COLUMNS` (s, m, rad, m/s, rad/s)."""
