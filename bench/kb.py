@@ -6,7 +6,9 @@ acceleration term), the latter against a plain per-order reference in the same r
 choose the same order.
 
 Also the hybrid's on-line rebuild (tables + cube from an identified model, on the coarse grid
-of ``tests/test_kb_controller_fl.py``), against the same rebuild with the plain cube builder.
+of ``tests/test_kb_controller_fl.py``), against the same rebuild with the plain cube builder,
+and the per-sample cost of the on-line identifiers (``id_model`` full / scale / froude)
+against a plain refit of all the data at every window, which must end at the same model.
 
 Run: ``.venv/bin/python bench/kb.py``.  Goals (issue 4): cube build <= 0.1 s with cost linear
 in nodes (set for the old 81 x 241 x 29 grid; the default is now 101 x 1441 x 29); one
@@ -93,6 +95,7 @@ def main():
               f"random states "
               f"(rules {rules}); K* cases alone {1e6 * dks:6.1f} us")
     rebuild()
+    identifiers()
 
 
 #: grids of the cube budget: the default, the previous default and the reductions considered
@@ -217,6 +220,64 @@ def rebuild():
     t_plain, _ = best_of(lambda: build_region_plain(build_tables(idf.model.copy(), grid, GEAR)), 1)
     print(f"on-line rebuild, coarse grid {grid.shape}: best {1e3 * min(times):.0f} ms of 3 "
           f"(goal <= 500 ms); the same tables + plain cube builder {1e3 * t_plain:.0f} ms")
+
+def identifiers(T: float = 1600.0):
+    """Per-sample cost of the on-line identifiers (``id_model`` full / scale / froude) on the
+    same 1600 s log (random rudder steps, the speed falling by 30 % and back, 0.2 s samples),
+    against a plain reference of the froude model's workload: at every window, a fresh
+    least-squares fit of all the windows so far (``fit_froude``), which must end at the same
+    model (b within 2 %)."""
+    from coursekeeper.kb.model import (
+        FroudeIdentifier,
+        PEIdentifier,
+        PolyYaw,
+        RBFYaw,
+        ScaleIdentifier,
+        fit_froude,
+        project,
+    )
+
+    h, U0 = 0.2, 7.7
+    plant = PolyYaw(np.array([-2e-5, -1.0 / 60.0, -0.01]), 1.5e-3)
+    rng = np.random.default_rng(3)
+    r = d = order = 0.0
+    rs, ds, us = [], [], []
+    for k in range(int(T / h)):
+        q = 1.0 - 0.3 * (0.5 - 0.5 * math.cos(2 * math.pi * k * h / 800.0))
+        if k % 75 == 0:
+            order = rng.uniform(-20, 20) * DEG
+        d += h * float(np.clip(order - d, -2.5 * DEG, 2.5 * DEG))
+        r += h * q * q * float(plant.rdot(r / q, d))
+        rs.append(r), ds.append(d), us.append(q * U0)
+    prior = project(plant, RBFYaw.zeros(plant.b), 1.0 * DEG)
+    prior.theta *= 0.5
+    prior.b *= 0.5
+    print("\non-line identifiers, per sample (0.2 s; a window of 2 s = 10 samples), best of 3")
+    res = {}
+    for name, make in (("full (PEIdentifier)", lambda: PEIdentifier(prior, h)),
+                       ("scale (ScaleIdentifier)", lambda: ScaleIdentifier(prior, h)),
+                       ("froude (FroudeIdentifier)", lambda: FroudeIdentifier(prior, h, U0=U0,
+                                                                              forget=1.0))):
+        best = math.inf
+        for _ in range(3):
+            idf = make()
+            w0 = time.perf_counter()
+            for x in zip(rs, ds, us):
+                idf.update(*x)
+            best = min(best, (time.perf_counter() - w0) / len(rs))
+        res[name] = idf
+        print(f"  {name:28s} {1e6 * best:7.1f} us a sample, {idf.n_updates} windows moved it")
+    n_win = 10
+    w0 = time.perf_counter()
+    ref = None
+    for k in range(2 * n_win, len(rs) + 1, n_win):     # a fresh fit at every window
+        ref = fit_froude(rs[:k], ds[:k], us[:k], h, U0)
+    t_plain = (time.perf_counter() - w0) / len(rs)
+    fr = res["froude (FroudeIdentifier)"]
+    assert ref is not None and abs(fr.poly.b / ref.b - 1) < 0.02, (fr.poly.b, ref.b)
+    print(f"  plain reference (refit all windows at each window) {1e6 * t_plain:7.1f} us a "
+          f"sample; b: on-line {fr.poly.b:.4e}, refit {ref.b:.4e}, plant {plant.b:.4e}")
+
 
 if __name__ == "__main__":
     main()
