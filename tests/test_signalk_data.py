@@ -10,6 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from _signalk import wait_until
 from coursekeeper.cli.pilot import build_helm
 from coursekeeper.errors import ConfigError
 from coursekeeper.helm import nmea, signalk
@@ -380,17 +381,6 @@ class HostileServer:
         self.server.shutdown()
 
 
-def _until(pred, what, timeout=30.0):
-    import time
-
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if pred():
-            return
-        time.sleep(0.05)
-    raise AssertionError(f"{what}: not within {timeout} s (hang guard)")
-
-
 def test_a_flood_a_garbage_and_a_closing_server_keep_the_transport_bounded_and_reconnecting():
     """The server sends garbage, then far more deltas than are read, then hangs up: the lines
     held stay bounded (the oldest dropped and counted), garbage is counted, the transport
@@ -411,8 +401,8 @@ def test_a_flood_a_garbage_and_a_closing_server_keep_the_transport_bounded_and_r
     tr = signalk.SignalKTransport(parse_address(f"signalk://127.0.0.1:{srv.port}"),
                                   gear=None, env={"SIGNALK_TOKEN": "tok"}, retry_s=0.2)
     try:  # nobody reads while the server floods
-        _until(lambda: srv.n >= 3 and tr.reader.counts["values"] == n_flood
-               and tr.stats["connects"] >= 3, "three connections and the flood")
+        wait_until(lambda: srv.n >= 3 and tr.reader.counts["values"] == n_flood
+                   and tr.stats["connects"] >= 3, 30.0, "three connections and the flood")
         lines = tr.poll()
     finally:
         tr.close()

@@ -36,14 +36,14 @@ class IdleGC:
 
     Left to itself the collector runs whenever allocations cross its thresholds, that is, at
     any point of a tick; a full collection of the pilot's start-up heap (numpy, scipy,
-    pynmeagps and the pilot: about 39 000 objects) takes 10-15 ms, which is a tick's
-    whole latency budget several times over (the bench saw a 13 ms spacing outlier).  So, for a
-    run: collect once and :func:`gc.freeze` what start-up made (it is never scanned again),
-    switch the automatic collector off, and collect in the idle time after each tick's output
-    is sent: the youngest generation every tick, the middle every :data:`GC_GEN1_EVERY`
-    ticks, everything every :data:`GC_FULL_EVERY_S` wall seconds (cheap once start-up is
-    frozen).  Cycles are still collected, just not in the middle of a tick.  :meth:`stop`
-    restores the collector as it was.
+    pynmeagps and the pilot: about 39 000 objects) takes 4.7-15 ms (``bench/helm.py``),
+    several times a tick's 2 ms latency goal.  So, for a run: collect once and
+    :func:`gc.freeze` what start-up made (it is never scanned again), switch the automatic
+    collector off, and collect in the idle time after each tick's output is sent: the
+    youngest generation every tick, the middle every :data:`GC_GEN1_EVERY` ticks, everything
+    every :data:`GC_FULL_EVERY_S` wall seconds (cheap once start-up is frozen).  Cycles are
+    still collected, just not in the middle of a tick.  :meth:`stop` restores the collector
+    as it was.
     """
 
     def __init__(self, clock: Callable[[], float]):

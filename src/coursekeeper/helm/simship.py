@@ -79,7 +79,6 @@ class Gnss:
     def __init__(self, frame, sigma: float, seed: int, stream: str, talker: str):
         self.frame, self.talker = frame, talker
         self.noise = PositionNoise(sigma, seed, stream)
-        self.sigma = self.noise.sigma
 
     def fix(self, north: float, east: float, bias_east: float = 0.0) -> tuple[float, float]:
         """``(lat_deg, lon_deg)`` of one noisy fix."""

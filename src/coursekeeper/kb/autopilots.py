@@ -335,7 +335,7 @@ class KBHybrid(Autopilot):
         if (id_model == "froude" or schedule) and not (U0 is not None and U0 > 0):
             raise ConfigError(f"kb speed scheduling and id_model froude need the model's speed "
                               f"U0 > 0 m/s, got {U0}")
-        self.schedule = bool(schedule) and prior is not None
+        self.schedule = bool(schedule)
         if schedule and prior is None:
             raise ConfigError("kb option schedule needs the prior model of its knowledge base")
         if schedule and identify and id_model == "froude":

@@ -296,10 +296,14 @@ class _Windows:
         ra, da = np.asarray(self._buf_r), np.asarray(self._buf_d)
         self._buf_r, self._buf_d = [float(r)], [float(delta)]   # windows share their ends
         row = window_row(ra, da, self.h, self.model.centres, self.model.sigma)
+        self._keep(row)
+        return row
+
+    def _keep(self, row: tuple) -> None:
+        """Keep a window's ``(regressor, target)`` among the last ``n_keep``."""
         self._rows.append(row)
         if len(self._rows) > self.n_keep:
             del self._rows[0]
-        return row
 
     @property
     def model_u0(self) -> RBFYaw:
@@ -455,9 +459,12 @@ class PEIdentifier(_Windows):
 
     def reset(self):
         self._clear()               # n_updates: windows that moved the model
-        m = self.prior.centres.size
-        self._R = np.zeros((m + 1, m + 1))
-        self._z = np.zeros(m + 1)
+        self._reset_info(self.prior.centres.size + 1)
+
+    def _reset_info(self, n: int) -> None:
+        """No data in memory, for ``n`` parameters."""
+        self._R = np.zeros((n, n))
+        self._z = np.zeros(n)
         self._yy = self._n = 0.0
         self.n_windows = 0
         self.b_info = 0.0           # conditional information on b (PE figure of merit)
@@ -493,7 +500,11 @@ class PEIdentifier(_Windows):
         if row is None:
             return
         xm, y = row
-        phi = xm / self._sc
+        self._absorb(xm / self._sc, y)
+
+    def _absorb(self, phi: np.ndarray, y: float) -> None:
+        """One window's scaled regressor ``phi`` and slope ``y`` into the forgotten
+        information, then the step (:meth:`_solve`)."""
         lam = self.forget
         self._R = lam * self._R + np.outer(phi, phi)
         self._z = lam * self._z + phi * y
@@ -759,13 +770,7 @@ class FroudeIdentifier(PEIdentifier):
         self._clear()
         self.poly = project(self.prior, PolyYaw(np.zeros(3), self.prior.b), self.r_span)
         self._sc = np.array([1.0, R_REF, R_REF, 0.1])      # regressors O(1), rudder per 0.1 rad
-        self._R = np.zeros((4, 4))
-        self._z = np.zeros(4)
-        self._yy = self._n = 0.0
-        self.n_windows = 0
-        self.b_info = 0.0
-        self.b_sd = float("inf")
-        self.n_excited = 0
+        self._reset_info(4)
         self._buf_q: list[float] = []
         self._sq = 0.0              # forgotten sum of the windows' mean speed ratios
         self.q_mean = 1.0           # the data's speed ratio: the tables' model is F at it
@@ -799,19 +804,13 @@ class FroudeIdentifier(PEIdentifier):
         X, y = froude_rows(ra, da, qa, self.h, self.n_win)
         Xr, _ = froude_rows(ra, da, qa, self.h, self.n_win, self.model.centres, self.model.sigma)
         y = float(y[0])
-        self._rows.append((Xr[0], y))
-        if len(self._rows) > self.n_keep:
-            del self._rows[0]
-        phi = X[0] / self._sc
+        self._keep((Xr[0], y))
+        # the data's mean speed ratio, forgotten as the information is (before the step: the
+        # tables' model is F at it)
         lam = self.forget
-        self._R = lam * self._R + np.outer(phi, phi)
-        self._z = lam * self._z + phi * y
-        self._yy = lam * self._yy + y * y
         self._sq = lam * self._sq + float(qa.mean())
-        self._n = lam * self._n + 1.0
-        self.q_mean = self._sq / self._n
-        self.n_windows += 1
-        self._solve()
+        self.q_mean = self._sq / (lam * self._n + 1.0)
+        self._absorb(X[0] / self._sc, y)
 
 
 def window_row(r, delta, h: float, centres, sigma):
