@@ -384,7 +384,8 @@ def serve(sim: SimShip, transport: Transport, rate_hz: float = 10.0, time_factor
     logf = writer = None
     if log_path:
         try:
-            logf = open(log_path, "w", newline="")
+            # line-buffered: a sim-server stopped by a signal (or killed) keeps every row
+            logf = open(log_path, "w", newline="", buffering=1)
         except OSError as e:
             raise ConfigError(f"--log {log_path}: cannot write: {e.strerror}") from None
         writer = csv.writer(logf)
