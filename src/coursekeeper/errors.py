@@ -18,3 +18,7 @@ class DesignError(CourseKeeperError, ValueError):
 
 class DataError(CourseKeeperError, ValueError):
     """Input data (a CSV log, trial table, NMEA sentence) cannot be used; says where and why."""
+
+
+class DivergedError(CourseKeeperError, ArithmeticError):
+    """A run's state left the finite numbers (an unstable loop or model): says when and why."""

@@ -159,6 +159,26 @@ def _time_scale(ship) -> float:
     return max(abs(T), 10.0)
 
 
+def refuse_unsteady(ship, what: str) -> None:
+    """:class:`ConfigError` for a manoeuvre that measures steady turns (``spiral``, ``pull-out``)
+    on a *linear* course-unstable yaw model: with a time constant below zero its yaw rate grows
+    without bound at every rudder angle (the steady turn ``K delta`` is an unstable
+    equilibrium), so there is no steady rate to measure and the run overflows.  A nonlinear
+    model (Norrbin's ``n3 r^3``, the Mariner) has the stable branches a spiral measures."""
+    if ship.model == "nomoto1":
+        taus = [ship.T]
+    elif ship.model == "nomoto2":
+        taus = [ship.T1, ship.T2]
+    else:
+        return
+    if any(float(np.min(t)) < 0 for t in taus):
+        raise ConfigError(
+            f"{what} of ship {ship.name!r}: its {ship.model} model is linear and course-unstable "
+            f"(time constant {float(np.min(taus)):.4g} s < 0): the yaw rate grows without bound "
+            "at every rudder angle, so there is no steady turn to measure; use a nonlinear "
+            "model (norrbin, e.g. frigate-unstable; mariner3dof) for a spiral or pull-out")
+
+
 def _steady_mean(t, s, t0, t1):
     m = (t >= t0) & (t <= t1)
     return float(np.mean(s[m]))
@@ -431,6 +451,7 @@ def spiral(ship, rudders=None, hold: float | None = None, dt: float = 0.2,
     starts with the rudder to port (``-rudders``).
     """
     _check_side(side, "spiral")
+    refuse_unsteady(ship, "spiral")
     dmax = _delta_max(ship, steering)
     if rudders is None:
         g = [d * DEG for d in SPIRAL_GRID_DEG if d * DEG <= dmax + 1e-12]
@@ -524,6 +545,7 @@ def pull_out(ship, rudder: float | None = None, dt: float = 0.1, hold: float | N
     ``tol`` (rad/s): residual rates closer than this are the same equilibrium (default 5 % of
     the steady turn rate).  It turns to both sides by definition (no ``side``).
     """
+    refuse_unsteady(ship, "pull-out")
     dmax = _delta_max(ship, steering)
     rudder = min(35 * DEG, dmax) if rudder is None else float(rudder)
     _check_angle(rudder, 0.0, dmax, "rudder")

@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Callable, Sequence
 
-from .errors import ConfigError
+from .errors import ConfigError, DivergedError
 from .rng import normal_source
 from .units import DEG, wrap_2pi
 
@@ -83,7 +83,12 @@ class Readout:
         # bound once per run: called at every autopilot tick
         def read_heading(psi: Any, env: Any) -> Any:
             p = psi + env.psi_w if waves else psi
-            return wrap_2pi(h_apply(p, 0.0 if nh is None else nh(), ops))
+            try:
+                return wrap_2pi(h_apply(p, 0.0 if nh is None else nh(), ops))
+            except (OverflowError, ValueError):  # inf or nan: only a float run gets here
+                raise DivergedError(f"the ship's heading is no longer finite ({psi}): the run "
+                                "diverged (an unstable loop, or a course-unstable linear "
+                                "model steered open loop)") from None
 
         def read_rate(r: Any, env: Any) -> Any:
             v = r + env.r_w if waves else r

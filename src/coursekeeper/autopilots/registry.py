@@ -14,7 +14,9 @@ from __future__ import annotations
 import importlib
 from typing import Any, Callable
 
-from ..errors import ConfigError
+import numpy as np
+
+from ..errors import ConfigError, CourseKeeperError
 from .base import Autopilot
 
 AUTOPILOTS: dict[str, str] = {
@@ -130,8 +132,9 @@ def make_autopilot(name: str, ship: Any, opts: dict | None = None, *,
     ...
     coursekeeper.errors.ConfigError: autopilot 'pid' does not take option(s) gain
     """
-    factory = _resolve(name)
-    o = dict(opts or {})
+    from .options import check_options
+    factory = _checked(name, _resolve(name))
+    o = check_options(name, dict(opts or {}))
     if "trials" in o and name in RHO_FAMILY:
         trials = o.pop("trials")
         if o.get("rho") is not None:
@@ -152,6 +155,25 @@ def make_autopilot(name: str, ship: Any, opts: dict | None = None, *,
         a_max = default_a_max(ship, turn_rate) if turn_a_max is None else turn_a_max
         turn_ref = RateTurn(turn_rate, a_max)
     return TurnShaped(factory(ship, o), turn_ref)
+
+
+def _checked(name: str, factory: Callable[[Any, dict], Autopilot]
+             ) -> Callable[[Any, dict], Autopilot]:
+    """``factory`` whose numerical failures on the user's option values (a singular design, a
+    list of the wrong length, ...) are a :class:`ConfigError` naming the options, never an
+    internal error: :func:`~coursekeeper.autopilots.options.check_options` has checked each
+    value's kind, this catches what only the design itself finds."""
+    def build(ship: Any, o: dict) -> Autopilot:
+        given = {k: v for k, v in o.items() if k not in ("dt", "turn")}
+        try:
+            return factory(ship, o)
+        except CourseKeeperError:
+            raise
+        except (ValueError, TypeError, ArithmeticError, np.linalg.LinAlgError) as e:
+            said = ", ".join(f"{k} = {v!r}" for k, v in given.items()) or "its defaults"
+            raise ConfigError(f"autopilot {name!r} with {said} on ship "
+                              f"{getattr(ship, 'name', ship)!r}: {e}") from None
+    return build
 
 
 def _take(opts: dict, key: str, default: Any) -> Any:
