@@ -348,8 +348,11 @@ class NomotoFit:
     @property
     def explains_nothing(self) -> bool:
         """True when the model explains less than :data:`MIN_EXPLAINED` of the variance of
-        every logged channel: the data are not a ship's response to this rudder."""
-        return bool(self.explained) and max(self.explained.values()) < MIN_EXPLAINED
+        the heading (wrapped, about its circular mean): the channel an autopilot steers, so a
+        model that misses it is no model of this ship's response to its rudder - a fitted rate
+        does not save it (a spiral's rate fit 76 % with the heading 93 deg off)."""
+        return bool(self.explained) and self.explained.get(
+            "psi", max(self.explained.values())) < MIN_EXPLAINED
 
     def __getitem__(self, name) -> float:
         return float(self.theta[self.names.index(name)])
@@ -458,14 +461,44 @@ CANCEL_REL = 0.1
 #: heading and rate residuals below this (deg, deg/s): the data carry no noise
 NOISE_FREE_DEG = 1e-3
 CHANNEL = {"psi": "heading", "r": "rate of turn"}
-EXPLAINS_NOTHING = ("the model explains only {pct:.0f} % of the data's variance ({what}): the "
-                    "log is not a response of a ship to its rudder (or the wrong columns)")
+EXPLAINS_NOTHING = ("the model explains only {pct:.0f} % of the data's variance ({what}; the "
+                    "heading wrapped about its mean): the log is not a response of a ship to "
+                    "its rudder this model can follow (or the wrong columns)")
 
 
 def _explained(e: np.ndarray, y: np.ndarray) -> float:
     """Fraction of the variance of ``y`` explained by a fit with residuals ``e``."""
     sst = float(np.sum((y - np.mean(y)) ** 2))
     return 1.0 - float(np.sum(e ** 2)) / sst if sst > 0 else 0.0
+
+
+def _heading_spread(psi: np.ndarray) -> np.ndarray:
+    """The heading's deviations from its circular mean, wrapped (rad): what a heading residual,
+    itself wrapped into [-pi, pi), is measured against.  The unwrapped heading of a spiral or a
+    turning circle spans thousands of degrees, so its variance would make any residual - even
+    one of 90 deg, no better than a guess - look like a perfect fit."""
+    mean = math.atan2(float(np.mean(np.sin(psi))), float(np.mean(np.cos(psi))))
+    return wrap_pi(psi - mean)
+
+
+#: a Nomoto fit needs the rudder moved to both sides, as in a zig-zag: fewer changes of side
+#: than this (beyond :data:`SIDE_DEG`; a spiral has 2, an IMO zig-zag at least 3) and the log
+#: is not the manoeuvre the fit needs
+MIN_SIDE_CHANGES = 3
+SIDE_DEG = 0.5
+NOT_A_ZIGZAG = ("the rudder changes side {n} time(s) and the heading turns through {turn:.0f} "
+                "deg: this log is not a zig-zag (a spiral or turning circle holds the rudder, "
+                "where a linear Nomoto model is not the ship's steady turn); identify Nomoto "
+                "from a zig-zag (maneuver zigzag) and Norrbin from a spiral")
+
+
+def rudder_side_changes(delta: np.ndarray, about: float = 0.0, band: float = SIDE_DEG * DEG
+                        ) -> int:
+    """How often ``delta`` (rad) goes from beyond ``about + band`` to beyond ``about - band``
+    or back (a zig-zag 10/10 of 5 overshoots: 10; a spiral sweep: 1; a turning circle: 0)."""
+    side = np.sign(np.where(np.abs(delta - about) > band, delta - about, 0.0))
+    side = side[side != 0]
+    return int(np.count_nonzero(np.diff(side))) if side.size else 0
 
 
 def _lag1(e):
@@ -657,13 +690,16 @@ def fit_nomoto(log: TrialLog, order: int = 2, bias: bool = True, passes: int = 3
         warns.append(f"least squares did not converge: {best.message}")
     rmse_psi = float(np.sqrt(np.mean(e_psi ** 2)))
     rmse_r = None if e_r is None else float(np.sqrt(np.mean(e_r ** 2)))
-    explained = {"psi": _explained(e_psi, log.psi)}
+    explained = {"psi": _explained(e_psi, _heading_spread(log.psi))}
     if e_r is not None and log.r is not None:   # has_r
         explained["r"] = _explained(e_r, log.r)
-    best_ch = max(explained, key=lambda ch: explained[ch])
-    if explained[best_ch] < WARN_EXPLAINED:
+    n_side = rudder_side_changes(log.delta)
+    if n_side < MIN_SIDE_CHANGES:
+        warns.append(NOT_A_ZIGZAG.format(n=n_side, turn=float(np.ptp(log.psi)) / DEG))
+    worst = min(explained, key=lambda ch: explained[ch])
+    if explained[worst] < WARN_EXPLAINED:
         warns.append(EXPLAINS_NOTHING.format(
-            pct=100 * max(explained[best_ch], 0.0),
+            pct=100 * max(explained[worst], 0.0),
             what=" and ".join(f"{CHANNEL[k]} {100 * max(v, 0.0):.0f} %"
                               for k, v in explained.items())))
     if rmse_psi < NOISE_FREE_DEG * DEG and (rmse_r is None or rmse_r < NOISE_FREE_DEG * DEG):
@@ -812,7 +848,10 @@ def norrbin_time_constant(log: TrialLog, fit: NorrbinFit, window: float = 5.0) -
     overlap, so their errors are roughly independent and the 95 % interval (Student t) holds
     for white rate noise.  ``r`` is the logged rate, or the Savitzky-Golay derivative of the
     heading.  Noise on ``r`` inside ``n3 r^3`` biases T by ``~3 n3 sigma_r^2`` relative (tiny
-    for a rate gyro).  Returns ``{"T", "T_ci95", "n_windows", "rmse_deg_s"}``.
+    for a rate gyro).  Returns ``{"T", "T_ci95", "n_windows", "explained", "rmse_deg_s"}``;
+    ``explained`` is the fraction of the windows' integral the model explains: near 1 when the
+    spiral and the log are of one ship (0.99999 for the frigate-unstable's own spiral run), low
+    when not (0.30 for a FUJI zig-zag against the frigate's spiral).
     """
     from scipy import stats
     from scipy.integrate import cumulative_trapezoid
@@ -833,6 +872,7 @@ def norrbin_time_constant(log: TrialLog, fit: NorrbinFit, window: float = 5.0) -
     dof = x.size - 1
     half = float(stats.t.ppf(0.975, dof)) * math.sqrt(float(res @ res) / dof / sxx)
     return {"T": T, "T_ci95": [T - half, T + half], "n_windows": int(x.size),
+            "explained": _explained(res, y),
             "window_s": m * h, "rmse_deg_s": math.sqrt(float(res @ res) / x.size) / max(T, 1e-12)
             / DEG}
 
@@ -881,6 +921,12 @@ def read_spiral(path):
                     raise DataError(f"{path}: field {kd}[{i}] = {a!r}: must be finite")
         return np.array(d), np.array(r)
     header, rows, _ = _rows(path)
+    if "t_s" in header:
+        raise DataError(f"{path}: a time log (column t_s, {len(rows)} rows), not steady spiral "
+                        "points: a Norrbin fit needs one row per rudder angle after the rate "
+                        "settled (delta_deg, r_deg_s), e.g. the result.json of 'coursekeeper "
+                        "maneuver spiral --out'; a zig-zag log goes to --zigzag (T) or to "
+                        "'identify nomoto'")
     for need in ("delta_deg", "r_deg_s"):
         if need not in header:
             raise DataError(f"{path}:1: missing column {need} (spiral format: delta_deg, "
@@ -888,6 +934,24 @@ def read_spiral(path):
     d = np.array([_num(path, i, "delta_deg", row["delta_deg"]) * DEG for i, row in rows])
     r = np.array([_num(path, i, "r_deg_s", row["r_deg_s"]) * DEG for i, row in rows])
     return d, r
+
+
+def ship_of(path) -> str | None:
+    """The ship a coursekeeper output names: ``"ship"`` of a ``result.json``, or of the
+    ``# coursekeeper trajectory; meta: {...}`` line of a ``trajectory.csv`` (None: not said)."""
+    path = Path(path)
+    try:
+        with path.open(encoding="utf-8") as fh:
+            if path.suffix.lower() == ".json":
+                doc = json.load(fh)
+                name = doc.get("ship") if isinstance(doc, dict) else None
+            else:
+                line = fh.readline()
+                tag = "# coursekeeper trajectory; meta:"
+                name = json.loads(line[len(tag):]).get("ship") if line.startswith(tag) else None
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        return None
+    return name if isinstance(name, str) else None
 
 
 # ---- ship files ----------------------------------------------------------------------------

@@ -14,6 +14,7 @@ Sub-commands (one module-level function ``_register_<what>`` each, so that more 
 from __future__ import annotations
 
 import math
+import sys
 
 from ..units import DEG, KNOT
 from .common import emit_json
@@ -119,8 +120,9 @@ def run_nomoto(args):
         log = log.window(args.t_from, args.t_to)
     fit = fit_nomoto(log, args.order, bias=not args.no_bias)
     if fit.explains_nothing:  # refuse: a ship file from noise would steer a ship on noise
-        why = next(w for w in fit.warnings if w.startswith("the model explains only"))
-        raise DataError(f"{args.log}: {why}; nothing written")
+        why = [w for k in ("the model explains only", "the rudder changes side")
+               for w in fit.warnings if w.startswith(k)]
+        raise DataError(f"{args.log}: {'; '.join(why)}; nothing written")
     doc = fit.as_dict()
     wrote = []
     if args.out:
@@ -196,15 +198,17 @@ def run_norrbin(args):
     fit = fit_norrbin(d, r, offset=not args.no_offset, source=str(args.spiral))
     doc = fit.as_dict()
     if args.zigzag:
-        from ..identification import norrbin_time_constant, read_log
-        tc = norrbin_time_constant(read_log(args.zigzag), fit)
+        tc = _norrbin_T(args, fit)
         doc.update(T=tc["T"], T_ci95=tc["T_ci95"], T_source=str(args.zigzag),
                    T_method=f"integral equation error over {tc['n_windows']} windows of "
-                            f"{tc['window_s']:g} s")
+                            f"{tc['window_s']:g} s", T_explained=tc["explained"],
+                   warnings=tc.get("warnings", []))
         doc["units"]["T"] = "s"
     if args.json:
         emit_json(doc)
         return 0
+    for w in doc.get("warnings", []):
+        print(f"warning: {w}", file=sys.stderr)
     print(f"Norrbin steady turn n3 r^3 + n1 r = K (delta + b) from {args.spiral} "
           f"({fit.n_points} points)")
     hw = {k: 0.5 * (v[1] - v[0]) for k, v in fit.ci95.items()}
@@ -217,6 +221,33 @@ def run_norrbin(args):
         print(f"  T  = {doc['T']:.6g} +- {0.5 * (doc['T_ci95'][1] - doc['T_ci95'][0]):.3g} s "
               f"(95 %) from {doc['T_source']} ({doc['T_method']})")
     return 0
+
+
+#: the spiral's model explains less than this of a --zigzag log: two ships (refused); less
+#: than NORRBIN_WARN: a warning
+NORRBIN_MIN, NORRBIN_WARN = 0.5, 0.9
+
+
+def _norrbin_T(args, fit) -> dict:
+    """T from ``--zigzag`` given the spiral's fit; refused when the two files name different
+    ships, or when the spiral's model cannot follow the log (two ships' logs, or not one
+    manoeuvre of the same loading and speed)."""
+    from ..errors import DataError
+    from ..identification import norrbin_time_constant, read_log, ship_of
+    a, b = ship_of(args.spiral), ship_of(args.zigzag)
+    if a is not None and b is not None and a != b:
+        raise DataError(f"{args.spiral} is of ship {a!r}, {args.zigzag} of ship {b!r}: T from "
+                        "another ship's log would mix two ships; give logs of one ship")
+    tc = norrbin_time_constant(read_log(args.zigzag), fit)
+    pct = 100 * max(tc["explained"], 0.0)
+    said = (f"the spiral's model (K, n1, n3) with T = {tc['T']:.3g} s explains only {pct:.0f} % "
+            f"of the yaw in {args.zigzag}")
+    if tc["explained"] < NORRBIN_MIN:
+        raise DataError(f"{said}: the two logs are not of one ship (or not at one loading and "
+                        "speed); give a zig-zag of the spiral's ship")
+    if tc["explained"] < NORRBIN_WARN:
+        tc["warnings"] = [f"{said}: T is doubtful"]
+    return tc
 
 
 #: the ``identify`` sub-commands, each a function adding its parser
