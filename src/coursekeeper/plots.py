@@ -60,8 +60,9 @@ def plot_runs(results: dict, path, title: str = "", measured: bool = False) -> P
             ax[0].plot(t, (psi + wrap_pi(r["psi_m"] - psi)) / DEG, color="0.55", lw=0.5,
                        label=f"measured by the gyro ({label}): wave yaw + noise")
         ax[0].plot(t, psi / DEG, c, label=label + (": low-frequency heading" if measured else ""))
-        if i == 0:
-            ax[0].plot(t, r["psi_set"] / DEG, "k--", lw=1, label="set course")
+        if i == 0:  # on the heading's branch: a set course of 355 deg against -5 deg is -5 deg
+            ax[0].plot(t, (psi + wrap_pi(r["psi_set"] - psi)) / DEG, "k--", lw=1,
+                       label="set course")
         ax[1].plot(t, wrap_pi(r["psi"] - r["psi_set"]) / DEG, c, label=label)
         ax[2].plot(t, r["delta"] / DEG, c, label=f"{label}: angle")
         ax[2].plot(t, r["delta_c"] / DEG, c, lw=0.4, alpha=0.3, label=f"{label}: order")

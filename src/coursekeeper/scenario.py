@@ -283,6 +283,11 @@ def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: An
     if name is None:
         name = "none" if table else "pid"
     opts = _options(spec, cfg, name, seaway)
+    if name == "none" and track is not None:
+        raise ConfigError(f"{spec.label('route')}: a route is followed by an autopilot on the "
+                          "guidance's course; an open-loop rudder (autopilot none, "
+                          f"{spec.label('rudder')}) never looks at it, so its cross-track "
+                          "metrics would only measure the drift; give --autopilot (default pid)")
     if name == "none":
         return _open_loop(spec, opts, table or [(0.0, 0.0)], scenario, warnings)
     if table:
@@ -350,6 +355,15 @@ def _turn_rate(ship: ShipModel, spec: Spec, cfg: ScenarioFile | None) -> float |
     return turn_rate_of(rate, radius, ship.U0)
 
 
+def _nothing_to_steer(sc: Scenario) -> bool:
+    """A closed-loop run in which nothing ever moves the ship off its course."""
+    from .models.base import CALM
+    from .sensors import Sensor
+    return (all(p == sc.psi0 for _, p in sc.course_changes) and sc.r0 == 0 and sc.delta0 == 0
+            and sc.env == CALM and sc.disturbance is None and sc.course_source is None
+            and sc.heading_sensor == Sensor() and sc.rate_sensor == Sensor())
+
+
 def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]) -> None:
     """Course changes that cannot happen, or that nothing follows."""
     late = [(t, p) for t, p in sc.course_changes[1:] if t >= sc.duration]
@@ -357,6 +371,11 @@ def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]
         warnings.append(f"the course change to {p / DEG:g} deg at t = {t:g} s is at or after "
                         f"the end of the run ({spec.label('duration')} {sc.duration:g} s): "
                         "it never happens")
+    if ap.name != "none" and _nothing_to_steer(sc):
+        warnings.append("nothing moves the ship: it starts on its set course with no course "
+                        "change, no sensor noise and no seaway, so the autopilot has nothing "
+                        "to do and every metric is 0 (give a course change, noise or a sea "
+                        "state)")
     if ap.name == "none" and any(p != sc.psi0 for _, p in sc.course_changes):
         warnings.append("autopilot none (an open-loop rudder) does not steer to the set "
                         "course: the course change only moves the reference of the metrics")

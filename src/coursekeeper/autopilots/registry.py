@@ -52,7 +52,8 @@ DESCRIPTIONS = {
     "kb": "knowledge-base controller (Borkowski §2.3), FL fallback off-grid",
     "fl-adaptive": "feedback-linearising adaptive autopilot with RBF approximator",
     "kb-hybrid": "knowledge base + FL adaptive with the paper's switching rule",
-    "adaptive": "PID redesigned on a Nomoto-1 model identified on line (RLS), no design model",
+    "adaptive": "LQG (law=pid: PID) redesigned on a Nomoto-1 model identified on line (RLS), "
+                "no design model",
 }
 
 
