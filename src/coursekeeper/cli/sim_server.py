@@ -1,6 +1,7 @@
 """``coursekeeper sim-server``: a simulated ship on NMEA 0183, for software-in-the-loop tests."""
 from __future__ import annotations
 
+import math
 import sys
 
 from ..errors import ConfigError
@@ -133,6 +134,47 @@ def build_ship(args):
     return b.ship, sim
 
 
+#: what a second client of a one-client udp sim-server is told (an NMEA TXT sentence, at most
+#: once every :data:`TELL_EVERY_S` s per client)
+BUSY_TEXT = "SIM-SERVER BUSY: IT SERVES ONE CLIENT, {peer}"
+TELL_EVERY_S = 5.0
+
+
+def one_client(tr, clock=None) -> None:
+    """The one-client rule of ``udp-listen://`` without ``?send=``: the sim-server answers the
+    first peer it hears, so the orders of a second one would steer a ship whose data it never
+    gets.  Its datagrams are refused (not obeyed); it is told so in a ``$SMTXT`` sentence, and
+    the server says so on stderr once per client."""
+    import time
+
+    from ..helm.nmea import checksum, text_field
+
+    clock = clock or time.monotonic
+    told: dict = {}
+    accepts = tr.accepts
+
+    def only_first(peer) -> bool:
+        first = tr.first_peer
+        if first is None or peer == first:
+            return accepts(peer)
+        now = clock()
+        if peer not in told:
+            print(f"sim-server: refused a second client {peer[0]}:{peer[1]} (this server "
+                  f"answers {first[0]}:{first[1]} only; start another sim-server on another "
+                  "port for it)", file=sys.stderr, flush=True)
+        if now - told.get(peer, -math.inf) >= TELL_EVERY_S:
+            told[peer] = now
+            body = "SMTXT,01,01,01," + text_field(
+                BUSY_TEXT.format(peer=f"{first[0]}:{first[1]}"))[:61]
+            try:
+                tr.sock.sendto(f"${body}*{checksum(body)}\r\n".encode(), peer)
+            except OSError:
+                pass
+        return False
+
+    tr.accepts = only_first
+
+
 def run(args) -> int:
     from ..helm.simship import serve, wait_for_client
     from ..helm.transports import open_transport, parse_address
@@ -146,6 +188,8 @@ def run(args) -> int:
                           "udp-listen://")
     ship, sim = build_ship(args)
     tr = open_transport(a)
+    if a.scheme == "udp-listen" and not a.params.get("send") and not a.params.get("accept"):
+        one_client(tr)
     print(f"sim-server: ship {ship.name} on {addr}, {args.rate:g} Hz, x{args.time_factor:g}",
           file=sys.stderr, flush=True)
     try:
