@@ -8,7 +8,7 @@
 # are the shipped file src/coursekeeper/data/fuji_trials_synthetic.csv (simulated from FUJI
 # with 0.03 kn of speed-log noise).  With a real ship, replace step 1 by your own logs.
 #
-# Usage: bash examples/pipeline.sh [OUT_DIR]
+# Usage: bash examples/pipeline.sh [OUT_DIR]   (default out/pipeline)
 # The executable: $COURSEKEEPER if set, else this repository's .venv/bin/coursekeeper (made by
 # `make demo`), else `coursekeeper` on the PATH.
 set -euo pipefail
@@ -24,7 +24,7 @@ else
     echo "error: coursekeeper not found: run 'make demo' (creates .venv) or set COURSEKEEPER" >&2
     exit 2
 fi
-OUT=${1:-pipeline-out}
+OUT=${1:-out/pipeline}
 TRIALS="$HERE/../src/coursekeeper/data/fuji_trials_synthetic.csv"
 mkdir -p "$OUT"
 

@@ -124,13 +124,13 @@ def test_bad_cli_input_one_line_no_traceback(argv, match):
 
 def _readme_toml_blocks():
     from pathlib import Path
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "files.md").read_text()
     blocks = text.split("```toml")[1:]
     return [b.split("```")[0] for b in blocks]
 
 
 def test_readme_scenario_and_ship_examples_parse(tmp_path):
-    """The formats documented in the README are the formats the code accepts."""
+    """The formats documented in docs/files.md are the formats the code accepts."""
     scen, ship = _readme_toml_blocks()[:2]
     sf = read_scenario(_write(tmp_path, scen, "scen.toml"))
     assert sf.ship == "fuji" and sf.autopilot == "pid"

@@ -201,3 +201,15 @@ def test_a_diverging_run_is_an_error_not_an_overflow(capsys) -> None:
     ship = Nomoto1("u", K=-0.5, T=-2.0, L_m=100.0, U0=8.0, steering=fuji.steering)
     with pytest.raises(DivergedError, match="no longer finite"):
         simulate(ship, OpenLoop.constant(0.5, 0.1), Scenario(duration=4000.0, dt=0.1))
+
+
+def test_the_set_course_is_drawn_on_the_headings_branch() -> None:
+    """A heading unwrapped to -5 deg and a set course logged as 355 deg are one line in the
+    figure (issue 22: the route's set course was drawn 360 deg above the heading)."""
+    import numpy as np
+
+    from coursekeeper.plots import on_branch
+    from coursekeeper.units import DEG
+    psi = np.array([10.0, -5.0, -30.0, 365.0, 725.0]) * DEG
+    psi_set = np.array([10.0, 355.0, 330.0, 4.0, 0.0]) * DEG
+    assert np.allclose(on_branch(psi, psi_set) / DEG, [10.0, -5.0, -30.0, 364.0, 720.0])

@@ -11,6 +11,12 @@ import numpy as np
 from .units import DEG, wrap_pi
 
 
+def on_branch(psi: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """``angle`` (rad: a set course, a gyro reading) drawn on the branch of the unwrapped
+    heading ``psi``: a set course of 355 deg beside a heading of -5 deg is drawn at -5 deg, not
+    360 deg away (units.wrap_pi, the one wrapping rule)."""
+    return psi + wrap_pi(np.asarray(angle) - psi)
+
 def _plt():
     import matplotlib
     matplotlib.use("Agg")
@@ -57,12 +63,11 @@ def plot_runs(results: dict, path, title: str = "", measured: bool = False) -> P
         t = r.t
         psi = np.unwrap(r["psi"])
         if measured and i == 0 and "psi_m" in r:  # same seed, same waves: one is enough
-            ax[0].plot(t, (psi + wrap_pi(r["psi_m"] - psi)) / DEG, color="0.55", lw=0.5,
+            ax[0].plot(t, on_branch(psi, r["psi_m"]) / DEG, color="0.55", lw=0.5,
                        label=f"measured by the gyro ({label}): wave yaw + noise")
         ax[0].plot(t, psi / DEG, c, label=label + (": low-frequency heading" if measured else ""))
-        if i == 0:  # on the heading's branch: a set course of 355 deg against -5 deg is -5 deg
-            ax[0].plot(t, (psi + wrap_pi(r["psi_set"] - psi)) / DEG, "k--", lw=1,
-                       label="set course")
+        if i == 0:
+            ax[0].plot(t, on_branch(psi, r["psi_set"]) / DEG, "k--", lw=1, label="set course")
         ax[1].plot(t, wrap_pi(r["psi"] - r["psi_set"]) / DEG, c, label=label)
         ax[2].plot(t, r["delta"] / DEG, c, label=f"{label}: angle")
         ax[2].plot(t, r["delta_c"] / DEG, c, lw=0.4, alpha=0.3, label=f"{label}: order")

@@ -35,6 +35,8 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from .autopilots.base import Autopilot, OpenLoop
 from .autopilots.registry import AUTOPILOTS, make_autopilot
 from .config import ScenarioFile, read_scenario, steering_for
@@ -132,6 +134,7 @@ def build(spec: Spec | None = None, **overrides: Any) -> Built:
     scenario = Scenario(**kw)
     ap = _autopilot(spec, cfg, ship, seaway, scenario, warnings, track)
     _check_schedule(spec, scenario, ap, warnings)
+    _check_speed_schedule(ship, scenario, ap, warnings)
     seed = spec.seed if spec.seed is not None else (cfg.seed if cfg and cfg.seed is not None else 0)
     return Built(ship, ap, scenario, seed, warnings, cfg, track)
 
@@ -355,13 +358,19 @@ def _turn_rate(ship: ShipModel, spec: Spec, cfg: ScenarioFile | None) -> float |
     return turn_rate_of(rate, radius, ship.U0)
 
 
-def _nothing_to_steer(sc: Scenario) -> bool:
-    """A closed-loop run in which nothing ever moves the ship off its course."""
-    from .models.base import CALM
-    from .sensors import Sensor
-    return (all(p == sc.psi0 for _, p in sc.course_changes) and sc.r0 == 0 and sc.delta0 == 0
-            and sc.env == CALM and sc.disturbance is None and sc.course_source is None
-            and sc.heading_sensor == Sensor() and sc.rate_sensor == Sensor())
+def _check_speed_schedule(ship: ShipModel, sc: Scenario, ap: Autopilot,
+                          warnings: list[str]) -> None:
+    """A speed-scheduled law on a ship whose speed cannot change in this run."""
+    sl = getattr(ship, "speed_loss", None)
+    if "scheduled" not in getattr(ap, "internal_names", ()) or sl is None:
+        return
+    if np.all(np.asarray(sl.K1) == 0) and np.all(np.asarray(sl.K2) == 0) \
+            and (sc.u0 is None or np.all(np.asarray(sc.u0) == ship.U0)):
+        warnings.append(f"schedule = true, but the speed of {ship.name} stays at its design "
+                        f"speed {float(np.mean(ship.U0)):g} m/s in this run (its model has no "
+                        "speed loss and the run starts at that speed): the scheduled gains are "
+                        "the fixed ones; start at another speed (u0_kn in a scenario file) to "
+                        "see them follow it")
 
 
 def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]) -> None:
@@ -371,11 +380,6 @@ def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]
         warnings.append(f"the course change to {p / DEG:g} deg at t = {t:g} s is at or after "
                         f"the end of the run ({spec.label('duration')} {sc.duration:g} s): "
                         "it never happens")
-    if ap.name != "none" and _nothing_to_steer(sc):
-        warnings.append("nothing moves the ship: it starts on its set course with no course "
-                        "change, no sensor noise and no seaway, so the autopilot has nothing "
-                        "to do and every metric is 0 (give a course change, noise or a sea "
-                        "state)")
     if ap.name == "none" and any(p != sc.psi0 for _, p in sc.course_changes):
         warnings.append("autopilot none (an open-loop rudder) does not steer to the set "
                         "course: the course change only moves the reference of the metrics")

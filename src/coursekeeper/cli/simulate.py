@@ -196,6 +196,10 @@ def run(args):
         final = _final_of(m.pop("final"))
     if progress is not None:
         progress.close()
+    if ap.name != "none" and m["rudder_travel_deg"] == 0 and m["heading_rms_deg"] == 0:
+        print("warning: nothing moved the ship: it kept its set course with the rudder "
+              "midships, so every metric is 0 (no course change, sensor noise or seaway; give "
+              "--course-change, --heading-noise or --sea-state)", file=sys.stderr)
     if args.out:
         from ..plots import plot_tracks
         label = f"{ap.name} on {ship.name}"
