@@ -213,3 +213,40 @@ def test_the_set_course_is_drawn_on_the_headings_branch() -> None:
     psi = np.array([10.0, -5.0, -30.0, 365.0, 725.0]) * DEG
     psi_set = np.array([10.0, 355.0, 330.0, 4.0, 0.0]) * DEG
     assert np.allclose(on_branch(psi, psi_set) / DEG, [10.0, -5.0, -30.0, 364.0, 720.0])
+
+
+def test_a_design_failure_on_user_options_is_a_config_error_naming_them() -> None:
+    """What only the design finds (here a factory's ValueError) is one line naming the options
+    given, never an internal error."""
+    from coursekeeper.autopilots.registry import _checked
+    from coursekeeper.models import get_ship
+
+    def factory(ship, o):
+        raise ValueError("singular matrix")
+
+    with pytest.raises(ConfigError, match=r"autopilot 'x' with wn = 2.0 on ship 'fuji': "
+                                          "singular matrix"):
+        _checked("x", factory)(get_ship("fuji"), {"wn": 2.0, "dt": 0.1})
+    with pytest.raises(ConfigError, match="named"):     # the library's own errors pass as they are
+        _checked("x", lambda s, o: (_ for _ in ()).throw(ConfigError("named")))(None, {})
+
+
+def test_an_open_loop_rudder_on_a_route_is_refused(capsys) -> None:
+    """It ran open loop (xte RMS 934.6 m) without a word."""
+    assert_refused(["simulate", "--ship", "mariner", "--route", "examples/route.rtz",
+                    "--rudder", "10"], capsys, "--route", "open-loop")
+
+
+def test_runs_that_cannot_show_anything_say_so(capsys) -> None:
+    """docs/scheduling.md's run gave all metrics 0 silently: nothing moved the ship, and the
+    frigate's speed (hence its scheduled gains) cannot change in simulate."""
+    argv = ["simulate", "--ship", "frigate", "--autopilot", "lqr", "--rho", "1", "--integral",
+            "--option", "schedule=true", "--duration", "60"]
+    rc, err = run(argv, capsys)
+    assert rc == 0 and "nothing moved the ship" in err and "stays at its design speed" in err
+    rc, err = run(argv + ["--course-change", "10"], capsys)
+    assert rc == 0 and "nothing moved" not in err and "stays at its design speed" in err
+    # FUJI slows in turns (Lee's speed loss, K2 = 2): its schedule moves, no warning
+    rc, err = run(["simulate", "--ship", "fuji", "--autopilot", "lqr", "--option",
+                   "schedule=true", "--course-change", "10", "--duration", "60"], capsys)
+    assert rc == 0 and err == ""
