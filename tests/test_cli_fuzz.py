@@ -227,7 +227,7 @@ def test_a_design_failure_on_user_options_is_a_config_error_naming_them() -> Non
     with pytest.raises(ConfigError, match=r"autopilot 'x' with wn = 2.0 on ship 'fuji': "
                                           "singular matrix"):
         _checked("x", factory)(get_ship("fuji"), {"wn": 2.0, "dt": 0.1})
-    with pytest.raises(ConfigError, match="named"):     # the library's own errors pass as they are
+    with pytest.raises(ConfigError, match="^named$"):   # the library's own errors pass as they are
         _checked("x", lambda s, o: (_ for _ in ()).throw(ConfigError("named")))(None, {})
 
 
