@@ -237,7 +237,7 @@ def test_an_open_loop_rudder_on_a_route_is_refused(capsys) -> None:
                     "--rudder", "10"], capsys, "--route", "open-loop")
 
 
-def test_runs_that_cannot_show_anything_say_so(capsys) -> None:
+def test_runs_that_cannot_show_anything_say_so(capsys, tmp_path) -> None:
     """docs/scheduling.md's run gave all metrics 0 silently: nothing moved the ship, and the
     frigate's speed (hence its scheduled gains) cannot change in simulate."""
     argv = ["simulate", "--ship", "frigate", "--autopilot", "lqr", "--rho", "1", "--integral",
@@ -246,6 +246,11 @@ def test_runs_that_cannot_show_anything_say_so(capsys) -> None:
     assert rc == 0 and "nothing moved the ship" in err and "stays at its design speed" in err
     rc, err = run(argv + ["--course-change", "10"], capsys)
     assert rc == 0 and "nothing moved" not in err and "stays at its design speed" in err
+    # started at another speed, the frigate's speed moves (back to its design speed): no warning
+    (tmp_path / "slow.toml").write_text('[ship]\nname = "frigate"\n[scenario]\nu0_kn = 12\n')
+    rc, err = run(argv + ["--course-change", "10", "--config", str(tmp_path / "slow.toml")],
+                  capsys)
+    assert rc == 0 and err == ""
     # FUJI slows in turns (Lee's speed loss, K2 = 2): its schedule moves, no warning
     rc, err = run(["simulate", "--ship", "fuji", "--autopilot", "lqr", "--option",
                    "schedule=true", "--course-change", "10", "--duration", "60"], capsys)
