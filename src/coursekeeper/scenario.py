@@ -35,6 +35,8 @@ import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from .autopilots.base import Autopilot, OpenLoop
 from .autopilots.registry import AUTOPILOTS, make_autopilot
 from .config import ScenarioFile, read_scenario, steering_for
@@ -132,6 +134,7 @@ def build(spec: Spec | None = None, **overrides: Any) -> Built:
     scenario = Scenario(**kw)
     ap = _autopilot(spec, cfg, ship, seaway, scenario, warnings, track)
     _check_schedule(spec, scenario, ap, warnings)
+    _check_speed_schedule(ship, scenario, ap, warnings)
     seed = spec.seed if spec.seed is not None else (cfg.seed if cfg and cfg.seed is not None else 0)
     return Built(ship, ap, scenario, seed, warnings, cfg, track)
 
@@ -283,6 +286,11 @@ def _autopilot(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, seaway: An
     if name is None:
         name = "none" if table else "pid"
     opts = _options(spec, cfg, name, seaway)
+    if name == "none" and track is not None:
+        raise ConfigError(f"{spec.label('route')}: a route is followed by an autopilot on the "
+                          "guidance's course; an open-loop rudder (autopilot none, "
+                          f"{spec.label('rudder')}) never looks at it, so its cross-track "
+                          "metrics would only measure the drift; give --autopilot (default pid)")
     if name == "none":
         return _open_loop(spec, opts, table or [(0.0, 0.0)], scenario, warnings)
     if table:
@@ -348,6 +356,21 @@ def _turn_rate(ship: ShipModel, spec: Spec, cfg: ScenarioFile | None) -> float |
     if rate is None and radius is None and cfg is not None:
         rate, radius = cfg.turn
     return turn_rate_of(rate, radius, ship.U0)
+
+
+def _check_speed_schedule(ship: ShipModel, sc: Scenario, ap: Autopilot,
+                          warnings: list[str]) -> None:
+    """A speed-scheduled law on a ship whose speed cannot change in this run."""
+    sl = getattr(ship, "speed_loss", None)
+    if "scheduled" not in getattr(ap, "internal_names", ()) or sl is None:
+        return
+    if np.all(np.asarray(sl.K1) == 0) and np.all(np.asarray(sl.K2) == 0) \
+            and (sc.u0 is None or np.all(np.asarray(sc.u0) == ship.U0)):
+        warnings.append(f"schedule = true, but the speed of {ship.name} stays at its design "
+                        f"speed {float(np.mean(ship.U0)):g} m/s in this run (its model has no "
+                        "speed loss and the run starts at that speed): the scheduled gains are "
+                        "the fixed ones; start at another speed (u0_kn in a scenario file) to "
+                        "see them follow it")
 
 
 def _check_schedule(spec: Spec, sc: Scenario, ap: Autopilot, warnings: list[str]) -> None:
