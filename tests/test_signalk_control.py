@@ -314,3 +314,107 @@ def test_cli_refuses_a_control_channel_it_cannot_open_safely(flags, words, capsy
     assert main(["pilot", "--connect", "udp://127.0.0.1:9", *flags, "--duration", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
+
+
+def _still_open(s):
+    """The peer has not closed ``s`` (no EOF, no reset) - read without waiting."""
+    s.setblocking(False)
+    try:
+        return s.recv(1) != b""
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        s.setblocking(True)
+
+
+def _eof(s, guard=10.0):
+    """Everything ``s`` receives until the peer closes it (a hang guard, not a speed bound)."""
+    s.settimeout(guard)
+    out = b""
+    while True:
+        b = s.recv(4096)
+        if not b:
+            return out
+        out += b
+
+
+def test_idle_and_trickling_clients_cannot_delay_a_state_read():
+    """100 connections that send nothing and 10 that send their request a byte at a time,
+    with a head timeout of 10 minutes, so that none of them is dropped for being slow while
+    the test runs: the authenticated state read is answered all the same, with the state of
+    the last tick, and the loop steers every tick meanwhile.  By construction: the reply
+    cannot have waited for any of them (none timed out); the connection limit dropped the
+    oldest idle ones to make room (exactly as many as were over it), never a request."""
+    rig = Rig()
+    rig.ctl.close()
+    rig.ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=600.0)
+    try:
+        rig.run(1.0)
+        rig.call("engage")
+        idle = [socket.create_connection(("127.0.0.1", rig.ctl.port)) for _ in range(100)]
+        slow = [socket.create_connection(("127.0.0.1", rig.ctl.port)) for _ in range(10)]
+        for s in slow:
+            s.sendall(b"GET /state HTTP/1.1\r\nX-Slow: ")
+        n0 = len(rig.orders)
+        rig.run(2.0)
+        for s in slow:
+            s.sendall(b"a")  # still trickling
+        code, st = request(rig.ctl, "GET", "/state")
+        assert code == 200 and st["engaged"] is True
+        assert st["t"] == pytest.approx(rig.helm.t_last)  # the last tick's state
+        assert len(rig.orders) - n0 == 20 and rig.helm.mode == "AUTO"
+        c = rig.ctl.counts
+        assert c["dropped_idle"] == 0 and c["timeouts"] == 0
+        assert c["evicted"] == 110 + 1 - skcontrol.MAX_CONNECTIONS  # the read got in too
+        everyone = idle + slow
+        open_now = [_still_open(s) for s in everyone]
+        # the oldest went first: the evicted are the first ones opened
+        k = c["evicted"]
+        assert not any(open_now[:k]) and all(open_now[k:])
+        for s in everyone:
+            s.close()
+    finally:
+        rig.ctl.close()
+
+
+def test_unauthenticated_connections_closed_at_once_and_slow_ones_dropped():
+    """Without the token: the 401 and the connection closed behind it, on an HTTP/1.1
+    keep-alive request (the head timeout is 10 minutes, so the close is the reply's, not a
+    timer's).  A client that trickles its request head is dropped at the head timeout."""
+    ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=600.0)
+    try:
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:
+            s.sendall(b"GET /state HTTP/1.1\r\nHost: x\r\nConnection: keep-alive\r\n\r\n")
+            out = _eof(s)
+        assert out.startswith(b"HTTP/1.1 401") and ctl.counts["unauthorised"] == 1
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:  # with it: closed too
+            s.sendall(b"GET /state HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
+                      + TOKEN.encode() + b"\r\n\r\n")
+            assert _eof(s).startswith(b"HTTP/1.1 503")  # no tick yet
+    finally:
+        ctl.close()
+    ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=0.3)
+    try:
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:
+            s.settimeout(10.0)
+            got = b"x"
+            for _ in range(200):  # a byte every 50 ms: never a whole head
+                try:
+                    s.sendall(b"G")
+                    got = s.recv(1)
+                except socket.timeout:
+                    continue
+                except OSError:
+                    got = b""
+                if not got:
+                    break
+            assert got == b"" and ctl.counts["dropped_idle"] == 1
+        # a body promised and not sent: dropped after the same time, 408
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:
+            s.sendall(b"POST /command HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
+                      + TOKEN.encode() + b"\r\nContent-Length: 100\r\n\r\n{")
+            assert _eof(s).startswith(b"HTTP/1.1 408") and ctl.counts["dropped_idle"] == 2
+    finally:
+        ctl.close()

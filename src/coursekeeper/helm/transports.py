@@ -33,6 +33,7 @@ connects and reopen attempts.  Timers (reconnect, reopen) run on the ``clock`` g
 from __future__ import annotations
 
 import errno
+import logging
 import os
 import select
 import socket
@@ -56,6 +57,32 @@ MAX_READ = 1 << 18  #: bytes one poll drains at most (256 KiB: ~8000 sentences; 
 RETRY_S = 1.0  #: s between reconnect / reopen attempts
 
 Clock = Callable[[], float]
+
+
+class _Counted(logging.Handler):
+    """Counts the records of a library's logger instead of printing them (see
+    :func:`quiet_logger`); keeps the last message for the summary."""
+
+    def __init__(self, counts: dict, key: str):
+        super().__init__(logging.WARNING)
+        self.counts, self.key = counts, key
+
+    def emit(self, record: logging.LogRecord) -> None:
+        self.counts[self.key] = self.counts.get(self.key, 0) + 1
+        self.counts["last_error"] = record.getMessage()[:200]
+
+
+def quiet_logger(name: str, counts: dict, key: str) -> logging.Logger:
+    """A logger for a network library's own reports (websockets' "keepalive ping failed",
+    aiohttp's "Error handling request", each with a traceback): warnings and errors are
+    counted in ``counts[key]`` (and the last message in ``counts["last_error"]``), nothing
+    is printed - the pilot says a link's state in :attr:`Transport.link`, never as a
+    traceback on stderr.  A fresh logger per ``counts``."""
+    log = logging.getLogger(f"{name}.{id(counts):x}")
+    log.propagate = False
+    log.setLevel(logging.WARNING)
+    log.handlers[:] = [_Counted(counts, key)]
+    return log
 
 
 class Address(NamedTuple):
