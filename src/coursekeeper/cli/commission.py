@@ -53,6 +53,11 @@ def register(sub: Any) -> None:
     p.add_argument("--yes", action="store_true",
                    help="consent: run the zig-zag without asking (needed when standard input "
                    "is not a terminal)")
+    p.add_argument("--on-interrupt", choices=("amidships", "return"), default="amidships",
+                   help="Ctrl-C, SIGTERM or SIGHUP during the trial: stop at once with the "
+                   "rudder ordered amidships and the pilot in STANDBY (default), or 'return': "
+                   "abort the trial and bring the ship back to the initial heading in AUTO "
+                   "first (a second signal stops at once, amidships)")
     add_helm_flags(p)  # as pilot: rate, sources, alarms, rudder limit, commands, status
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -107,6 +112,17 @@ def execute(args: argparse.Namespace, transport: Any = None, clock: Callable[[],
                         args.status_every, "heading", out=out, clock=clock,
                         waiter=waiter or wait)
     comm.stop = lambda: setattr(loop, "stop", True)
+
+    def back_first(why: str) -> bool:  # --on-interrupt return: abort and return, then stop
+        if not comm.interrupt(why):
+            return False
+        loop.stopped_by = why
+        print(f"commission: {why}: aborting the trial, returning to the initial heading "
+              "(again to stop at once, rudder amidships)", file=out, flush=True)
+        return True
+
+    if getattr(args, "on_interrupt", "amidships") == "return":
+        loop.on_signal = back_first
     print(f"commission: {args.rudder:g}/{args.heading or args.rudder:g} zig-zag on "
           f"{args.connect}, holding with pid on {design.name}"
           + ("; commands from the connection ACCEPTED" if comm.cfg.accept_commands else ""),
@@ -118,7 +134,12 @@ def execute(args: argparse.Namespace, transport: Any = None, clock: Callable[[],
             tr.close()
     pr = comm.program
     if pr.phase != "done" and not pr.aborted:
-        pr.reason = f"interrupted in the {pr.phase} phase"
+        pr.reason = f"interrupted by {loop.stopped_by or 'a stop'} in the {pr.phase} phase"
+    if loop.stopped_by is not None:  # say which safe state the ship was left in
+        print(f"commission: {loop.stopped_by}: " + (
+            f"back on the initial heading: {pr.returned}; " if comm.interrupted else "")
+            + "the rudder ordered amidships and the pilot in STANDBY: take manual control",
+            file=out, flush=True)
     for t, e in pr.events:
         print(f"commission: t={t:8.1f}s {e}", file=out, flush=True)
     res: dict[str, Any] = {
@@ -126,7 +147,10 @@ def execute(args: argparse.Namespace, transport: Any = None, clock: Callable[[],
         "initial_heading_deg": None if pr.psi0 is None else pr.psi0 / DEG % 360,
         "reversals": pr.n_reversals, "max_deviation_deg": pr.max_dev / DEG,
         "trial_s": _trial_s(pr), "warnings": [],
-        "events": pr.events, "summary": comm.summary(), "loop": stats}
+        "events": pr.events, "summary": comm.summary(), "loop": stats,
+        "stopped_by": loop.stopped_by,
+        "left": None if loop.stopped_by is None else
+        "returned, then amidships" if comm.interrupted else "amidships"}
     if pr.aborted:
         (d / "report.md").write_text(_abort_report(args, res))
         res["report"] = str(d / "report.md")
@@ -253,6 +277,7 @@ def run(args: argparse.Namespace) -> int:
     code, res = execute(args)
     if args.json:
         keep = ("model", "ci95", "order", "trial_s", "warnings", "ship_file", "aborted",
+                "stopped_by", "left",
                 "reason", "returned", "initial_heading_deg", "reversals", "max_deviation_deg",
                 "fits", "U_kn", "L_m", "rudder_rate_deg_s", "pid", "lqr", "report", "fit_png")
         print(to_json({k: res.get(k) for k in keep}))

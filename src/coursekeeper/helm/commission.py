@@ -227,7 +227,7 @@ class Commissioning:
     decide stage.  Everything else is the Helm's own (delegated): the real-time loop runs it
     as it runs a Helm.  ``stop`` is called once when the program is done (the loop's end)."""
 
-    _OWN = ("helm", "program", "stop", "_stopped")
+    _OWN = ("helm", "program", "stop", "_stopped", "interrupted")
 
     def __init__(self, helm: Any, plan: ZigZagPlan, stop: Any = None):
         plan.check()
@@ -238,6 +238,19 @@ class Commissioning:
         object.__setattr__(self, "program", ZigZagProgram(plan, helm.cfg.dt))
         object.__setattr__(self, "stop", stop)
         object.__setattr__(self, "_stopped", False)
+        #: a stop signal's name to act on at the next tick (:meth:`interrupt`)
+        object.__setattr__(self, "interrupted", None)
+
+    def interrupt(self, why: str) -> bool:
+        """A stop signal (``why``: its name) with ``commission --on-interrupt return``: the
+        trial is aborted at the next tick and the ship brought back to the initial heading in
+        AUTO, as on any abort.  False (not taken: stop at once, rudder amidships) when there
+        is no initial heading yet, or the program is already returning or done."""
+        pr = self.program
+        if pr.psi0 is None or pr.phase in ("return", "done") or self.interrupted is not None:
+            return False
+        object.__setattr__(self, "interrupted", why)
+        return True
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.helm, name)
@@ -250,6 +263,10 @@ class Commissioning:
 
     def decide(self, t: float) -> float | None:
         h, pr = self.helm, self.program
+        if self.interrupted is not None and pr.phase in ("hold", "zigzag"):
+            back = pr.abort(t, f"interrupted by {self.interrupted}")
+            if back is not None:
+                h.command(t, back)
         inp = h.inputs
         active = [n for n, act, _, _ in h.am.current() if act]
         cmd = pr.step(t, h.meas, h.mode, h.psi_set, active, inp.rudder_value(t),

@@ -260,6 +260,23 @@ class Helm:
         self.t_last = t
         return out
 
+    def shutdown(self, t: float, why: str) -> list[bytes]:
+        """The last sentences of a pilot stopped while it steers (a signal, Ctrl-C, ``quit``):
+        the rudder ordered amidships (ROR 0, the safe order whatever the mode was) and HTD in
+        standby, after which nothing more is sent; the Helm is left in STANDBY, the event
+        logged.  Nothing (``[]``) when it was not steering."""
+        if self.mode == "STANDBY":
+            return []
+        self.log.append((t, f"{self.mode} -> STANDBY: the pilot stopped ({why}); "
+                                  "rudder ordered amidships"))
+        self.command(t, "standby")
+        m = self.meas
+        tk = self.cfg.talker_out
+        return [nmea.ror(0.0, tk),
+                nmea.htd(None, "M", None if m is None else m.psi, talker=tk,
+                         rudder_limit=self.limit.value,
+                         off_heading_limit=self.settings.off_heading_limit)]
+
     # ------------------------------------------------------------------ state, for people
     @property
     def mode(self) -> str:

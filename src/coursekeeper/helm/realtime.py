@@ -7,10 +7,13 @@ from __future__ import annotations
 
 import gc
 import select
+import signal
 import sys
+import threading
 import time
 from array import array
-from typing import Any, Callable, Sequence, TextIO
+from contextlib import contextmanager
+from typing import Any, Callable, Iterator, Sequence, TextIO
 
 from ..errors import ConfigError
 from .loop import Helm
@@ -97,6 +100,42 @@ def set_priority(kind: str) -> str:
     except (OSError, AttributeError) as e:
         return f"normal priority ({kind} refused: {e})"
     raise ConfigError(f"priority {kind!r}: accepted normal, high, realtime")
+
+
+#: the signals that stop the pilot as Ctrl-C does: SIGTERM is how systemd and Docker stop a
+#: service, SIGHUP what a closed terminal sends
+STOP_SIGNALS = ("SIGINT", "SIGTERM", "SIGHUP")
+
+
+@contextmanager
+def stop_on_signals(on_stop: Callable[[str], None]) -> Iterator[None]:
+    """While inside, each of :data:`STOP_SIGNALS` calls ``on_stop(NAME)`` the first time (the
+    real-time loop then ends at its next wake-up, within a quarter second: the record and the
+    summary are complete); a second one raises KeyboardInterrupt (a loop that does not end).
+    Only in the main thread (elsewhere Python delivers no signals: nothing is installed); the
+    handlers before are restored on leaving."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    seen: list[str] = []
+
+    def handler(signum: int, frame: Any) -> None:
+        name = signal.Signals(signum).name
+        if seen:
+            raise KeyboardInterrupt(name)
+        seen.append(name)
+        on_stop(name)
+
+    old = {}
+    for name in STOP_SIGNALS:
+        sig = getattr(signal, name, None)
+        if sig is not None:
+            old[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
 
 
 class Ring:
@@ -285,6 +324,12 @@ class RealTimeLoop:
         self._last_warn = -1e9
         self._link: str | None = None
         self.stop = False
+        #: why the loop was stopped from outside: a signal's name, ``quit``, or None (it
+        #: ran to its duration); a loop stopped so sends the Helm's shutdown sentences
+        self.stopped_by: str | None = None
+        #: called with a signal's name instead of stopping (returns True: handled, go on),
+        #: e.g. commissioning's return to the initial heading; None: every signal stops
+        self.on_signal: Callable[[str], bool] | None = None
 
     def _warn(self, now: float, text: str) -> None:
         if now - self._last_warn >= 1.0:
@@ -312,13 +357,35 @@ class RealTimeLoop:
             self.local = False  # EOF: no more local control
             return
         if line.strip() in ("quit", "q", "exit"):
-            self.stop = True
+            self.request_stop("quit")
             return
         if self.rec is not None:
             self.rec.cmd(t, line.strip())
         reply = self.helm.command(t, line)
         if reply and reply != "ok":
             print(reply, file=self.out, flush=True)
+
+    def request_stop(self, why: str) -> None:
+        """Stop at the next wake-up (a signal handler's or ``quit``'s way: no exception in
+        the middle of a tick), unless :attr:`on_signal` takes it."""
+        if self.on_signal is not None and why != "quit" and self.on_signal(why):
+            return
+        self.stopped_by = why
+        self.stop = True
+
+    def _shutdown(self, t: float) -> None:
+        """The Helm's last sentences when stopped from outside (:meth:`Helm.shutdown`: the
+        rudder amidships), sent and recorded (after the last tick: a replay ignores them)."""
+        if self.stopped_by is None:
+            return
+        data = b"".join(self.helm.shutdown(t, self.stopped_by))
+        if not data:
+            return
+        self.tr.send(data)
+        if self.rec is not None:
+            self.rec.tx(t, data)
+        print(f"pilot: {self.stopped_by}: stopping; rudder ordered amidships, STANDBY",
+              file=self.out, flush=True)
 
     def _hand_over(self, room: int, t: float) -> int:
         """Feed the Helm what the intake holds, within ``room`` lines; returns lines fed."""
@@ -354,13 +421,31 @@ class RealTimeLoop:
 
     def run(self, duration: float | None = None) -> dict:
         """Run until ``duration`` (s, ship time), :attr:`stop`, or KeyboardInterrupt."""
-        helm, tr, X, clock = self.helm, self.tr, self.X, self.clock
-        period = helm.cfg.dt / X  # wall seconds per tick
+        X, clock = self.X, self.clock
         t0 = clock()
 
         def ship(w: float) -> float:
             return (w - t0) * X
 
+        self.gc.start()
+        try:
+            with stop_on_signals(self.request_stop):
+                self._loop(duration, t0, ship)
+        except KeyboardInterrupt:  # a second signal, or Ctrl-C outside the main thread
+            self.stopped_by = self.stopped_by or "SIGINT"
+        finally:
+            self.gc.stop()
+            try:
+                self._shutdown(ship(clock()))
+            finally:
+                if self.rec is not None:
+                    self.rec.flush()
+        return self.stats()
+
+    def _loop(self, duration: float | None, t0: float, ship: Callable[[float], float]) -> None:
+        """The loop of :meth:`run` (its docstring) until ``duration`` or :attr:`stop`."""
+        helm, tr, X, clock = self.helm, self.tr, self.X, self.clock
+        period = helm.cfg.dt / X  # wall seconds per tick
         next_tick = t0
         last_tick: float | None = None
         next_status = t0
@@ -370,106 +455,97 @@ class RealTimeLoop:
         grace = 0.25 * period if self.sync == "heading" else 0.0
         intake, feed_budget = self.intake, self.intake.budget
         fed = 0  # lines handed to the Helm since the last tick
-        self.gc.start()
-        try:
-            while not self.stop:
-                now = clock()
-                if duration is not None and ship(now) >= duration:
-                    break
-                timeout = next_tick + grace - now
-                if timeout > 0:
-                    self.waiter([tr], min(timeout, 0.25))
-                r0 = clock()
-                t_r = ship(r0)
-                lines = tr.poll()
-                self._link_state()
-                if lines:
-                    intake.add(lines, t_r)
-                # over budget the heading is not parsed on arrival: tick on the clock alone
-                g = 0.0 if fed >= feed_budget else grace
-                at_tick = r0 >= next_tick + g
-                room = feed_budget - fed
-                if at_tick:
-                    room = max(room, self.reserve)
-                if len(intake) and room > 0:
-                    fed += self._hand_over(room, t_r)
-                    if helm.new_heading:
-                        rx_heading_wall = r0
-                while sched and sched[0][0] <= t_r:
-                    ts, text = sched.pop(0)
-                    if self.rec is not None:
-                        self.rec.cmd(t_r, text)
-                    reply = helm.command(t_r, text)
-                    if reply and reply != "ok":  # a refusal or a wait: say it
-                        print(f"pilot: {text}: {reply}", file=self.out, flush=True)
-                if self.local:
-                    self._stdin(t_r)
-                if self.control is not None:
-                    self.control.serve(t_r, helm, self.rec)
-                r1 = clock()
-                by_heading = False
-                if g and helm.new_heading and last_tick is not None:
-                    since = r1 - last_tick
-                    if since >= 0.6 * period:
-                        by_heading = True
-                    else:
-                        if since < 0.5 * period:  # out of phase: hold the clock for the next
-                            next_tick = max(next_tick, r1 + period)
-                        helm.new_heading = False
-                if not (by_heading or r1 >= next_tick + g):
-                    continue
-                # ---------------------------------------------------------- one tick
-                if len(intake):  # the budget was spent: the newest of each kind now
-                    fed += self._hand_over(max(feed_budget - fed, self.reserve), t_r)
-                self.fed_max = max(self.fed_max, fed)
-                fed = 0
-                late = r1 - next_tick - g
-                if late > period:
-                    self.late_ticks += 1
-                    self._warn(r1, f"tick {late * 1e3:.1f} ms late (period {period * 1e3:.1f} ms)")
-                t = ship(r1)
+        while not self.stop:
+            now = clock()
+            if duration is not None and ship(now) >= duration:
+                break
+            timeout = next_tick + grace - now
+            if timeout > 0:
+                self.waiter([tr], min(timeout, 0.25))
+            r0 = clock()
+            t_r = ship(r0)
+            lines = tr.poll()
+            self._link_state()
+            if lines:
+                intake.add(lines, t_r)
+            # over budget the heading is not parsed on arrival: tick on the clock alone
+            g = 0.0 if fed >= feed_budget else grace
+            at_tick = r0 >= next_tick + g
+            room = feed_budget - fed
+            if at_tick:
+                room = max(room, self.reserve)
+            if len(intake) and room > 0:
+                fed += self._hand_over(room, t_r)
+                if helm.new_heading:
+                    rx_heading_wall = r0
+            while sched and sched[0][0] <= t_r:
+                ts, text = sched.pop(0)
                 if self.rec is not None:
-                    self.rec.tick(t)
-                helm.estimate(t)
-                e1 = clock()
-                helm.decide(t)
-                d1 = clock()
-                data = b"".join(helm.outputs(t))
-                if data:
-                    tr.send(data)
-                    if self.rec is not None:
-                        self.rec.tx(t, data)
-                c1 = clock()
-                if self.control is not None:  # the orders' link: the gear's on signalk://
-                    self.control.publish(helm, (getattr(tr, "gear", None) or tr).connected)
-                if t >= self.stats_after:  # after the warm-up
-                    self._timings(t, period, r0, r1, e1, d1, c1, rx_heading_wall, last_tick)
-                rx_heading_wall = None
-                last_tick = r1
-                self.gc.tick()                  # idle time: the order has gone
-                if c1 - r0 > budget:
-                    self.overruns += 1
-                    self._warn(c1, f"overrun: tick took {(c1 - r0) * 1e3:.1f} ms "
-                               f"(budget {budget * 1e3:.1f} ms)")
-                if by_heading:  # locked onto the heading
-                    next_tick = r1 + period
+                    self.rec.cmd(t_r, text)
+                reply = helm.command(t_r, text)
+                if reply and reply != "ok":  # a refusal or a wait: say it
+                    print(f"pilot: {text}: {reply}", file=self.out, flush=True)
+            if self.local:
+                self._stdin(t_r)
+            if self.control is not None:
+                self.control.serve(t_r, helm, self.rec)
+            r1 = clock()
+            by_heading = False
+            if g and helm.new_heading and last_tick is not None:
+                since = r1 - last_tick
+                if since >= 0.6 * period:
+                    by_heading = True
                 else:
-                    next_tick += period
-                    if next_tick + g <= r1:  # missed ticks: skip them, do not burst
-                        next_tick = r1 + period
-                if c1 >= next_status:
-                    if self.status_every:
-                        print(helm.status_line(t), file=self.out, flush=True)
-                    if self.rec is not None:
-                        self.rec.flush()
-                    next_status = c1 + (self.status_every or 1.0)
-        except KeyboardInterrupt:
-            pass
-        finally:
-            self.gc.stop()
+                    if since < 0.5 * period:  # out of phase: hold the clock for the next
+                        next_tick = max(next_tick, r1 + period)
+                    helm.new_heading = False
+            if not (by_heading or r1 >= next_tick + g):
+                continue
+            # ---------------------------------------------------------- one tick
+            if len(intake):  # the budget was spent: the newest of each kind now
+                fed += self._hand_over(max(feed_budget - fed, self.reserve), t_r)
+            self.fed_max = max(self.fed_max, fed)
+            fed = 0
+            late = r1 - next_tick - g
+            if late > period:
+                self.late_ticks += 1
+                self._warn(r1, f"tick {late * 1e3:.1f} ms late (period {period * 1e3:.1f} ms)")
+            t = ship(r1)
             if self.rec is not None:
-                self.rec.flush()
-        return self.stats()
+                self.rec.tick(t)
+            helm.estimate(t)
+            e1 = clock()
+            helm.decide(t)
+            d1 = clock()
+            data = b"".join(helm.outputs(t))
+            if data:
+                tr.send(data)
+                if self.rec is not None:
+                    self.rec.tx(t, data)
+            c1 = clock()
+            if self.control is not None:  # the orders' link: the gear's on signalk://
+                self.control.publish(helm, (getattr(tr, "gear", None) or tr).connected)
+            if t >= self.stats_after:  # after the warm-up
+                self._timings(t, period, r0, r1, e1, d1, c1, rx_heading_wall, last_tick)
+            rx_heading_wall = None
+            last_tick = r1
+            self.gc.tick()                  # idle time: the order has gone
+            if c1 - r0 > budget:
+                self.overruns += 1
+                self._warn(c1, f"overrun: tick took {(c1 - r0) * 1e3:.1f} ms "
+                           f"(budget {budget * 1e3:.1f} ms)")
+            if by_heading:  # locked onto the heading
+                next_tick = r1 + period
+            else:
+                next_tick += period
+                if next_tick + g <= r1:  # missed ticks: skip them, do not burst
+                    next_tick = r1 + period
+            if c1 >= next_status:
+                if self.status_every:
+                    print(helm.status_line(t), file=self.out, flush=True)
+                if self.rec is not None:
+                    self.rec.flush()
+                next_status = c1 + (self.status_every or 1.0)
 
     def stats(self) -> dict:
         def ms(ring: Ring, q: float) -> float:
