@@ -11,9 +11,11 @@
  * app.handleMessage (the pilot's other alarms under notifications.steering.autopilot.*).
  * Radians everywhere.  See docs/signalk.md in the coursekeeper repository.
  */
+const NOTES = require('./notifications.json') // shared with the pilot (helm/skcontrol.py)
 const DEVICE = 'coursekeeper'
-const NORMALISED = ['waypointAdvance', 'waypointArrival', 'routeComplete', 'xte', 'heading',
-  'wind']
+const NORMALISED = NOTES.normalised // the API's own alarms: sent with app.autopilotUpdate
+const PREFIX = NOTES.prefix // the pilot's other alarms: deltas under this path
+const TIMEOUT_MS = 3000 // a request to the pilot's channel gives up after this
 const LOOPBACK = ['127.0.0.1', 'localhost', '[::1]']
 const OFFLINE = {
   options: {
@@ -66,8 +68,41 @@ module.exports = function (app) {
         default: 500,
         minimum: 100,
         maximum: 5000
+      },
+      timeoutMs: {
+        type: 'number',
+        title: 'A request to the pilot gives up after (ms)',
+        default: TIMEOUT_MS,
+        minimum: 100,
+        maximum: 10000
       }
     }
+  }
+
+  // the pilot's state as the plugin uses it, whatever came: a state that is not an object
+  // with a string `state` is no state (null: off-line); fields of the wrong kind are dropped
+  function checked (st) {
+    if (st === null || typeof st !== 'object' || Array.isArray(st) ||
+      typeof st.state !== 'string') return null
+    const o = st.options
+    const options = o !== null && typeof o === 'object' && !Array.isArray(o)
+      ? { states: Array.isArray(o.states) ? o.states : OFFLINE.options.states,
+          modes: Array.isArray(o.modes) ? o.modes : OFFLINE.options.modes,
+          actions: Array.isArray(o.actions) ? o.actions : [] }
+      : OFFLINE.options
+    const n = st.notifications
+    const notifications = {}
+    if (n !== null && typeof n === 'object' && !Array.isArray(n)) {
+      for (const [path, value] of Object.entries(n)) {
+        if (/^[A-Za-z][A-Za-z0-9]{0,63}$/.test(path) && value !== null &&
+          typeof value === 'object') notifications[path] = value
+      }
+    }
+    const target = typeof st.target === 'number' && Number.isFinite(st.target) ? st.target
+      : null
+    return { state: st.state, mode: typeof st.mode === 'string' ? st.mode : null, target,
+      engaged: st.engaged === true, options, notifications,
+      reason: typeof st.reason === 'string' ? st.reason : '' }
   }
 
   function failure (statusCode, message) {
@@ -84,7 +119,7 @@ module.exports = function (app) {
         method: body === undefined ? 'GET' : 'POST',
         headers: { Authorization: `Bearer ${opts.token}`, 'Content-Type': 'application/json' },
         body: body === undefined ? undefined : JSON.stringify(body),
-        signal: AbortSignal.timeout(3000)
+        signal: AbortSignal.timeout(opts.timeoutMs || TIMEOUT_MS)
       })
     } catch (err) {
       throw failure(503, `coursekeeper pilot unreachable at ${opts.pilotUrl}: ${err.message}`)
@@ -101,12 +136,22 @@ module.exports = function (app) {
   async function state () {
     try {
       const { status, reply } = await pilot('/state')
-      if (status === 200) return reply
-      app.setPluginError(`pilot: ${(reply && reply.message) || status}`)
+      if (status === 200) {
+        const st = checked(reply)
+        if (st !== null) return st
+        app.setPluginError('pilot: a state without the fields of one (HTTP 200)')
+        return null
+      }
+      app.setPluginError(`pilot: ${message(reply) || status}`)
     } catch (err) {
       app.setPluginError(err.message)
     }
     return null
+  }
+
+  function message (reply) {
+    return reply !== null && typeof reply === 'object' && typeof reply.message === 'string'
+      ? reply.message.slice(0, 200) : ''
   }
 
   function info (st) {
@@ -135,7 +180,7 @@ module.exports = function (app) {
       if (NORMALISED.includes(path)) {
         app.autopilotUpdate(DEVICE, { alarm: { path, value } })
       } else {
-        values.push({ path: `notifications.steering.autopilot.${path}`, value })
+        values.push({ path: PREFIX + path, value })
       }
     }
     // $source: the plugin's id (the server sets it for a plugin's deltas)
@@ -144,10 +189,16 @@ module.exports = function (app) {
       (st.reason ? ` (${st.reason})` : ''))
   }
 
+  // never throws: a fault of the server's API (or of this plugin) is shown as the plugin's
+  // error, it must not become an unhandled rejection that ends the server's process
   async function poll () {
     if (busy) return
     busy = true
-    try { update(await state()) } finally { busy = false }
+    try {
+      update(await state())
+    } catch (err) {
+      try { app.setPluginError(`coursekeeper plugin: ${err.message}`) } catch (e) {}
+    } finally { busy = false }
   }
 
   async function command (method, value) {
@@ -156,8 +207,10 @@ module.exports = function (app) {
         'coursekeeper autopilot plugin\'s settings')
     }
     const { status, reply } = await pilot('/command', { method, value })
-    if (reply && reply.status) update(reply.status)
-    if (status !== 200) throw failure(status, (reply && reply.message) || `pilot: HTTP ${status}`)
+    const st = reply !== null && typeof reply === 'object' ? checked(reply.status) : null
+    if (st !== null) update(st)
+    const code = Number.isInteger(status) && status >= 400 && status <= 599 ? status : 502
+    if (status !== 200) throw failure(code, message(reply) || `pilot: HTTP ${status}`)
   }
 
   const provider = {
@@ -180,7 +233,8 @@ module.exports = function (app) {
 
   plugin.start = function (options) {
     opts = Object.assign({ pilotUrl: 'http://127.0.0.1:10111', allowCommands: false,
-      pollMs: 500 }, options)
+      pollMs: 500, timeoutMs: TIMEOUT_MS }, options)
+    opts.timeoutMs = Math.min(10000, Math.max(100, Number(opts.timeoutMs) || TIMEOUT_MS))
     let url
     try {
       url = new URL(opts.pilotUrl)

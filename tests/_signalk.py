@@ -72,10 +72,10 @@ def node_or_skip() -> None:
                     "tests need Node.js >= 18 with npm (https://nodejs.org)")
 
 
-def _lock_digest() -> str:
+def _lock_digest(folder: Path = SK_DIR) -> str:
     h = hashlib.sha256()
     for name in ("package.json", "package-lock.json"):
-        h.update((SK_DIR / name).read_bytes())
+        h.update((folder / name).read_bytes())
     return h.hexdigest()
 
 
@@ -83,32 +83,39 @@ def server_bin() -> Path:
     return SK_DIR / "node_modules" / "signalk-server" / "bin" / "signalk-server"
 
 
-def install_server() -> Path:
-    """``npm ci`` of the pinned signalk-server into ``.signalk/`` unless already done (a stamp
-    holds the digest of package.json and the lock file); returns the server's start script.
-    Concurrent callers wait on a file lock.  Raises RuntimeError with npm's output on failure."""
-    stamp = SK_DIR / "node_modules" / ".coursekeeper-installed"
-    digest = _lock_digest()
-    if stamp.is_file() and stamp.read_text() == digest and server_bin().is_file():
-        return server_bin()
-    with open(SK_DIR / ".install.lock", "w") as lk:
+def npm_ci(folder: Path, check: Path) -> Path:
+    """``npm ci`` in ``folder`` (from its committed package-lock.json) unless already done (a
+    stamp in its node_modules holds the digest of package.json and the lock file, and
+    ``check`` exists); returns ``check``.  Concurrent callers wait on a file lock.  Raises
+    RuntimeError with npm's output on failure."""
+    stamp = folder / "node_modules" / ".coursekeeper-installed"
+    digest = _lock_digest(folder)
+    if stamp.is_file() and stamp.read_text() == digest and check.exists():
+        return check
+    with open(folder / ".install.lock", "w") as lk:
         fcntl.flock(lk, fcntl.LOCK_EX)
-        if stamp.is_file() and stamp.read_text() == digest and server_bin().is_file():
-            return server_bin()
+        if stamp.is_file() and stamp.read_text() == digest and check.exists():
+            return check
         npm = shutil.which("npm")
         if npm is None:
             raise RuntimeError("npm not found on PATH")
         try:
             p = subprocess.run([npm, "ci", "--no-audit", "--no-fund", "--loglevel=error"],
-                               cwd=SK_DIR, capture_output=True, text=True,
+                               cwd=folder, capture_output=True, text=True,
                                timeout=INSTALL_TIMEOUT_S)
         except subprocess.TimeoutExpired:
-            raise RuntimeError(f"npm ci in {SK_DIR}: more than {INSTALL_TIMEOUT_S:g} s") from None
-        if p.returncode != 0 or not server_bin().is_file():
-            raise RuntimeError(f"npm ci in {SK_DIR} failed (exit {p.returncode}):\n"
+            raise RuntimeError(f"npm ci in {folder}: more than {INSTALL_TIMEOUT_S:g} s") from None
+        if p.returncode != 0 or not check.exists():
+            raise RuntimeError(f"npm ci in {folder} failed (exit {p.returncode}):\n"
                                + (p.stdout + p.stderr)[-4000:])
         stamp.write_text(digest)
-    return server_bin()
+    return check
+
+
+def install_server() -> Path:
+    """``npm ci`` of the pinned signalk-server into ``.signalk/`` unless already done
+    (:func:`npm_ci`); returns the server's start script."""
+    return npm_ci(SK_DIR, server_bin())
 
 
 def free_port() -> int:
