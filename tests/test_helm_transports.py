@@ -224,3 +224,82 @@ def test_serial_device_that_goes_away_is_reopened_without_busy_looping(tmp_path:
     finally:
         tr.close()
         pty.unplug()
+
+
+def test_udp_client_binds_the_interface_that_routes_to_its_peer() -> None:
+    """Not the wildcard address: for a loopback peer the loopback interface, so the port is
+    not open on the ship's network; ``?bind=`` overrides it."""
+    peer = udp_socket()
+    port = peer.getsockname()[1]
+    with open_transport(f"udp://127.0.0.1:{port}") as tr:
+        assert tr.local_address[0] == "127.0.0.1" and tr.local_address[1] > 0
+        tr.send(HDT)
+        data, src = peer.recvfrom(4096)
+        assert data.startswith(HDT) and src == tr.local_address
+        peer.sendto(HDT, src)
+        assert poll_until(tr, 1) == [HDT.rstrip(b"\n")]
+    mine = udp_socket()
+    free = mine.getsockname()
+    mine.close()
+    with open_transport(f"udp://127.0.0.1:{port}?bind=127.0.0.1:{free[1]}") as tr:
+        assert tr.local_address == free
+    if socket.has_ipv6:
+        try:
+            six = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM)
+            six.bind(("::1", 0))
+        except OSError:
+            six = None
+        if six is not None:
+            with six, open_transport(f"udp://[::1]:{six.getsockname()[1]}") as tr:
+                assert tr.local_address[0] == "::1"
+    peer.close()
+
+
+def test_a_silent_tcp_peer_is_dropped_and_reconnected_on_the_clock() -> None:
+    """A peer that stops sending without closing (a hung server) holds the link "connected"
+    for ever unless the client drops it: after ``silence_s`` without a byte it is closed and
+    connected again ``retry_s`` later.  Data keep it open however long it lasts."""
+    srv = socket.socket()
+    srv.bind(("127.0.0.1", 0))
+    srv.listen(4)
+    srv.settimeout(5.0)
+    now = [0.0]
+    tr = open_transport(f"tcp://127.0.0.1:{srv.getsockname()[1]}", clock=lambda: now[0],
+                        silence_s=2.0)
+    peers = []
+    try:
+        c, _ = srv.accept()
+        peers.append(c)
+        t_end = time.monotonic() + 5.0
+        while not tr.connected and time.monotonic() < t_end:
+            tr.poll()
+        assert tr.connected and tr.stats["connects"] == 1
+        for _ in range(10):  # a line a second for 10 s: never dropped
+            c.sendall(HDT)
+            assert poll_until(tr, 1) == [HDT.rstrip(b"\n")]
+            now[0] += 1.0
+        assert tr.connected and tr.stats["silent"] == 0
+        now[0] += 0.9  # the last line came 1 s ago: silent 1.9 s (< 2), still connected
+        tr.poll()
+        assert tr.connected
+        now[0] += 0.2  # 2.1 s: dropped
+        tr.poll()
+        assert not tr.connected and tr.stats["silent"] == 1
+        assert "silent for 2 s: dropped" in tr.link
+        now[0] += 0.5  # before the retry: not yet
+        tr.poll()
+        assert not tr.connected and tr.stats["connects"] == 1
+        now[0] += 0.6  # retry_s (1 s) after the drop: connected again
+        t_end = time.monotonic() + 5.0
+        while not tr.connected and time.monotonic() < t_end:
+            tr.poll()
+        c2, _ = srv.accept()
+        peers.append(c2)
+        assert tr.connected and tr.stats["connects"] == 2
+        c2.sendall(HDT)
+        assert poll_until(tr, 1) == [HDT.rstrip(b"\n")]
+    finally:
+        tr.close()
+        for p in peers:
+            p.close()
+        srv.close()

@@ -12,7 +12,7 @@ from typing import Any, Callable
 from ..errors import ConfigError
 from ..units import DEG, KNOT
 from .common import float_in, int_in, to_json
-from .pilot import _config, add_helm_flags
+from .pilot import _config, add_helm_flags, silence_s
 
 #: design speed of the holding autopilot when neither --speed-kn nor --ship-model is given
 DEFAULT_DESIGN_KN = 12.0
@@ -107,7 +107,7 @@ def execute(args: argparse.Namespace, transport: Any = None, clock: Callable[[],
 
     d = out_dir(args.out)
     comm, design = build(args)
-    tr = transport or open_transport(args.connect)
+    tr = transport or open_transport(args.connect, silence_s=silence_s(args))
     loop = RealTimeLoop(comm, tr, args.time_factor, None, (), args.local_control,
                         args.status_every, "heading", out=out, clock=clock,
                         waiter=waiter or wait)

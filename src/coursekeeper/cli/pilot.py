@@ -436,6 +436,12 @@ def schedule(args: argparse.Namespace) -> list[tuple[float, str]]:
     return out
 
 
+def silence_s(args: argparse.Namespace) -> float:
+    """Wall seconds after which a silent ``tcp://`` peer of ``--connect`` is dropped and
+    reconnected: the heading sensor timeout (ship seconds) at the time factor."""
+    return args.heading_timeout / args.time_factor
+
+
 def _open(args: argparse.Namespace) -> Any:
     """The transport of ``--connect`` (with ``--gear`` for signalk://)."""
     from ..helm.signalk import SignalKTransport
@@ -446,7 +452,7 @@ def _open(args: argparse.Namespace) -> Any:
         if args.gear:
             raise ConfigError("--gear is for --connect signalk://...: on an NMEA 0183 "
                               "address the orders go out on that same link")
-        return open_transport(a)
+        return open_transport(a, silence_s=silence_s(args))
     if not args.gear:
         raise ConfigError(f"--connect {args.connect}: rudder orders need --gear ADDRESS, the "
                           "NMEA 0183 link to the steering gear (e.g. tcp://HOST:PORT)")

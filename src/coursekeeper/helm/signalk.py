@@ -52,7 +52,7 @@ from ..errors import ConfigError
 from ..units import DEG, TWO_PI
 from . import alarms as al
 from . import nmea
-from .transports import RETRY_S, Address, Clock, Transport
+from .transports import RETRY_S, Address, Clock, Transport, quiet_logger
 
 #: paths subscribed to, by the code of their lines
 CODES = {"navigation.headingTrue": "HDT", "navigation.headingMagnetic": "HDM",
@@ -307,7 +307,7 @@ class SignalKTransport(Transport):
         self.reader = DeltaReader()
         self.publisher = Publisher()
         self.stats.update({"gear_rx_ignored": 0, "published": 0, "unpublished": 0,
-                           "messages": 0})
+                           "messages": 0, "ws_errors": 0})
         #: the gear link's counts (bytes and errors of the orders sent)
         self.gear_stats: dict[str, int] = {} if gear is None else dict(gear.stats)
         self._in: collections.deque[bytes] = collections.deque()
@@ -332,13 +332,17 @@ class SignalKTransport(Transport):
         from websockets.sync.client import connect
 
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else None
+        # the library's own reports ("keepalive ping failed" with a traceback, when the server
+        # hangs) are counted in stats["ws_errors"], never printed: the link says it
+        log = quiet_logger("coursekeeper.signalk.websocket", self.stats, "ws_errors")
         sub = json.dumps({"context": "vessels.self", "subscribe": [
             {"path": p, "policy": "instant"} for p in SUBSCRIBE]})
         while not self._stop.is_set():
             try:
                 with connect(self.ws_url, additional_headers=headers, open_timeout=5,
                              close_timeout=1, proxy=None, compression=None,
-                             max_size=MAX_MESSAGE, ping_interval=5, ping_timeout=5) as ws:
+                             max_size=MAX_MESSAGE, ping_interval=5, ping_timeout=5,
+                             logger=log) as ws:
                     self._ws = ws
                     ws.send(sub)
                     self.stats["connects"] += 1

@@ -3,13 +3,16 @@
 Addresses are URL-like::
 
     udp://127.0.0.1:10110            send to that port; accept datagrams from it only
-                                     (``?bind=HOST:PORT`` fixes our port, ``?accept=any``
-                                     accepts every sender)
+                                     (``?accept=any`` accepts every sender); bound to the
+                                     interface that routes to the peer (loopback for a
+                                     loopback peer), or to ``?bind=HOST:PORT``
     udp-listen://127.0.0.1:10110     bind that port; accept datagrams from any sender
                                      (``?accept=HOST[:PORT],...`` restricts them); send to
                                      ``?send=HOST:PORT[,HOST:PORT]``, or without it to the
                                      first peer heard, fixed from then on
-    tcp://127.0.0.1:10110            TCP client, reconnects by itself every second
+    tcp://127.0.0.1:10110            TCP client, reconnects by itself every second; a peer
+                                     silent for the pilot's sensor timeout is dropped and
+                                     reconnected (a link that hangs without closing)
     tcp-listen://127.0.0.1:10110     TCP server, any number of clients, lines to all of them
     serial:///dev/ttyUSB0?baud=4800  serial port (4800 baud for NMEA 0183, 38400 for HS);
                                      reopened every second after the device went away
@@ -61,22 +64,23 @@ Clock = Callable[[], float]
 
 class _Counted(logging.Handler):
     """Counts the records of a library's logger instead of printing them (see
-    :func:`quiet_logger`); keeps the last message for the summary."""
+    :func:`quiet_logger`); :attr:`last` keeps the last message."""
 
     def __init__(self, counts: dict, key: str):
         super().__init__(logging.WARNING)
         self.counts, self.key = counts, key
+        self.last = ""
 
     def emit(self, record: logging.LogRecord) -> None:
         self.counts[self.key] = self.counts.get(self.key, 0) + 1
-        self.counts["last_error"] = record.getMessage()[:200]
+        self.last = record.getMessage()[:200]
 
 
 def quiet_logger(name: str, counts: dict, key: str) -> logging.Logger:
     """A logger for a network library's own reports (websockets' "keepalive ping failed",
     aiohttp's "Error handling request", each with a traceback): warnings and errors are
-    counted in ``counts[key]`` (and the last message in ``counts["last_error"]``), nothing
-    is printed - the pilot says a link's state in :attr:`Transport.link`, never as a
+    counted in ``counts[key]`` (the last message in the handler's ``last``), nothing is
+    printed - the pilot says a link's state in :attr:`Transport.link`, never as a
     traceback on stderr.  A fresh logger per ``counts``."""
     log = logging.getLogger(f"{name}.{id(counts):x}")
     log.propagate = False
@@ -158,6 +162,20 @@ def _resolve(host: str, port: int, kind: int, what: str) -> tuple[int, Any]:
     except (socket.gaierror, UnicodeError) as e:
         raise ConfigError(f"{what}: cannot resolve {host!r}: {e}") from None
     return info[0][0], info[0][4]
+
+
+def route_source(fam: int, sa: Any, what: str) -> Any:
+    """The socket address (port 0: any) of the interface the system routes ``sa`` through -
+    what a UDP client binds, so that its port is not open on every interface (the wildcard
+    address).  Connecting a datagram socket sends nothing; it only picks the route."""
+    try:
+        with socket.socket(fam, socket.SOCK_DGRAM) as probe:
+            probe.connect(sa)
+            local = probe.getsockname()
+    except OSError as e:
+        raise ConfigError(f"{what}: no route to the peer: {e.strerror} (give ?bind=HOST:PORT)") \
+            from None
+    return (local[0], 0) if fam == socket.AF_INET else (local[0], 0, 0, local[3])
 
 
 class LineSplitter:
@@ -263,8 +281,8 @@ class UdpTransport(Transport):
             else:
                 self.fixed.append(sa)
                 bind = address.params.get("bind")
-                if bind:
-                    self.sock.bind(_resolve(*_hostport(bind, what), socket.SOCK_DGRAM, what)[1])
+                self.sock.bind(_resolve(*_hostport(bind, what), socket.SOCK_DGRAM, what)[1]
+                               if bind else route_source(fam, sa, what))
         except OSError as e:
             self.sock.close()
             raise ConfigError(f"{what}: cannot bind: {e.strerror}") from None
@@ -421,9 +439,14 @@ class TcpClient(Transport):
     """``tcp://HOST:PORT``: connects (and reconnects every ``retry_s``) without blocking."""
 
     def __init__(self, address: Address, retry_s: float = RETRY_S,
-                 clock: Clock = time.monotonic):
+                 clock: Clock = time.monotonic, silence_s: float | None = None):
         super().__init__(address, clock)
         self.url = f"tcp://{address.host}:{address.port}"
+        #: s (on ``clock``) without a byte from a connected peer after which the connection
+        #: is dropped and reopened (None: never): a peer that hangs without closing
+        self.silence_s = silence_s
+        self._last_rx = 0.0
+        self.stats["silent"] = 0
         self.what = f"address {self.url}"
         self.fam, self.sa = _resolve(address.host, address.port, socket.SOCK_STREAM, self.what)
         self.retry_s = retry_s
@@ -458,6 +481,7 @@ class TcpClient(Transport):
             self._pending = None
             if err == 0:
                 self.stream = _Stream(s, self.stats)
+                self._last_rx = now
                 self.stats["connects"] += 1
                 self.link = f"connected to {self.url}"
             else:
@@ -479,12 +503,22 @@ class TcpClient(Transport):
         self._try_connect()
         if self.stream is None:
             return []
+        n0 = self.stats["rx_bytes"]
         lines = self.stream.read()
+        now = self.clock()
+        if self.stats["rx_bytes"] != n0:
+            self._last_rx = now
+        why = None
         if not self.stream.alive:
+            why = "lost"
+        elif self.silence_s is not None and now - self._last_rx > self.silence_s:
+            why = f"silent for {self.silence_s:g} s: dropped"
+            self.stats["silent"] += 1
+        if why is not None:
             self.stream.close()
             self.stream = None
-            self._next_try = self.clock() + self.retry_s
-            self.link = (f"connection to {self.url} lost (reconnecting every "
+            self._next_try = now + self.retry_s
+            self.link = (f"connection to {self.url} {why} (reconnecting every "
                          f"{self.retry_s:g} s)")
         return lines
 
@@ -674,9 +708,11 @@ class SerialTransport(Transport):
 
 
 def open_transport(address: str | Address, clock: Clock = time.monotonic,
-                   gear: Transport | None = None) -> Transport:
+                   gear: Transport | None = None, silence_s: float | None = None) -> Transport:
     """Open ``address`` (a string or :class:`Address`); its timers run on ``clock``.  For
-    ``signalk://``, ``gear`` is where the sentences sent go (the steering gear's link)."""
+    ``signalk://``, ``gear`` is where the sentences sent go (the steering gear's link).
+    ``silence_s``: a ``tcp://`` peer silent this long is dropped and reconnected (the pilot
+    gives its sensor timeout; None: never)."""
     a = parse_address(address) if isinstance(address, str) else address
     if a.scheme == "signalk":
         from .signalk import SignalKTransport
@@ -688,7 +724,7 @@ def open_transport(address: str | Address, clock: Clock = time.monotonic,
     if a.scheme in ("udp", "udp-listen"):
         return UdpTransport(a, clock=clock)
     if a.scheme == "tcp":
-        return TcpClient(a, clock=clock)
+        return TcpClient(a, clock=clock, silence_s=silence_s)
     if a.scheme == "tcp-listen":
         return TcpServer(a, clock=clock)
     return SerialTransport(a, clock=clock)
