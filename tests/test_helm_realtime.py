@@ -392,3 +392,67 @@ def test_garbage_is_collected_between_ticks_not_during_them() -> None:
     assert stats["gc"]["idle_collections"] == ticks
     # every cycle made before the last tick's idle collection is gone (the last tick's too)
     assert made[0] == 50 * ticks and freed[0] == made[0]
+
+
+class _Scripted(Transport):
+    """A transport whose reads the test scripts (no socket): ``queue`` is what the next
+    poll returns; ``sent`` keeps what the loop sent."""
+
+    def __init__(self) -> None:
+        from coursekeeper.helm.transports import parse_address
+
+        super().__init__(parse_address("udp://127.0.0.1:9"))
+        self.queue: list[bytes] = []
+        self.sent: list[bytes] = []
+
+    def filenos(self) -> list[int]:
+        return []
+
+    def poll(self) -> list[bytes]:
+        out, self.queue = self.queue, []
+        return out
+
+    def send(self, data: bytes) -> None:
+        self.sent.append(data)
+
+
+def test_the_tick_keeps_room_for_its_own_read_when_the_budget_is_spent() -> None:
+    """Mid-period a burst of 40 lines of distinct kinds spends the whole budget (32 lines);
+    at the tick a fresh heading comes with 7 more lines: the reserve (a quarter of the
+    budget, 8 lines) is exactly the room they need, so the tick steers on that heading, not
+    on the one before (a smaller reserve coalesces the heading away)."""
+    now = [0.0]
+    tr = _Scripted()
+    drops: list = []
+    helm = make_helm(None, drops, 0.0)
+    k = [0]
+    half = [True]
+
+    def waiter(_trs: Any, timeout: float) -> bool:
+        if half[0]:  # mid-period: the burst
+            now[0] += timeout / 2
+            tr.queue = [f"$P{i:02d}XX,1*00".encode() for i in range(40)]
+        else:  # the tick: this period's heading first, then 7 newer lines
+            now[0] += timeout
+            k[0] += 1
+            tr.queue = [nmea.hdt((10 + k[0]) * DEG).rstrip(b"\r\n")] + [
+                f"$Q{i:02d}XX,1*00".encode() for i in range(7)]
+        half[0] = not half[0]
+        return True
+
+    seen: list[tuple[int, float]] = []
+    est = helm.estimate
+
+    def estimate(t: float) -> Any:
+        m = est(t)
+        seen.append((k[0], None if m is None else m.psi / DEG))
+        return m
+
+    helm.estimate = estimate
+    loop = RealTimeLoop(helm, tr, sync="clock", clock=lambda: now[0], waiter=waiter,
+                        status_every=0, feed_budget=32, out=io.StringIO())
+    loop.run(3.0)
+    steered = [(n, psi) for n, psi in seen if n >= 3]  # the sensor confirms its first two
+    assert len(steered) >= 25
+    assert all(psi == pytest.approx(10 + n, abs=0.051) for n, psi in steered), steered[:5]
+    assert loop.intake.counts["lines_dropped"] >= 8 * 25  # the bursts were over budget

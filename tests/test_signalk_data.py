@@ -415,3 +415,29 @@ def test_a_flood_a_garbage_and_a_closing_server_keep_the_transport_bounded_and_r
     assert len(lines) == signalk.MAX_PENDING                 # bounded: the newest kept
     assert tr.stats["dropped"] == n_flood - signalk.MAX_PENDING
     assert signalk.reading(lines[-1]).psi == pytest.approx((n_flood // 100 - 1) / 1000)
+
+
+def test_an_acknowledged_heading_failure_is_still_published_as_alarm():
+    """Acknowledging HEADING SENSOR FAIL silences it; the pilot still has no heading, so its
+    state stays ``alarm`` (ALR active + acknowledged; ALF state A) until the failure is
+    rectified (ALR inactive; ALF U, rectified but not yet acknowledged): then ``auto``."""
+    hf = "002"  # HEADING SENSOR FAIL
+    htd = nmea.htd(30 * DEG, "H", 29 * DEG)
+    for failed in (nmea.alr(hf, True, False, "X"), nmea.alr(hf, True, True, "X"),
+                   nmea.alf(hf, "V", "A", "X"), nmea.alf(hf, "A", "A", "X")):
+        assert _state(signalk.Publisher(), failed + htd) == "alarm", failed
+    for fine in (nmea.alr(hf, False, True, "X"), nmea.alf(hf, "U", "A", "X"),
+                 nmea.alr("001", True, False, "X")):
+        assert _state(signalk.Publisher(), fine + htd) == "auto", fine
+    pub = signalk.Publisher()  # the state is kept between blocks until the alarm changes
+    assert _state(pub, nmea.alr(hf, True, True, "X") + htd) == "alarm"
+    assert _state(pub, htd) == "alarm"
+    assert _state(pub, nmea.alr(hf, False, True, "X") + htd) == "auto"
+
+
+@pytest.mark.parametrize("mode", ["M", "S", "R", "T"])
+def test_the_heading_target_is_published_only_in_heading_control(mode):
+    (msg,) = signalk.Publisher().deltas(nmea.htd(30 * DEG, mode, 29 * DEG))
+    vals = {v["path"]: v["value"] for v in msg["updates"][0]["values"]}
+    assert vals["steering.autopilot.target.headingTrue"] is None
+    assert vals["steering.autopilot.state"] == signalk.STATE[mode]

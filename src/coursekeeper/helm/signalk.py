@@ -29,8 +29,9 @@ signalk-server 2.23 derives ``headingTrue`` from HDG as magnetic + variation wit
 Out: the sentences the pilot sends go to the gear link unchanged; the transport also reads
 them back and publishes, over the same WebSocket, the specification's paths
 ``steering.rudderAngleTarget`` (each ROR), ``steering.autopilot.state`` (``auto``, ``standby``,
-``directControl``, ``alarm``) and ``steering.autopilot.target.headingTrue`` (each HTD) with
-``$source`` :data:`PUBLISH_SOURCE`; the server needs a token with write permission for that.
+``directControl``, ``route`` in track control, ``alarm``) and
+``steering.autopilot.target.headingTrue`` (each HTD) with ``$source`` :data:`PUBLISH_SOURCE`;
+the server needs a token with write permission for that.
 
 The server going away: the WebSocket is reopened every :data:`RETRY_S` (and
 :attr:`SignalKTransport.link` says so); with no headings the Helm's heading timeout raises
@@ -67,7 +68,8 @@ NAV_PATHS = (POSITION, COG, "navigation.course.calcValues.*")
 VARIATION = "navigation.magneticVariation"
 SUBSCRIBE = (*CODES, VARIATION, *NAV_PATHS)
 PUBLISH_SOURCE = "coursekeeper.pilot"  #: ``$source`` of what the pilot publishes
-STATE = {"H": "auto", "M": "standby", "S": "standby", "R": "directControl"}  #: HTD mode ->
+STATE = {"H": "auto", "M": "standby", "S": "standby", "R": "directControl",
+         "T": "route"}  #: HTD mode ->
 MAX_PENDING = 1 << 14  #: lines held between two polls before the oldest are dropped
 MAX_MESSAGE = 1 << 20  #: bytes of one WebSocket message at most
 TOKEN_ENV = "SIGNALK_TOKEN"
