@@ -204,3 +204,32 @@ def test_rudder_not_following_aborts_only_when_it_lasts() -> None:
     cmd = pr.step(t + 3.0, m, "RUDDER", None, ["007"], order=10 * DEG)
     assert cmd == f"auto {0.5 / DEG:.3f}" and "007 RUDDER NOT FOLLOWING" in pr.reason
     assert pr.phase == "return" and not pr.operator
+
+
+def test_another_rudder_order_from_the_operator_stops_the_program() -> None:
+    pr, m, t = _in_zigzag()
+    assert pr.step(t, m, "RUDDER", None, [], order=10 * DEG) is None  # the program's own
+    assert pr.phase == "zigzag" and pr.reason is None
+    assert pr.step(t + 0.1, m, "RUDDER", None, [], order=-3 * DEG) is None  # not ours
+    assert pr.phase == "done" and pr.operator
+    assert pr.reason == "the operator gave another rudder order"
+
+
+def test_the_return_ends_only_inside_its_band_and_steady() -> None:
+    """Back on the initial heading means within ``return_band`` (2 deg) of it, turning
+    slower than 5 x the steady rate, for ``steady_s`` (5 s): 1.5 bands off never ends the
+    return; half a band off ends it after 5 s."""
+    pr, m, t = _in_zigzag()
+    pr.abort(t, "test")
+    band = pr.plan.return_band
+    assert pr.phase == "return"
+    for k in range(300):  # 30 s steady, 1.5 bands off: still returning
+        pr.step(t + 0.1 * k, m._replace(psi=pr.psi0 + 1.5 * band, r=0.0), "AUTO", pr.psi0, [])
+    assert pr.phase == "return" and pr.returned is None
+    t1 = t + 30.0
+    k = 0
+    while pr.phase == "return" and k < 1000:
+        pr.step(t1 + 0.1 * k, m._replace(psi=pr.psi0 - 0.5 * band, r=0.0), "AUTO", pr.psi0, [])
+        k += 1
+    assert pr.phase == "done" and pr.returned is True
+    assert 0.1 * (k - 1) == pytest.approx(pr.plan.steady_s, abs=0.11)
