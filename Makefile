@@ -43,6 +43,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/track.py
 	$(BIN)/python bench/full_cases.py
 	$(BIN)/python bench/signalk.py
+	$(BIN)/python bench/skcontrol.py
 
 clean:
 	rm -rf $(VENV) out
