@@ -243,3 +243,43 @@ def test_the_pilot_steers_on_signal_k_survives_a_server_restart_and_replays(rig)
                    meta["autopilot_options"])
     res = replay(events, h)
     assert res["orders"] > 100 and res["mismatches"] == 0
+
+
+@pytest.mark.slow
+def test_a_hung_server_gives_no_traceback_and_is_picked_up_again(rig):
+    """The server frozen (SIGSTOP) for 15 s while the pilot steers on it, then resumed: the
+    WebSocket's keepalive fails (websockets reports it with a traceback of its own), the
+    heading times out, the pilot reconnects and steers on - and its stderr holds no
+    traceback, only its own one-line link states."""
+    import signal
+
+    srv, tmp, port = rig["srv"], rig["tmp"], rig["port"]
+    err = tmp / "hung.err"
+    env = dict(os.environ, SIGNALK_TOKEN=srv.token)
+    pilot = subprocess.Popen(
+        cmd("pilot", "--connect", f"signalk://127.0.0.1:{srv.port}", "--gear",
+            f"tcp://127.0.0.1:{port}", "--heading-source", "sim.HE", "--monitor-source",
+            "none", "--set", str(HOLD), "--time-factor", str(X), "--status-every", "0.5",
+            "--local-control", "--json"),
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=open(err, "w"), env=env,
+        text=True)
+    rig["procs"].append(pilot)
+    wait(lambda: " AUTO " in pilot_status(err) and "signalk connected" in pilot_status(err),
+         90, "steering on Signal K", err.read_text, srv.log)
+    os.killpg(srv.proc.pid, signal.SIGSTOP)
+    try:
+        wait(lambda: "AUTO-FAIL" in pilot_status(err), 60, "the heading failure",
+             err.read_text)
+        time.sleep(15.0 - 2.0 / X)  # hung 15 s in all, as in the report (keepalive: 10 s)
+    finally:
+        os.killpg(srv.proc.pid, signal.SIGCONT)
+    wait(lambda: " AUTO " in pilot_status(err) and "signalk connected" in pilot_status(err),
+         90, "steering again after the hang", err.read_text, srv.log)
+    out, _ = pilot.communicate("quit\n", timeout=60)
+    text = err.read_text()
+    assert pilot.returncode == 0, text[-3000:]
+    assert "Traceback" not in text and "keepalive ping failed" not in text, text[-3000:]
+    said = [ln for ln in text.splitlines() if not ln.startswith(("t=", "pilot: "))]
+    assert said == [], said[:10]  # every line is the pilot's own (status or pilot: ...)
+    tr = json.loads(out)["loop"]["transport"]
+    assert tr["connects"] >= 2  # the hung connection was given up and a new one made

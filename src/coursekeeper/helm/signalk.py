@@ -340,6 +340,7 @@ class SignalKTransport(Transport):
         sub = json.dumps({"context": "vessels.self", "subscribe": [
             {"path": p, "policy": "instant"} for p in SUBSCRIBE]})
         while not self._stop.is_set():
+            was = self.stats["connects"]
             try:
                 with connect(self.ws_url, additional_headers=headers, open_timeout=5,
                              close_timeout=1, proxy=None, compression=None,
@@ -357,8 +358,9 @@ class SignalKTransport(Transport):
                 if self._stop.is_set():
                     break
                 self.stats["rx_errors"] += 1
-                self._set_link(f"cannot connect to {self.url}: {_why(e)} "
-                               f"(retrying every {self.retry_s:g} s)")
+                what = (f"connection to {self.url} lost" if self.stats["connects"] > was
+                        else f"cannot connect to {self.url}")
+                self._set_link(f"{what}: {_why(e)} (retrying every {self.retry_s:g} s)")
             finally:
                 self._ws = None
             self._stop.wait(self.retry_s)
