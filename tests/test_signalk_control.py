@@ -169,8 +169,8 @@ def test_token_loopback_and_bad_requests(rig, tmp_path):
 
 
 def test_a_stalled_client_does_not_hold_up_the_loop(rig):
-    """A local process that connects and sends nothing occupies the channel's thread (up to
-    its socket timeout); the loop's side never waits for it: every tick steers."""
+    """A local process that connects and sends nothing; the loop's side never waits for the
+    channel: every tick steers."""
     rig.run(1.0)
     rig.call("engage")
     n0 = len(rig.orders)
