@@ -418,3 +418,34 @@ def test_unauthenticated_connections_closed_at_once_and_slow_ones_dropped():
             assert _eof(s).startswith(b"HTTP/1.1 408") and ctl.counts["dropped_idle"] == 2
     finally:
         ctl.close()
+
+
+def test_a_request_in_progress_is_never_the_one_dropped_at_the_limit():
+    """A command waiting for the loop holds the oldest connection; 70 idle ones come after
+    it, more than the limit: the ones dropped to make room are idle ones, and the command
+    gets its answer when the loop serves it."""
+    rig = Rig()
+    rig.ctl.close()
+    rig.ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=600.0)
+    idle = []
+    try:
+        rig.run(1.0)
+        out = {}
+        th = threading.Thread(target=lambda: out.update(r=request(
+            rig.ctl, "POST", "/command", {"method": "engage"})))
+        th.start()
+        for _ in range(500):  # until the command waits in the queue (a hang guard)
+            if rig.ctl.q.qsize():
+                break
+            th.join(0.01)
+        assert rig.ctl.q.qsize() == 1
+        idle = [socket.create_connection(("127.0.0.1", rig.ctl.port)) for _ in range(70)]
+        request(rig.ctl, "GET", "/state")  # all 70 are in (the server is past them)
+        assert rig.ctl.counts["evicted"] == 70 + 1 + 1 - skcontrol.MAX_CONNECTIONS
+        rig.step()  # the loop serves the command
+        th.join(10)
+        assert out["r"][0] == 200 and rig.helm.mode == "AUTO"
+    finally:
+        for s in idle:
+            s.close()
+        rig.ctl.close()
