@@ -21,7 +21,11 @@ import pytest
 from coursekeeper.helm import nmea
 from coursekeeper.helm.record import load, orders
 
-X = 10.0  # time factor of the sim-server and the programs
+X = 10.0  # time factor of the sim-server and the pilot
+#: commissioning (which aborts on any alarm, NMEA INPUT OVERLOAD included, as it should) at
+#: a gentler pace: x5 and 5 Hz, so that a stall of the shared machine does not overflow its
+#: input budget (about 0.7 s of stall would)
+X_COMM, RATE_COMM = 5.0, 5.0
 
 
 def cmd(*args):
@@ -52,10 +56,11 @@ def finish(proc, timeout=90.0):
     return out, getattr(proc, "err", b"") + err
 
 
-def sim_server(port, log, heading="30"):
+def sim_server(port, log, heading="30", x=X, rate=10.0):
     p = subprocess.Popen(cmd("sim-server", "--ship", "fuji", "--listen",
                              f"tcp-listen://127.0.0.1:{port}", "--heading", heading,
-                             "--time-factor", str(X), "--duration", "3000", "--log", str(log)),
+                             "--time-factor", str(x), "--rate", str(rate), "--duration", "3000",
+                             "--log", str(log)),
                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     wait_for(p, b"sim-server:")
     return p
@@ -141,7 +146,8 @@ def test_sighup_stops_a_pilot_that_does_not_steer_cleanly(tmp_path):
 def _commission(port, out, *flags):
     return subprocess.Popen(cmd(
         "commission", "--connect", f"tcp://127.0.0.1:{port}", "--out", str(out), "--L-m",
-        "125", "--yes", "--time-factor", str(X), "--status-every", "0.2", "--json", *flags),
+        "125", "--yes", "--time-factor", str(X_COMM), "--rate", str(RATE_COMM),
+        "--status-every", "0.2", "--json", *flags),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
 
 
@@ -149,7 +155,7 @@ def _commission(port, out, *flags):
 @pytest.mark.parametrize("how", ["amidships", "return"])
 def test_an_interrupted_commissioning_leaves_the_ship_safe_and_says_how(tmp_path, how):
     port, log = free_port(), tmp_path / "sim.csv"
-    procs = [sim_server(port, log)]
+    procs = [sim_server(port, log, x=X_COMM, rate=RATE_COMM)]
     try:
         p = _commission(port, tmp_path / "out", "--on-interrupt", how)
         procs.append(p)

@@ -13,6 +13,7 @@ import threading
 import time
 from array import array
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Any, Callable, Iterator, Sequence, TextIO
 
 from ..errors import ConfigError
@@ -239,6 +240,17 @@ class Intake:
         return out, n
 
 
+@dataclass
+class _Schedule:
+    """The real-time loop's timing state between wake-ups (wall seconds)."""
+
+    next_tick: float
+    next_status: float
+    last_tick: float | None = None
+    rx_heading: float | None = None  # when the newest heading was handed to the Helm
+    fed: int = 0  # lines handed to the Helm since the last tick
+
+
 class RealTimeLoop:
     """Runs a :class:`Helm` on a transport in real time (or ``time_factor`` times faster).
 
@@ -444,108 +456,116 @@ class RealTimeLoop:
 
     def _loop(self, duration: float | None, t0: float, ship: Callable[[float], float]) -> None:
         """The loop of :meth:`run` (its docstring) until ``duration`` or :attr:`stop`."""
-        helm, tr, X, clock = self.helm, self.tr, self.X, self.clock
-        period = helm.cfg.dt / X  # wall seconds per tick
-        next_tick = t0
-        last_tick: float | None = None
-        next_status = t0
-        rx_heading_wall: float | None = None
+        helm, tr, clock = self.helm, self.tr, self.clock
+        period = helm.cfg.dt / self.X  # wall seconds per tick
+        s = _Schedule(next_tick=t0, next_status=t0)
         sched = list(self.schedule)
-        budget = 0.5 * period
         grace = 0.25 * period if self.sync == "heading" else 0.0
-        intake, feed_budget = self.intake, self.intake.budget
-        fed = 0  # lines handed to the Helm since the last tick
         while not self.stop:
             now = clock()
             if duration is not None and ship(now) >= duration:
                 break
-            timeout = next_tick + grace - now
+            timeout = s.next_tick + grace - now
             if timeout > 0:
                 self.waiter([tr], min(timeout, 0.25))
             r0 = clock()
             t_r = ship(r0)
-            lines = tr.poll()
-            self._link_state()
-            if lines:
-                intake.add(lines, t_r)
-            # over budget the heading is not parsed on arrival: tick on the clock alone
-            g = 0.0 if fed >= feed_budget else grace
-            at_tick = r0 >= next_tick + g
-            room = feed_budget - fed
-            if at_tick:
-                room = max(room, self.reserve)
-            if len(intake) and room > 0:
-                fed += self._hand_over(room, t_r)
-                if helm.new_heading:
-                    rx_heading_wall = r0
-            while sched and sched[0][0] <= t_r:
-                ts, text = sched.pop(0)
-                if self.rec is not None:
-                    self.rec.cmd(t_r, text)
-                reply = helm.command(t_r, text)
-                if reply and reply != "ok":  # a refusal or a wait: say it
-                    print(f"pilot: {text}: {reply}", file=self.out, flush=True)
-            if self.local:
-                self._stdin(t_r)
-            if self.control is not None:
-                self.control.serve(t_r, helm, self.rec)
+            g = self._wake(s, r0, t_r, grace, sched)
             r1 = clock()
             by_heading = False
-            if g and helm.new_heading and last_tick is not None:
-                since = r1 - last_tick
+            if g and helm.new_heading and s.last_tick is not None:
+                since = r1 - s.last_tick
                 if since >= 0.6 * period:
                     by_heading = True
                 else:
                     if since < 0.5 * period:  # out of phase: hold the clock for the next
-                        next_tick = max(next_tick, r1 + period)
+                        s.next_tick = max(s.next_tick, r1 + period)
                     helm.new_heading = False
-            if not (by_heading or r1 >= next_tick + g):
-                continue
-            # ---------------------------------------------------------- one tick
-            if len(intake):  # the budget was spent: the newest of each kind now
-                fed += self._hand_over(max(feed_budget - fed, self.reserve), t_r)
-            self.fed_max = max(self.fed_max, fed)
-            fed = 0
-            late = r1 - next_tick - g
-            if late > period:
-                self.late_ticks += 1
-                self._warn(r1, f"tick {late * 1e3:.1f} ms late (period {period * 1e3:.1f} ms)")
-            t = ship(r1)
+            if by_heading or r1 >= s.next_tick + g:
+                self._tick(s, t_r, ship(r1), (r0, r1), g, period, by_heading)
+
+    def _wake(self, s: _Schedule, r0: float, t_r: float, grace: float,
+              sched: list[tuple[float, str]]) -> float:
+        """One wake-up before the tick decision: read the transport (held in the intake),
+        hand the Helm what the budget allows, the commands due (schedule, standard input,
+        the control channel).  Returns the grace of this wake-up (0 once over budget)."""
+        helm, intake = self.helm, self.intake
+        lines = self.tr.poll()
+        self._link_state()
+        if lines:
+            intake.add(lines, t_r)
+        # over budget the heading is not parsed on arrival: tick on the clock alone
+        g = 0.0 if s.fed >= intake.budget else grace
+        room = intake.budget - s.fed
+        if r0 >= s.next_tick + g:  # at the tick: room for its own read
+            room = max(room, self.reserve)
+        if len(intake) and room > 0:
+            s.fed += self._hand_over(room, t_r)
+            if helm.new_heading:
+                s.rx_heading = r0
+        while sched and sched[0][0] <= t_r:
+            ts, text = sched.pop(0)
             if self.rec is not None:
-                self.rec.tick(t)
-            helm.estimate(t)
-            e1 = clock()
-            helm.decide(t)
-            d1 = clock()
-            data = b"".join(helm.outputs(t))
-            if data:
-                tr.send(data)
-                if self.rec is not None:
-                    self.rec.tx(t, data)
-            c1 = clock()
-            if self.control is not None:  # the orders' link: the gear's on signalk://
-                self.control.publish(helm, (getattr(tr, "gear", None) or tr).connected)
-            if t >= self.stats_after:  # after the warm-up
-                self._timings(t, period, r0, r1, e1, d1, c1, rx_heading_wall, last_tick)
-            rx_heading_wall = None
-            last_tick = r1
-            self.gc.tick()                  # idle time: the order has gone
-            if c1 - r0 > budget:
-                self.overruns += 1
-                self._warn(c1, f"overrun: tick took {(c1 - r0) * 1e3:.1f} ms "
-                           f"(budget {budget * 1e3:.1f} ms)")
-            if by_heading:  # locked onto the heading
-                next_tick = r1 + period
-            else:
-                next_tick += period
-                if next_tick + g <= r1:  # missed ticks: skip them, do not burst
-                    next_tick = r1 + period
-            if c1 >= next_status:
-                if self.status_every:
-                    print(helm.status_line(t), file=self.out, flush=True)
-                if self.rec is not None:
-                    self.rec.flush()
-                next_status = c1 + (self.status_every or 1.0)
+                self.rec.cmd(t_r, text)
+            reply = helm.command(t_r, text)
+            if reply and reply != "ok":  # a refusal or a wait: say it
+                print(f"pilot: {text}: {reply}", file=self.out, flush=True)
+        if self.local:
+            self._stdin(t_r)
+        if self.control is not None:
+            self.control.serve(t_r, helm, self.rec)
+        return g
+
+    def _tick(self, s: _Schedule, t_r: float, t: float, r: tuple[float, float], g: float,
+              period: float, by_heading: bool) -> None:
+        """One tick at ship time ``t`` (woken at wall ``r = (r0, r1)``): estimate, decide,
+        send, record, publish, time; then the next tick's due time and the status line."""
+        helm, tr, clock, rec = self.helm, self.tr, self.clock, self.rec
+        r0, r1 = r
+        if len(self.intake):  # the budget was spent: the newest of each kind now
+            s.fed += self._hand_over(max(self.intake.budget - s.fed, self.reserve), t_r)
+        self.fed_max = max(self.fed_max, s.fed)
+        s.fed = 0
+        late = r1 - s.next_tick - g
+        if late > period:
+            self.late_ticks += 1
+            self._warn(r1, f"tick {late * 1e3:.1f} ms late (period {period * 1e3:.1f} ms)")
+        if rec is not None:
+            rec.tick(t)
+        helm.estimate(t)
+        e1 = clock()
+        helm.decide(t)
+        d1 = clock()
+        data = b"".join(helm.outputs(t))
+        if data:
+            tr.send(data)
+            if rec is not None:
+                rec.tx(t, data)
+        c1 = clock()
+        if self.control is not None:  # the orders' link: the gear's on signalk://
+            self.control.publish(helm, (getattr(tr, "gear", None) or tr).connected)
+        if t >= self.stats_after:  # after the warm-up
+            self._timings(t, period, r0, r1, e1, d1, c1, s.rx_heading, s.last_tick)
+        s.rx_heading = None
+        s.last_tick = r1
+        self.gc.tick()                  # idle time: the order has gone
+        budget = 0.5 * period
+        if c1 - r0 > budget:
+            self.overruns += 1
+            self._warn(c1, f"overrun: tick took {(c1 - r0) * 1e3:.1f} ms "
+                       f"(budget {budget * 1e3:.1f} ms)")
+        if by_heading:  # locked onto the heading
+            s.next_tick = r1 + period
+        else:
+            s.next_tick += period
+            if s.next_tick + g <= r1:  # missed ticks: skip them, do not burst
+                s.next_tick = r1 + period
+        if c1 >= s.next_status:
+            if self.status_every:
+                print(helm.status_line(t), file=self.out, flush=True)
+            if rec is not None:
+                rec.flush()
+            s.next_status = c1 + (self.status_every or 1.0)
 
     def stats(self) -> dict:
         def ms(ring: Ring, q: float) -> float:
