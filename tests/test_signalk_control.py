@@ -169,8 +169,8 @@ def test_token_loopback_and_bad_requests(rig, tmp_path):
 
 
 def test_a_stalled_client_does_not_hold_up_the_loop(rig):
-    """A local process that connects and sends nothing occupies the channel's thread (up to
-    its socket timeout); the loop's side never waits for it: every tick steers."""
+    """A local process that connects and sends nothing; the loop's side never waits for the
+    channel: every tick steers."""
     rig.run(1.0)
     rig.call("engage")
     n0 = len(rig.orders)
@@ -314,3 +314,138 @@ def test_cli_refuses_a_control_channel_it_cannot_open_safely(flags, words, capsy
     assert main(["pilot", "--connect", "udp://127.0.0.1:9", *flags, "--duration", "1"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: ") and words in err[0], err
+
+
+def _still_open(s):
+    """The peer has not closed ``s`` (no EOF, no reset) - read without waiting."""
+    s.setblocking(False)
+    try:
+        return s.recv(1) != b""
+    except BlockingIOError:
+        return True
+    except OSError:
+        return False
+    finally:
+        s.setblocking(True)
+
+
+def _eof(s, guard=10.0):
+    """Everything ``s`` receives until the peer closes it (a hang guard, not a speed bound)."""
+    s.settimeout(guard)
+    out = b""
+    while True:
+        b = s.recv(4096)
+        if not b:
+            return out
+        out += b
+
+
+def test_idle_and_trickling_clients_cannot_delay_a_state_read():
+    """100 connections that send nothing and 10 that send their request a byte at a time,
+    with a head timeout of 10 minutes, so that none of them is dropped for being slow while
+    the test runs: the authenticated state read is answered all the same, with the state of
+    the last tick, and the loop steers every tick meanwhile.  By construction: the reply
+    cannot have waited for any of them (none timed out); the connection limit dropped the
+    oldest idle ones to make room (exactly as many as were over it), never a request."""
+    rig = Rig()
+    rig.ctl.close()
+    rig.ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=600.0)
+    try:
+        rig.run(1.0)
+        rig.call("engage")
+        idle = [socket.create_connection(("127.0.0.1", rig.ctl.port)) for _ in range(100)]
+        slow = [socket.create_connection(("127.0.0.1", rig.ctl.port)) for _ in range(10)]
+        for s in slow:
+            s.sendall(b"GET /state HTTP/1.1\r\nX-Slow: ")
+        n0 = len(rig.orders)
+        rig.run(2.0)
+        for s in slow:
+            s.sendall(b"a")  # still trickling
+        code, st = request(rig.ctl, "GET", "/state")
+        assert code == 200 and st["engaged"] is True
+        assert st["t"] == pytest.approx(rig.helm.t_last)  # the last tick's state
+        assert len(rig.orders) - n0 == 20 and rig.helm.mode == "AUTO"
+        c = rig.ctl.counts
+        assert c["dropped_idle"] == 0 and c["timeouts"] == 0
+        assert c["evicted"] == 110 + 1 - skcontrol.MAX_CONNECTIONS  # the read got in too
+        everyone = idle + slow
+        open_now = [_still_open(s) for s in everyone]
+        # the oldest went first: the evicted are the first ones opened
+        k = c["evicted"]
+        assert not any(open_now[:k]) and all(open_now[k:])
+        for s in everyone:
+            s.close()
+    finally:
+        rig.ctl.close()
+
+
+def test_unauthenticated_connections_closed_at_once_and_slow_ones_dropped():
+    """Without the token: the 401 and the connection closed behind it, on an HTTP/1.1
+    keep-alive request (the head timeout is 10 minutes, so the close is the reply's, not a
+    timer's).  A client that trickles its request head is dropped at the head timeout."""
+    ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=600.0)
+    try:
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:
+            s.sendall(b"GET /state HTTP/1.1\r\nHost: x\r\nConnection: keep-alive\r\n\r\n")
+            out = _eof(s)
+        assert out.startswith(b"HTTP/1.1 401") and ctl.counts["unauthorised"] == 1
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:  # with it: closed too
+            s.sendall(b"GET /state HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
+                      + TOKEN.encode() + b"\r\n\r\n")
+            assert _eof(s).startswith(b"HTTP/1.1 503")  # no tick yet
+    finally:
+        ctl.close()
+    ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=0.3)
+    try:
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:
+            s.settimeout(10.0)
+            got = b"x"
+            for _ in range(200):  # a byte every 50 ms: never a whole head
+                try:
+                    s.sendall(b"G")
+                    got = s.recv(1)
+                except socket.timeout:
+                    continue
+                except OSError:
+                    got = b""
+                if not got:
+                    break
+            assert got == b"" and ctl.counts["dropped_idle"] == 1
+        # a body promised and not sent: dropped after the same time, 408
+        with socket.create_connection(("127.0.0.1", ctl.port)) as s:
+            s.sendall(b"POST /command HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer "
+                      + TOKEN.encode() + b"\r\nContent-Length: 100\r\n\r\n{")
+            assert _eof(s).startswith(b"HTTP/1.1 408") and ctl.counts["dropped_idle"] == 2
+    finally:
+        ctl.close()
+
+
+def test_a_request_in_progress_is_never_the_one_dropped_at_the_limit():
+    """A command waiting for the loop holds the oldest connection; 70 idle ones come after
+    it, more than the limit: the ones dropped to make room are idle ones, and the command
+    gets its answer when the loop serves it."""
+    rig = Rig()
+    rig.ctl.close()
+    rig.ctl = skcontrol.ControlServer(0, TOKEN, head_timeout=600.0)
+    idle = []
+    try:
+        rig.run(1.0)
+        out = {}
+        th = threading.Thread(target=lambda: out.update(r=request(
+            rig.ctl, "POST", "/command", {"method": "engage"})))
+        th.start()
+        for _ in range(500):  # until the command waits in the queue (a hang guard)
+            if rig.ctl.q.qsize():
+                break
+            th.join(0.01)
+        assert rig.ctl.q.qsize() == 1
+        idle = [socket.create_connection(("127.0.0.1", rig.ctl.port)) for _ in range(70)]
+        request(rig.ctl, "GET", "/state")  # all 70 are in (the server is past them)
+        assert rig.ctl.counts["evicted"] == 70 + 1 + 1 - skcontrol.MAX_CONNECTIONS
+        rig.step()  # the loop serves the command
+        th.join(10)
+        assert out["r"][0] == 200 and rig.helm.mode == "AUTO"
+    finally:
+        for s in idle:
+            s.close()
+        rig.ctl.close()

@@ -29,8 +29,9 @@ signalk-server 2.23 derives ``headingTrue`` from HDG as magnetic + variation wit
 Out: the sentences the pilot sends go to the gear link unchanged; the transport also reads
 them back and publishes, over the same WebSocket, the specification's paths
 ``steering.rudderAngleTarget`` (each ROR), ``steering.autopilot.state`` (``auto``, ``standby``,
-``directControl``, ``alarm``) and ``steering.autopilot.target.headingTrue`` (each HTD) with
-``$source`` :data:`PUBLISH_SOURCE`; the server needs a token with write permission for that.
+``directControl``, ``route`` in track control, ``alarm``) and
+``steering.autopilot.target.headingTrue`` (each HTD) with ``$source`` :data:`PUBLISH_SOURCE`;
+the server needs a token with write permission for that.
 
 The server going away: the WebSocket is reopened every :data:`RETRY_S` (and
 :attr:`SignalKTransport.link` says so); with no headings the Helm's heading timeout raises
@@ -52,7 +53,7 @@ from ..errors import ConfigError
 from ..units import DEG, TWO_PI
 from . import alarms as al
 from . import nmea
-from .transports import RETRY_S, Address, Clock, Transport
+from .transports import RETRY_S, Address, Clock, Transport, quiet_logger
 
 #: paths subscribed to, by the code of their lines
 CODES = {"navigation.headingTrue": "HDT", "navigation.headingMagnetic": "HDM",
@@ -67,7 +68,8 @@ NAV_PATHS = (POSITION, COG, "navigation.course.calcValues.*")
 VARIATION = "navigation.magneticVariation"
 SUBSCRIBE = (*CODES, VARIATION, *NAV_PATHS)
 PUBLISH_SOURCE = "coursekeeper.pilot"  #: ``$source`` of what the pilot publishes
-STATE = {"H": "auto", "M": "standby", "S": "standby", "R": "directControl"}  #: HTD mode ->
+STATE = {"H": "auto", "M": "standby", "S": "standby", "R": "directControl",
+         "T": "route"}  #: HTD mode ->
 MAX_PENDING = 1 << 14  #: lines held between two polls before the oldest are dropped
 MAX_MESSAGE = 1 << 20  #: bytes of one WebSocket message at most
 TOKEN_ENV = "SIGNALK_TOKEN"
@@ -307,7 +309,7 @@ class SignalKTransport(Transport):
         self.reader = DeltaReader()
         self.publisher = Publisher()
         self.stats.update({"gear_rx_ignored": 0, "published": 0, "unpublished": 0,
-                           "messages": 0})
+                           "messages": 0, "ws_errors": 0})
         #: the gear link's counts (bytes and errors of the orders sent)
         self.gear_stats: dict[str, int] = {} if gear is None else dict(gear.stats)
         self._in: collections.deque[bytes] = collections.deque()
@@ -332,13 +334,18 @@ class SignalKTransport(Transport):
         from websockets.sync.client import connect
 
         headers = {"Authorization": f"Bearer {self.token}"} if self.token else None
+        # the library's own reports ("keepalive ping failed" with a traceback, when the server
+        # hangs) are counted in stats["ws_errors"], never printed: the link says it
+        log = quiet_logger("coursekeeper.signalk.websocket", self.stats, "ws_errors")
         sub = json.dumps({"context": "vessels.self", "subscribe": [
             {"path": p, "policy": "instant"} for p in SUBSCRIBE]})
         while not self._stop.is_set():
+            was = self.stats["connects"]
             try:
                 with connect(self.ws_url, additional_headers=headers, open_timeout=5,
                              close_timeout=1, proxy=None, compression=None,
-                             max_size=MAX_MESSAGE, ping_interval=5, ping_timeout=5) as ws:
+                             max_size=MAX_MESSAGE, ping_interval=5, ping_timeout=5,
+                             logger=log) as ws:
                     self._ws = ws
                     ws.send(sub)
                     self.stats["connects"] += 1
@@ -351,8 +358,9 @@ class SignalKTransport(Transport):
                 if self._stop.is_set():
                     break
                 self.stats["rx_errors"] += 1
-                self._set_link(f"cannot connect to {self.url}: {_why(e)} "
-                               f"(retrying every {self.retry_s:g} s)")
+                what = (f"connection to {self.url} lost" if self.stats["connects"] > was
+                        else f"cannot connect to {self.url}")
+                self._set_link(f"{what}: {_why(e)} (retrying every {self.retry_s:g} s)")
             finally:
                 self._ws = None
             self._stop.wait(self.retry_s)
