@@ -40,9 +40,10 @@ Orders near the zero region (``orders``):
 
 * ``"relative"``: the decisions of eq (3), ``delta + m_i ddelta_dec`` (2.5 deg steps by default);
 * ``"fine"`` (default): when J selects (``min K <= near_k``), also the orders between them in
-  steps of ``fine_step``, predicted by linear interpolation of the tables along the decision
-  axis (the tables are linear in the order to within the gear's rate limit).  With 2.5 deg
-  steps no decision holds the rudder the ship needs, and the KB chatters around it; with fine
+  steps of ``fine_step`` (:data:`FINE_STEP`), predicted by linear interpolation of the tables
+  along the decision axis (the tables are linear in the order to within the gear's rate
+  limit).  With 2.5 deg steps no decision holds the rudder the ship needs, and the KB chatters
+  around it; with fine
   orders and the change-weighted J the choice is that of a quadratic cost of a continuous
   order, which has no dead band and so no standing offset.
 """
@@ -66,6 +67,13 @@ LAM_DEFAULT = {"change": 5.0, "lookahead": 0.5, "literal": 0.5}
 TAU_DEFAULT = {"change": 17.5, "lookahead": 20.0, "literal": 20.0}
 #: order sets near the zero region (module docstring); the first is the default
 ORDERS = ("fine", "relative")
+#: step of the fine orders, rad.  0.01 deg (issue 18): with 0.1 deg the KB corrected a slowly
+#: decaying heading error on course by 0.1 deg pulses (+0.1 for one 2 s period, back the next,
+#: every 30-40 s): 103 reversals at 0.05 deg over the Mariner's 1600 s run against the tuned
+#: FL's 13, 2.66 deg of rudder travel in the last 400 s; with 0.01 deg 28 (27 at 0.5 deg, the
+#: manoeuvres') and 0.05 deg, the same settling times in the 1 deg band.  A real gear holds an
+#: order change below its dead band: on course the rudder then stays where it is.
+FINE_STEP = 0.01 * DEG
 
 
 def _fast_path(region, g):
@@ -138,7 +146,7 @@ class KBController:
     orders : {"fine", "relative"}
         Orders considered when J selects (see module docstring).
     fine_step : rad
-        Step of the fine orders (0.1 deg).
+        Step of the fine orders (:data:`FINE_STEP`, 0.01 deg).
     accel : bool
         ``change`` J: include the predicted yaw acceleration in the heading ``tau`` ahead
         (module docstring; default True, False is the previous reading).
@@ -147,7 +155,7 @@ class KBController:
     def __init__(self, kb: KnowledgeBase, rate_max: float, j_mode: str = "change",
                  lam: float | None = None, tau: float | None = None, near_k: int = 0,
                  j_slack: int = 1, kstar: str = "note", orders: str = "fine",
-                 fine_step: float = 0.1 * DEG, accel: bool = True):
+                 fine_step: float = FINE_STEP, accel: bool = True):
         if j_mode not in J_MODES:
             raise ConfigError(f"kb j_mode = {j_mode!r}: accepted {', '.join(J_MODES)}")
         if orders not in ORDERS:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from ..engine import Scenario, simulate
+from ..guidance import ReferenceModel3
 from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
 from ..kb.region import KnowledgeBase
 from ..kb.switching import KB
@@ -31,18 +32,17 @@ from ..rng import stream
 from ..sensors import Sensor
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
-from . import borkowski_adapt
+from . import borkowski_adapt, borkowski_fl
 from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
 PAPER_RANGE_PCT = (1.0, 28.0)
 
-#: the FL's reference models of the fair baseline: omega_d (rad/s) x preset turn rate (deg/s);
-#: the Mariner's steady turn rate at full rudder is about 0.62 deg/s
-FL_OMEGAS = (0.04, 0.06, 0.08, 0.10, 0.12, 0.15)
-FL_RMAX_DEG_S = (0.5, 0.6)
-#: ... the subset of --quick: the best setting of the full sweep and its overshooting neighbour
-FL_QUICK = ((0.10, 0.6), (0.12, 0.6))
+#: the FL's reference model of the fair baseline is searched by borkowski_fl.search (full run);
+#: --quick runs only the best that search found (on the lattice borkowski_fl.AXES, interior on
+#: every axis) and the previous best, the edge of the earlier 12-point sweep
+FL_BEST = {"omega_d": 0.07, "r_max_deg_s": 0.8, "a_max_deg_s2": 0.10, "zeta": 1.0}
+FL_QUICK = (FL_BEST, borkowski_fl.START)
 #: the best FL is the fastest to the 1 deg band whose overshoot stays within this, deg
 FL_OVERSHOOT_MAX_DEG = 1.0
 #: targets of the hybrid against an FL (issue 9): settling at least this much shorter (%), at
@@ -78,6 +78,9 @@ READINGS: tuple[tuple[str, dict[str, Any], dict[str, Any] | None, str], ...] = (
      "course after each alteration (more reversals) and, with 0.5° gyro noise, a weave"),
     ("J look-ahead, λ on δ′ (not its change)", {"j_mode": "lookahead"}, None,
      "pulls the rudder toward 0 instead of the rudder the ship needs"),
+    ("fine orders in 0.1° steps (the previous default)", {"fine_step": 0.1 * DEG}, None,
+     "corrects a slowly decaying error on course by 0.1° pulses, one period out and one back: "
+     "micro-reversals (issue 18)"),
     ("orders of eq (3) only (2.5° steps)", {"orders": "relative"}, None,
      "no order holds the neutral rudder: the KB alternates around it"),
     ("K* literal (count of the second-step minimum)", {"kstar": "literal"}, None,
@@ -168,12 +171,16 @@ def _on_course(res, span=ON_COURSE_S):
 
 
 def _row(res):
-    """The figures of one run for the readings and baseline tables."""
+    """The figures of one run for the readings and baseline tables (with the continuous
+    measures of :func:`~coursekeeper.reproduce.borkowski_fl.measures`)."""
     m = _metrics(res)
     travel, rev = _on_course(res)
+    c = borkowski_fl.measures(res, float(res["u"][0]))
     return {"settling_s": [lg["settling_s"] for lg in m["legs"]],
             "overshoot_deg": max(lg["overshoot_deg"] for lg in m["legs"]),
             "rudder_travel_deg": m["rudder_travel_deg"], "rudder_reversals": m["rudder_reversals"],
+            "reversals": c["reversals"], "iae_deg_s": [lg["iae_deg_s"] for lg in c["legs"]],
+            "dT_s": [lg["dT_s"] for lg in c["legs"]],
             "on_course_travel_deg": travel, "on_course_reversals": rev,
             "offset_deg": _offsets(res), "kb_share": m.get("kb_share")}
 
@@ -191,33 +198,40 @@ def _targets(hy, fl):
                      f"{fl['rudder_travel_deg']:.1f}° = "
                      f"{TARGET_TRAVEL_X * fl['rudder_travel_deg']:.1f}°",
          "met": hy["rudder_travel_deg"] <= TARGET_TRAVEL_X * fl["rudder_travel_deg"]},
-        {"target": f"reversals ≤ {a:g} × FL's + {b:g}",
-         "measured": f"{hy['rudder_reversals']} vs {a:g} × {fl['rudder_reversals']} + {b:g} = "
-                     f"{a * fl['rudder_reversals'] + b:g}",
-         "met": hy["rudder_reversals"] <= a * fl["rudder_reversals"] + b},
+        *({"target": f"reversals at {th}° ≤ {a:g} × FL's + {b:g}",
+           "measured": f"{hy['reversals'][th]} vs {a:g} × {fl['reversals'][th]} + {b:g} = "
+                       f"{a * fl['reversals'][th] + b:g}",
+           "met": hy["reversals"][th] <= a * fl["reversals"][th] + b} for th in ("0.05", "0.5")),
         {"target": f"\\|offset\\| on course ≤ {TARGET_OFFSET_DEG:g}° (stbd / port legs)",
          "measured": _pair(hy["offset_deg"], 3) + "°", "met": off <= TARGET_OFFSET_DEG},
     ]
 
 
-def _fl_ref_opts(omega, r_max_deg_s):
-    return {"ref": default_reference(r_max=r_max_deg_s * DEG, omega=omega)}
+def _fl_setting_opts(s: dict) -> dict:
+    """FL options of a setting of :data:`borkowski_fl.AXES` (degrees in the names)."""
+    return {"ref": ReferenceModel3(omega=s["omega_d"], zeta=s["zeta"],
+                                   r_max=s["r_max_deg_s"] * DEG, a_max=s["a_max_deg_s2"] * DEG)}
 
 
 def _baseline(ship, gear, kb, prior, sc, quick):
-    """The fair baseline: sweep the FL's reference model, take the fastest setting whose
-    overshoot stays within FL_OVERSHOOT_MAX_DEG, run the hybrid with that same FL."""
-    combos = FL_QUICK if quick else [(w, r) for r in FL_RMAX_DEG_S for w in FL_OMEGAS]
-    sweep = []
-    for w, rm in combos:
-        res = simulate(ship, make_fl_adaptive(ship, {"gear": gear, **_fl_ref_opts(w, rm)}), sc)
-        sweep.append({"omega_d": w, "r_max_deg_s": rm, **_row(res)})
-    ok = [x for x in sweep if x["overshoot_deg"] <= FL_OVERSHOOT_MAX_DEG]
-    best = min(ok, key=lambda x: float(np.mean([s["1deg"] for s in x["settling_s"]])))
-    opts = _fl_ref_opts(best["omega_d"], best["r_max_deg_s"])
-    ap = make_kb_hybrid(ship, {"gear": gear, "kb": kb, "model": prior, **opts})
+    """The fair baseline: search the FL's reference model (borkowski_fl.search) for the fastest
+    setting to the 1 deg band whose overshoot stays within FL_OVERSHOOT_MAX_DEG, run the hybrid
+    with that same FL."""
+    def run_fl(s):
+        return _row(simulate(ship, make_fl_adaptive(ship, {"gear": gear, **_fl_setting_opts(s)}),
+                             sc))
+
+    if quick:
+        rows = [{**s, **run_fl(s)} for s in FL_QUICK]
+        best = min(rows, key=lambda x: borkowski_fl.score(x, FL_OVERSHOOT_MAX_DEG))
+        found = {"rows": rows, "best": best, "path": [], "edges": [], "interior": None,
+                 "neighbours": []}
+    else:
+        found = borkowski_fl.search(run_fl, FL_OVERSHOOT_MAX_DEG)
+        best = found["best"]
+    ap = make_kb_hybrid(ship, {"gear": gear, "kb": kb, "model": prior, **_fl_setting_opts(best)})
     hy = _row(simulate(ship, ap, sc))
-    return {"sweep": sweep, "best": best, "hybrid": hy, "targets": _targets(hy, best)}
+    return {**found, "hybrid": hy, "targets": _targets(hy, best)}
 
 
 def _readings(ship, gear, grid, kb, prior, fl_opts, sc, hy_res, quick):
@@ -373,10 +387,10 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
         variants.append({"name": name, "alterations": a, "summary": s})
         return fr
 
-    n_fl = len(FL_QUICK) if quick else len(FL_OMEGAS) * len(FL_RMAX_DEG_S)
+    n_fl = f"{len(FL_QUICK) + 2}" if quick else "about 270"
     n_hy = (2 if quick else 8) + (3 if quick else len(READINGS))     # variants, readings (-1), best
     stage(f"robustness, readings and the fair baseline ({n_hy} runs of the hybrid, "
-          f"{n_fl + 2} of the FL)")
+          f"{n_fl} of the FL)")
     # robustness (always, also in quick mode)
     noisy = _scenario(gear, heading_sensor=Sensor(sigma=0.1 * DEG),
                       rate_sensor=Sensor(sigma=0.01 * DEG))
@@ -456,17 +470,23 @@ def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) ->
 
 def _row_cells(x):
     """Table cells of a :func:`_row`: 1 deg and 0.5 deg settling (stbd / port), overshoot,
-    travel, reversals, on-course travel / reversals, offsets."""
+    int |e| dt and Delta T (stbd / port), travel, reversals at 0.05 / 0.5 deg, on-course travel
+    / reversals, offsets."""
     st = x["settling_s"]
     return (f"{_pair([s['1deg'] for s in st])} | {_pair([s['0.5deg'] for s in st])} | "
-            f"{_fmt(x['overshoot_deg'], 2)} | {_fmt(x['rudder_travel_deg'])} | "
-            f"{x['rudder_reversals']} | {_fmt(x['on_course_travel_deg'])} / "
-            f"{x['on_course_reversals']} | {_pair(x['offset_deg'], 3)}")
+            f"{_fmt(x['overshoot_deg'], 2)} | {_pair(x['iae_deg_s'], 0)} | "
+            f"{_pair(x['dT_s'])} | {_fmt(x['rudder_travel_deg'])} | "
+            f"{x['reversals']['0.05']} / {x['reversals']['0.5']} | "
+            f"{_fmt(x['on_course_travel_deg'])} / {x['on_course_reversals']} | "
+            f"{_pair(x['offset_deg'], 3)}")
 
 
-_ROW_HEAD = ("1° [s] | 0.5° [s] | overshoot [°] | travel [°] | reversals | "
+_ROW_HEAD = ("1° [s] | 0.5° [s] | overshoot [°] | ∫\\|e\\|dt [° s] | ΔT [s] | travel [°] | "
+             "reversals 0.05° / 0.5° | "
              f"on course {ON_COURSE_S[0]:.0f}–{ON_COURSE_S[1]:.0f} s: travel [°] / reversals | "
              "offset [°]")
+#: cells of a row (the escaped bars inside a cell do not count)
+_N_CELLS = _ROW_HEAD.count("|") - _ROW_HEAD.count("\\|") + 1
 
 
 def _report_readings(R) -> list:
@@ -474,9 +494,9 @@ def _report_readings(R) -> list:
          "", "Hybrid runs of the main experiment (paper-like FL for the hand-overs), one row per "
          "reading; the first is the default, every other row changes what it names. Settling and "
          "offsets are starboard / port; a reversal is a change of direction by more than "
-         f"{REVERSAL_DEG}°.", "",
+         "the threshold (0.05° and 0.5°; on course: 0.5°).", "",
          f"| reading | {_ROW_HEAD} | KB share | why the default departs from it |",
-         "|---|---|---|---|---|---|---|---|---|---|"]
+         "|" + "---|" * (_N_CELLS + 3)]
     for x in R["readings"]:
         L.append(f"| {x['name']} | {_row_cells(x)} | {100 * (x['kb_share'] or 0):.0f} % | "
                  f"{x['why'] or '—'} |")
@@ -494,38 +514,105 @@ def _report_targets(T) -> list:
                 for t in T]
 
 
+def _setting(x) -> str:
+    return (f"{x['omega_d']:g} | {x['r_max_deg_s']:g} | {x['a_max_deg_s2']:g} | "
+            f"{x['zeta']:g}")
+
+
+def _gain_words(hy, fl, who) -> str:
+    """What the hybrid gains or loses against the FL row ``fl``, in the measured numbers."""
+    def pct(k, band=None):
+        if band:
+            v = [_improvement(f[band], h[band]) for f, h in zip(fl[k], hy[k])]
+        else:
+            v = [_improvement(f, h) for f, h in zip(fl[k], hy[k])]
+        return _pair(v) + " %"
+    return (f"Against {who}, the hybrid is {pct('settling_s', '1deg')} faster to the 1° band "
+            f"and {pct('settling_s', '0.5deg')} to the 0.5° band (stbd / port; negative: "
+            f"slower, or larger); ∫\\|e\\|dt {pct('iae_deg_s')} smaller, ΔT {pct('dT_s')} smaller "
+            f"({_pair(hy['dT_s'])} s against {_pair(fl['dT_s'])} s lost per alteration); "
+            f"it uses {_fmt(hy['rudder_travel_deg'])}° of rudder travel against "
+            f"{_fmt(fl['rudder_travel_deg'])}° and makes {hy['reversals']['0.05']} / "
+            f"{hy['reversals']['0.5']} reversals at 0.05° / 0.5° against "
+            f"{fl['reversals']['0.05']} / {fl['reversals']['0.5']}; overshoot "
+            f"{_fmt(hy['overshoot_deg'], 2)}° against {_fmt(fl['overshoot_deg'], 2)}°.")
+
+
+def _verdict(hy, fl, hy_p, fl_p) -> str:
+    """One sentence from the measured gains in the 1 deg band against the tuned and the slow FL."""
+    def g(h, f):
+        return [_improvement(a["1deg"], b["1deg"])
+                for a, b in zip(f["settling_s"], h["settling_s"])]
+    tuned, slow = g(hy, fl), g(hy_p, fl_p)
+    lo, hi = min(tuned), max(tuned)
+    if hi < 0:
+        t = f"slower than the tuned FL in both alterations ({_pair(tuned)} %)"
+    elif lo < 0:
+        t = (f"faster than the tuned FL in one alteration and slower in the other "
+             f"({_pair(tuned)} %)")
+    else:
+        t = f"faster than the tuned FL by {_pair(tuned)} %"
+    return (f"So in the 1° band the hybrid is {t}, against {_pair(slow)} % over the paper-like "
+            "slow FL: the gain of the paper's kind is a gain over a slow FL's reference model; "
+            "an FL whose reference model is tuned to the ship takes most of it.")
+
+
 def _report_baseline(R) -> list:
+    from .borkowski_fl import AXES, BOUNDS, score
     B = R["baseline"]
     b = B["best"]
+    head = f"| ω_d [rad/s] | r_max [°/s] | a_max [°/s²] | ζ | {_ROW_HEAD} |"
+    sep = "|" + "---|" * (4 + _N_CELLS)
+    axes = "; ".join(f"{k} {v[0]:g}…{v[-1]:g} ({len(v)} values)" for k, v in AXES.items())
     L = ["## A fair baseline: the FL at its best", "",
-         "The FL's reference model swept (ω_d, and the preset turn rate r_max; ζ = 1, a_max = "
-         "0.05°/s²); the best is the fastest to the 1° band (mean of both alterations) whose "
-         f"overshoot stays ≤ {FL_OVERSHOOT_MAX_DEG:g}°." + (
-             " *(quick mode: two settings only.)*" if R["quick"] else ""), "",
-         f"| ω_d [rad/s] | r_max [°/s] | {_ROW_HEAD} |", "|---|---|---|---|---|---|---|---|---|"]
-    for x in B["sweep"]:
-        mark = " **(best)**" if x is b or (x["omega_d"], x["r_max_deg_s"]) == (
-            b["omega_d"], b["r_max_deg_s"]) else ""
-        L.append(f"| {x['omega_d']:g}{mark} | {x['r_max_deg_s']:g} | {_row_cells(x)} |")
-    L.append(f"| *hybrid, same FL* | | {_row_cells(B['hybrid'])} |")
-    L += ["", f"**Targets against the best FL** (ω_d = {b['omega_d']:g} rad/s, r_max = "
-          f"{b['r_max_deg_s']:g}°/s; the hybrid with that same FL):", ""]
+         "The FL's reference model (ω_d, the preset turn rate r_max, the acceleration limit "
+         "a_max, the damping ζ) searched on a lattice (" + axes + "): from the previous best "
+         "(ω_d 0.10, r_max 0.6°/s, a_max 0.05°/s², ζ 1, the edge of the earlier 12-point sweep) "
+         "every point of the 3⁴ neighbourhood is run, the search moves to the best and stops "
+         "when the best is the centre of its own neighbourhood. The best is the fastest to the "
+         f"1° band (mean of both alterations) whose overshoot stays ≤ {FL_OVERSHOOT_MAX_DEG:g}°. "
+         "∫\\|e\\|dt and ΔT are per alteration (stbd / port); ΔT = ∫(1 − u cos e / U0)dt is "
+         "Lee's travel-time increase (eq 13) in made-good form, finite through the 90° start "
+         "of an alteration; reversals count changes of direction by more than 0.05° and 0.5°."]
+    if R["quick"]:
+        L += ["", "*(quick mode: only the best of the full search and the previous best are "
+              "run; run without `--quick` for the search.)*"]
+    else:
+        n = len(B["rows"])
+        if B["interior"]:
+            where = ("**interior on every axis**: each one-axis neighbour (rows below) is "
+                     "slower or overshoots more than 1°")
+        else:
+            where = "on the edge of the lattice: " + "; ".join(
+                f"{ax} at its {end} end — {BOUNDS[(ax, end)]}" for ax, end in B["edges"])
+        L += ["", f"{n} settings run in {len(B['path'])} steps; the best is {where}."]
+    L += ["", head, sep]
+    shown = []
+    if not R["quick"]:
+        ranked = sorted(B["rows"], key=lambda x: score(x, FL_OVERSHOOT_MAX_DEG))
+        shown = [("best", b)] + [("one-axis neighbour", x) for x in B["neighbours"]] + [
+            (f"rank {i + 1}", x) for i, x in enumerate(ranked[:8]) if x is not b]
+    else:
+        shown = [("best" if x is b else "", x) for x in B["rows"]]
+    for tag, x in shown:
+        mark = f" *({tag})*" if tag else ""
+        L.append(f"| {x['omega_d']:g}{mark} | {x['r_max_deg_s']:g} | {x['a_max_deg_s2']:g} | "
+                 f"{x['zeta']:g} | {_row_cells(x)} |")
+    P = R["paper_like"]
+    L.append(f"| *FL paper-like (0.06, 0.5, 0.05, 1)* | | | | {_row_cells(P['fl'])} |")
+    L.append(f"| *hybrid with the best FL* | | | | {_row_cells(B['hybrid'])} |")
+    L.append(f"| *hybrid with the paper-like FL* | | | | {_row_cells(P['hybrid'])} |")
+    L += ["", "**What the hybrid gains or loses**, from the rows above:", "",
+          "- " + _gain_words(B["hybrid"], b, "the tuned FL (" + _setting(b).replace(" | ", ", ")
+                             + ")"),
+          "- " + _gain_words(P["hybrid"], P["fl"], "the paper-like slow FL"),
+          "- " + _verdict(B["hybrid"], b, P["hybrid"], P["fl"]),
+          "", f"**Targets against the best FL** ({_setting(b).replace(' | ', ', ')}; the "
+          "hybrid with that same FL):", ""]
     L += _report_targets(B["targets"])
     L += ["", "**The same targets against the paper-like slow FL** (ω_d = 0.06 rad/s, r_max = "
           "0.5°/s; the main experiment):", ""]
-    P = R["paper_like"]
     L += _report_targets(P["targets"])
-    h, f = P["hybrid"], P["fl"]
-    if not all(t["met"] for t in P["targets"]):
-        L += ["", f"Why not all: the slow FL turns at 0.5°/s and spends "
-              f"{_pair([s['1deg'] for s in f['settling_s']])} s to the band with "
-              f"{_fmt(f['rudder_travel_deg'])}° of travel; the hybrid turns at full rudder and "
-              f"checks the swing, {_pair([s['1deg'] for s in h['settling_s']])} s, with "
-              f"{_fmt(h['rudder_travel_deg'])}°, of which only {_fmt(h['on_course_travel_deg'])}° "
-              f"and {h['on_course_reversals']} reversals in the last "
-              f"{ON_COURSE_S[1] - ON_COURSE_S[0]:.0f} s on course: the rudder is spent on the "
-              "manoeuvre, not on chatter. Against an FL that is as fast as the FL can be made "
-              "(above), the travel and reversal targets hold."]
     return L
 
 
