@@ -4,10 +4,12 @@ lockstep on one fake clock (tests/_lockstep.py), judged in ship time."""
 from __future__ import annotations
 
 import io
+import math
 import socket
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
 import pytest
 
 from _lockstep import Lockstep
@@ -94,6 +96,16 @@ def test_fuji_commissioning_recovers_lee_model(fuji: dict) -> None:
     lo, hi = f2["T_equiv_ci95"]
     assert lo <= 8.0 <= hi
     assert r["U_kn"] == pytest.approx(15.0, abs=0.05)  # VHW heard, FUJI at 15 kn
+    # Lee eq 7 on the zig-zag's speed log: FUJI's k_sigma = 2 1/rad^2, T0 = 100 s
+    sl = r["speed_loss"]
+    assert sl["written"] and sl["k_sigma_ci95"][0] <= 2.0 <= sl["k_sigma_ci95"][1]
+    assert sl["k_sigma"] == pytest.approx(2.0, rel=0.02) and 80 <= sl["T0_s"] <= 125
+    # the gear (2.5 deg/s): never above it, within 2 % of it, with an interval around the mean
+    g = r["gear"]
+    assert 0.98 * 2.5 <= r["rudder_rate_deg_s"] <= 2.5
+    assert g["ci95_deg_s"][0] <= g["mean_deg_s"] <= g["ci95_deg_s"][1] and g["rate_limited"]
+    assert any("limit was not observed" in w for w in r["warnings"])
+    assert r["order_reason"].startswith("order 2: K, T1, T2, T3 each determined")
 
 
 def test_mariner_commissioning_says_what_it_determines(mariner: dict) -> None:
@@ -115,6 +127,29 @@ def test_mariner_commissioning_says_what_it_determines(mariner: dict) -> None:
     assert k_ss < f1["model"]["K_1_s"] < K_lin
     lo, hi = f2["ci95"]["T1_s"]
     assert not lo <= T1_lin <= hi  # the straight-ahead T1 is not what a 10/10 determines
+    # coloured residuals widen the intervals the order is judged on: order 1, with the reason
+    # and the other fit stated
+    assert r["order"] == 1 and "widened" in r["order_reason"]
+    text = (mariner["out"] / "report.md").read_text()
+    assert "**order 1**" in text and "The other fit, order 2: K = " in text
+    assert "None" not in text
+    assert r["rudder_rate_deg_s"] <= 2.5  # the gear's rate, never above it
+
+
+def test_mariner_ship_file_steers_with_the_lqr(mariner: dict) -> None:
+    """The zig-zag's speed log gives k_sigma, so the LQR family builds from the file alone
+    (before: "no rudder speed-loss coefficient ... give rho")."""
+    from coursekeeper.cli.pilot import _config, build_helm
+    from coursekeeper.metrics import speed_loss_rho
+
+    r = mariner["res"]
+    sl = r["speed_loss"]
+    assert sl["written"] and 0 < sl["k_sigma_ci95"][0] < sl["k_sigma"] < sl["k_sigma_ci95"][1]
+    ship = load_ship(Path(r["ship_file"]))
+    assert speed_loss_rho(ship) == pytest.approx(2 * sl["k_sigma"], rel=1e-5)
+    args = build_parser().parse_args(["pilot", "--connect", "udp://127.0.0.1:9"])
+    for ap in ("lqr-observer", "lqg"):  # (plain lqr needs the true state: refused at a helm)
+        build_helm(ap, r["ship_file"], _config(args))
 
 
 def test_ship_file_loads_designs_and_steers(fuji: dict, tmp_path: Path) -> None:
@@ -128,13 +163,16 @@ def test_ship_file_loads_designs_and_steers(fuji: dict, tmp_path: Path) -> None:
     model = r["model"]
     assert K == pytest.approx(model["K_1_s"], rel=1e-5)
     assert ship.L_m == 125.0 and ship.U0 / 0.514444 == pytest.approx(r["U_kn"], rel=1e-5)
-    d = lqr_for_ship(ship, rho=4.0)
+    d = lqr_for_ship(ship)  # rho = 2 k_sigma from the file's [speed_loss] (Lee eq 14)
     assert all(p.real < 0 for p in d.poles)
-    assert d.W[0] == pytest.approx(r["lqr"]["W"][0], rel=1e-9)
+    assert d.W[0] == pytest.approx(r["lqr"]["W"][0], rel=1e-5)
+    assert r["lqr"]["rho"] == pytest.approx(2 * r["speed_loss"]["k_sigma"], rel=1e-12)
     args = build_parser().parse_args(["pilot", "--connect", "udp://127.0.0.1:9",
                                       "--ship-model", str(path)])
     helm = build_helm("pid", str(path), _config(args))
     assert helm.ap.Kp == pytest.approx(r["pid"]["Kp"], rel=1e-4)
+    for ap in ("lqr-observer", "lqg"):  # no "give rho": the file has the speed loss
+        build_helm(ap, str(path), _config(args))
     assert main(["simulate", "--ship", str(path), "--autopilot", "pid", "--course-change",
                  "20", "--duration", "60", "--out", str(tmp_path / "sim")]) == 0
     assert main(["sim-server", "--ship", str(path), "--listen", f"udp://127.0.0.1:{_port()}",
@@ -151,6 +189,30 @@ def test_heading_cut_aborts_and_returns(tmp_path: Path) -> None:
     assert r["returned"] is True
     assert not (c["out"] / "ship.toml").exists()
     assert abs(((c["sim"].psi / DEG - PSI0) + 180) % 360 - 180) <= 2.0
+    text = (c["out"] / "report.md").read_text()
+    assert "None" not in text and "Back on the initial heading." in text
+
+
+def test_gear_rate_from_uneven_feedback_is_never_above_the_gear() -> None:
+    """A 2.5 deg/s gear swinging +-10 deg, its RSA heard at uneven times (two updates in one
+    tick, then none): the per-sample rate read 2x the gear's; the swings' rate does not."""
+    from coursekeeper.helm.commission import Sample, ZigZagPlan, ZigZagProgram, gear_seen
+
+    rng = np.random.default_rng(3)
+    pr = ZigZagProgram(ZigZagPlan(), 0.1)
+    rate, h = 2.5 * DEG, 0.01
+    true, heard, t_next = 10 * DEG, 10 * DEG, 0.0
+    for k in range(12000):  # 120 s on a 0.01 s clock; order +-10 deg, reversed every 20 s
+        t = h * k
+        order = (10 if (k // 2000) % 2 == 0 else -10) * DEG
+        true += math.copysign(min(abs(order - true), rate * h), order - true)
+        if t >= t_next:  # RSA heard at its own uneven times, 0.05-0.25 s apart
+            heard, t_next = true, t + rng.uniform(0.05, 0.25)
+        if k % 10 == 0:  # the pilot's 10 Hz tick records what it last heard
+            pr.samples.append(Sample(t, 0.0, heard, order, None, None))
+    g = gear_seen(pr, 35 * DEG)
+    assert len(g.swings) == 5 and g.limited
+    assert 0.9 * 2.5 * DEG <= g.rate <= 2.5 * DEG
 
 
 def test_off_heading_limit_aborts_and_returns(tmp_path: Path) -> None:

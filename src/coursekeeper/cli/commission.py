@@ -123,6 +123,7 @@ def execute(args: argparse.Namespace, transport: Any = None, clock: Callable[[],
         print(f"commission: t={t:8.1f}s {e}", file=out, flush=True)
     res: dict[str, Any] = {
         "aborted": pr.aborted, "reason": pr.reason, "returned": pr.returned,
+        "operator": pr.operator,
         "initial_heading_deg": None if pr.psi0 is None else pr.psi0 / DEG % 360,
         "reversals": pr.n_reversals, "max_deviation_deg": pr.max_dev / DEG,
         "trial_s": _trial_s(pr), "warnings": [],
@@ -158,8 +159,10 @@ def _identify(args: argparse.Namespace, pr: Any, d: Path, base: dict) -> dict:
     src = (f"commissioning zig-zag {args.rudder:g}/{args.heading or args.rudder:g} on "
            f"{args.connect} (output error, order {c.fit.order}, rms "
            f"{c.fit.rmse_psi / DEG:.3g} deg)")
-    path.write_text(ship_toml(c.fit, args.name, args.L_m, c.U, steering=c.ship.steering,
-                              source=src))
+    sl = c.speed_loss if c.speed_loss_written else None
+    path.write_text(_seen_comments(c) + ship_toml(
+        c.fit, args.name, args.L_m, c.U, k_sigma=None if sl is None else sl.k_sigma,
+        T0=100.0 if sl is None else sl.T0, steering=c.ship.steering, source=src))
     back = load_ship(path)  # the file must read back and steer
     make_autopilot("pid", back, {"dt": 1.0 / args.rate})
     model = {FILE_KEYS[k]: v for k, v in c.fit.model_parameters().items()}
@@ -176,7 +179,8 @@ def _identify(args: argparse.Namespace, pr: Any, d: Path, base: dict) -> dict:
                 "intervals_valid": intervals_valid(f)}
     res = {"model": model, "ci95": ci, "order": c.fit.order, "fits": fits,
            "U_kn": c.U / KNOT, "L_m": args.L_m,
-           "rudder_rate_deg_s": None if c.rudder_rate is None else c.rudder_rate / DEG,
+           "rudder_rate_deg_s": c.gear.rate / DEG, "gear": _gear_json(c.gear),
+           "speed_loss": _loss_json(c), "order_reason": c.why,
            "pid": {"Kp": c.pid.Kp, "Kd_s": c.pid.Kd, "Ki_1_s": c.pid.Ki},
            "lqr": {"W": c.lqr.W.tolist(), "rho": c.rho,
                    "closed_loop_poles": [[p.real, p.imag] for p in c.lqr.poles]},
@@ -186,12 +190,100 @@ def _identify(args: argparse.Namespace, pr: Any, d: Path, base: dict) -> dict:
     return res
 
 
+def _gear_json(g: Any) -> dict:
+    return {"rate_deg_s": g.rate / DEG, "mean_deg_s": None if g.mean is None else g.mean / DEG,
+            "ci95_deg_s": None if g.ci95 is None else [x / DEG for x in g.ci95],
+            "swings_deg_s": [x / DEG for x in g.swings], "rudder_max_deg": g.rudder_max / DEG,
+            "rate_limited": g.limited, "warnings": list(g.warnings)}
+
+
+def _loss_json(c: Any) -> dict | None:
+    sl = c.speed_loss
+    if sl is None:
+        return None
+    return {"k_sigma": sl.k_sigma, "k_sigma_ci95": list(sl.ci95), "T0_s": sl.T0,
+            "u0_kn": sl.u0 / KNOT, "rho": sl.rho, "residual_rms_kn": sl.rms / KNOT,
+            "ci_widening": sl.widen, "determined": sl.determined, "written": c.speed_loss_written}
+
+
+def _gear_words(g: Any) -> str:
+    if g.mean is None:
+        return f"not observed; {g.rate / DEG:.2f} deg/s written (SOLAS minimum)"
+    ci = "no interval" if g.ci95 is None else \
+        f"95 % [{g.ci95[0] / DEG:.3f}, {g.ci95[1] / DEG:.3f}]"
+    return (f"{g.mean / DEG:.3f} deg/s over {len(g.swings)} swings ({ci}); written "
+            f"{g.rate / DEG:.3f} deg/s (the interval's lower end: never above what the gear did)"
+            + ("" if g.limited else "; the swings were not rate-limited, so the gear's limit "
+               "is at least this"))
+
+
+def _loss_words(c: Any) -> str:
+    sl = c.speed_loss
+    if sl is None:
+        return "no speed log: not measured"
+    return (f"k_sigma = {sl.k_sigma:.4g} 1/rad^2, 95 % [{sl.ci95[0]:.4g}, {sl.ci95[1]:.4g}] "
+            f"(widened x{sl.widen:.2f} for correlated residuals), T0 = {sl.T0:.3g} s, from "
+            f"{sl.u0 / KNOT:.2f} kn; residual rms {sl.rms / KNOT:.3f} kn; "
+            + (f"written to `[speed_loss]`, rho = 2 k_sigma = {sl.rho:.4g}" if
+               c.speed_loss_written else "not determined: not written"))
+
+
+def _seen_comments(c: Any) -> str:
+    """Comment lines of the ship file: what the trial showed of the gear and the speed loss."""
+    g = c.gear
+    lines = ["# written by coursekeeper commission",
+             "# steering gear rate: " + _gear_words(g).replace("`", ""),
+             f"# steering gear limit: the rudder reached {g.rudder_max / DEG:.1f} deg; "
+             "delta_max_deg is the pilot's rudder limit, not a measurement",
+             "# T_delta_s = 1 is assumed (a zig-zag does not separate the gear's lag)",
+             "# speed loss (Lee eq 7 on the zig-zag's speed log): " + _loss_words(c).replace(
+                 "`", "")]
+    return "\n".join(lines) + "\n"
+
+
+def _returned_words(res: dict) -> str:
+    """Whether the ship got back to the initial heading, as a sentence (never "None")."""
+    r = res.get("returned")
+    if r is True:
+        return "back on the initial heading"
+    if r is False:
+        return "**not** back on the initial heading when the program ended"
+    if res.get("initial_heading_deg") is None:
+        return "no initial heading had been taken, so no return was commanded"
+    if res.get("operator"):
+        return "no return commanded: the operator's command stands"
+    return "the program stopped before the ship was back on the initial heading"
+
+
+def _cap(x: str) -> str:
+    return x[:1].upper() + x[1:]
+
+
 def _abort_report(args: argparse.Namespace, res: dict) -> str:
     ev = "\n".join(f"| {t:.1f} | {e} |" for t, e in res["events"])
     return (f"# Commissioning on {args.connect}: ABORTED\n\n"
-            f"Reason: **{res['reason']}**.  Back on the initial heading: {res['returned']}.  "
+            f"Reason: **{res['reason']}**.  {_cap(_returned_words(res))}.  "
             f"Largest deviation {res['max_deviation_deg']:.1f} deg, {res['reversals']} "
             "reversals.  No ship file was written.\n\n| t [s] | event |\n|---|---|\n" + ev + "\n")
+
+
+def _alternative(c: Any) -> str:
+    """The fit not written, in one sentence (the alternative's parameters and rms)."""
+    alt = c.fit2 if c.fit is c.fit1 else c.fit1
+    if alt is None:
+        return "No second-order fit."
+    par = ", ".join(f"{k} = {v:.4g}" for k, v in alt.model_parameters().items())
+    return (f"The other fit, order {alt.order}: {par}; heading rms {alt.rmse_psi / DEG:.3g} deg "
+            f"against {c.fit.rmse_psi / DEG:.3g} deg for the one written.")
+
+
+def _rho_words(c: Any) -> str:
+    if c.speed_loss_written:
+        return "2 k_sigma of the speed loss above; `pilot --autopilot lqr --ship-model " \
+               "ship.toml` uses it"
+    return ("Lee's FUJI value: this zig-zag did not determine the speed loss, so the file has "
+            "no `[speed_loss]` and the LQR family at the helm needs `--option rho=...` or a "
+            "speed-loss trial")
 
 
 def _report(args: argparse.Namespace, pr: Any, c: Any, res: dict, name: str) -> str:
@@ -217,9 +309,14 @@ def _report(args: argparse.Namespace, pr: Any, c: Any, res: dict, name: str) -> 
 
 Zig-zag {a:g}/{b:g} around {res['initial_heading_deg']:.1f} deg on {args.connect}:
 {pr.n_reversals} reversals in {res['trial_s']:.1f} s (ship time), largest deviation
-{res['max_deviation_deg']:.1f} deg; back on the initial heading: {pr.returned}.
-Speed {res['U_kn']:.2f} kn, L = {args.L_m:g} m (given).  Rudder rate seen:
-{'n/a' if res['rudder_rate_deg_s'] is None else f"{res['rudder_rate_deg_s']:.2f} deg/s"}.
+{res['max_deviation_deg']:.1f} deg; {_returned_words(res)}.
+Speed {res['U_kn']:.2f} kn, L = {args.L_m:g} m (given).
+
+- Steering gear rate: {_gear_words(c.gear)}.
+- Steering gear limit: the rudder reached {c.gear.rudder_max / DEG:.1f} deg; the file has the
+  pilot's rudder limit {c.ship.steering.delta_max / DEG:g} deg (a zig-zag of +-{a:g} deg cannot
+  show the gear's limit).
+- Speed loss (Lee eq 7 fitted to the zig-zag's speed log, eq 10's k_sigma): {_loss_words(c)}.
 
 ![measured and fitted heading, rudder and rate](fit.png)
 
@@ -229,7 +326,10 @@ Speed {res['U_kn']:.2f} kn, L = {args.L_m:g} m (given).  Rudder rate seen:
 |---|---|---|---|---|
 {chr(10).join(rows)}
 
-Written to `ship.toml`: order {f.order}.  Use it with
+Written to `ship.toml`: **order {f.order}** - {c.why.split(": ", 1)[-1]}.
+{_alternative(c)}
+
+Use it with
 `coursekeeper pilot --ship-model {Path(res['ship_file']).name}` and
 `coursekeeper simulate --ship {Path(res['ship_file']).name}`.
 
@@ -237,10 +337,8 @@ Written to `ship.toml`: order {f.order}.  Use it with
 
 - PID (Fossen's rule, as `pilot --autopilot pid`): Kp = {pid['Kp']:.4g}, Kd = {pid['Kd_s']:.4g}
   s, Ki = {pid['Ki_1_s']:.4g} 1/s.
-- Travel-time LQR (Lee eqs 14-19), rho = {lq['rho']:g} (Lee's FUJI value: a zig-zag does not
-  measure the speed loss; the ship file has no `[speed_loss]`, so the LQR family at the helm
-  needs it added from a speed-loss trial): W = {', '.join(f'{x:.4g}' for x in lq['W'])};
-  closed-loop poles {poles} 1/s.
+- Travel-time LQR (Lee eqs 14-19), rho = {lq['rho']:.4g} ({_rho_words(c)}):
+  W = {', '.join(f'{x:.4g}' for x in lq['W'])}; closed-loop poles {poles} 1/s.
 
 ## Warnings
 
@@ -254,7 +352,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         keep = ("model", "ci95", "order", "trial_s", "warnings", "ship_file", "aborted",
                 "reason", "returned", "initial_heading_deg", "reversals", "max_deviation_deg",
-                "fits", "U_kn", "L_m", "rudder_rate_deg_s", "pid", "lqr", "report", "fit_png")
+                "fits", "U_kn", "L_m", "rudder_rate_deg_s", "gear", "speed_loss", "order_reason",
+                "pid", "lqr", "report", "fit_png")
         print(to_json({k: res.get(k) for k in keep}))
     if code:
         print(f"error: commission aborted: {res['reason']}", file=sys.stderr)

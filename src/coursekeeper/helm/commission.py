@@ -309,24 +309,202 @@ def trial_log(program: ZigZagProgram, source: str = "commissioning zig-zag") -> 
                      source, cols), notes)
 
 
-def rudder_rate(log: Any) -> float | None:
-    """The steering gear's rate (rad/s) seen in the trial: the median rate of the rudder while
-    it moves faster than a quarter of its fastest (None: it never moved)."""
-    d = np.abs(np.diff(log.delta)) / log.dt
-    if d.size == 0 or d.max() <= 0.1 * DEG:
+#: SOLAS II-1/29 main gear: 35 deg one side to 30 deg the other in 28 s, the least rate a
+#: compliant gear has (rad/s); written when the trial could not observe the rate
+SOLAS_RATE = 65.0 * DEG / 28.0
+#: a swing counts for the gear's rate when its order step is at least this (rad)
+SWING_MIN = 2.0 * DEG
+
+
+@dataclass(frozen=True)
+class GearSeen:
+    """What the zig-zag showed of the steering gear (SI).
+
+    ``rate``: the value for the ship file (rad/s): the lower end of the 95 % interval of the
+    swings' rates (never above what the gear did), or :data:`SOLAS_RATE` when not observed;
+    ``mean``, ``ci95``: the swings' mean rate and its interval (None: fewer than 2 swings);
+    ``swings``: the rate of each swing (20 % to 80 % of its way, rad/s); ``rudder_max``: the
+    largest rudder angle seen (the gear's limit is at least this); ``limited``: every swing
+    moved at a constant rate (its first and second half within 15 %: the rate limit, not the
+    gear's lag, set the time); ``warnings``."""
+
+    rate: float
+    mean: float | None
+    ci95: tuple[float, float] | None
+    swings: tuple[float, ...]
+    rudder_max: float
+    limited: bool
+    warnings: tuple[str, ...]
+
+
+def _crossing(t: np.ndarray, d: np.ndarray, level: float, sign: float) -> float | None:
+    """First time the rudder ``d`` (moving in direction ``sign``) reaches ``level``, linearly
+    interpolated between samples (None: it does not)."""
+    x = sign * (d - level)
+    k = np.nonzero(x >= 0)[0]
+    if k.size == 0 or k[0] == 0:
         return None
-    moving = d[d >= 0.25 * d.max()]
-    return float(np.median(moving))
+    i = int(k[0])
+    return float(t[i - 1] + (t[i] - t[i - 1]) * (-x[i - 1]) / (x[i] - x[i - 1]))
 
 
-def determined(fit: Any, rel: float = 0.25) -> dict[str, bool]:
-    """Per model parameter: its 95 % interval excludes 0 and its half width is at most
-    ``rel`` of the value (the fit's own rule for "poorly resolved")."""
+def _swing_rates(samples: list) -> tuple[list[float], bool]:
+    """Per order step of at least :data:`SWING_MIN`: the rudder's mean rate from 20 % to 80 % of
+    the way (fresh RSA only), and whether all swings moved at a constant rate."""
+    t = np.array([x.t for x in samples])
+    o = np.array([x.order for x in samples])
+    d = np.array([np.nan if x.delta is None else x.delta for x in samples])
+    steps = [0] + [i for i in range(1, t.size) if abs(o[i] - o[i - 1]) > 1e-9] + [t.size]
+    rates, limited = [], True
+    for a, b in zip(steps[:-1], steps[1:]):
+        seg = slice(max(a - 1, 0), b)
+        ts, ds = t[seg], d[seg]
+        ok = np.isfinite(ds)
+        ts, ds = ts[ok], ds[ok]
+        if ts.size < 4 or a == 0:
+            continue
+        way = o[a] - ds[0]
+        if abs(way) < SWING_MIN:
+            continue
+        sg = 1.0 if way > 0 else -1.0
+        c20, c50, c80 = (_crossing(ts, ds, ds[0] + f * way, sg) for f in (0.2, 0.5, 0.8))
+        if c20 is None or c50 is None or c80 is None or not c20 < c50 < c80:
+            continue
+        rates.append(0.6 * abs(way) / (c80 - c20))
+        r1, r2 = 0.3 * abs(way) / (c50 - c20), 0.3 * abs(way) / (c80 - c50)
+        limited = limited and bool(abs(r1 - r2) <= 0.15 * 0.5 * (r1 + r2))
+    return rates, limited
+
+
+def gear_seen(program: "ZigZagProgram", limit: float) -> GearSeen:
+    """The gear's rate and limit as the zig-zag showed them (:class:`GearSeen`); ``limit``
+    (rad) is the pilot's rudder limit, written as the gear's limit (a zig-zag of +-a cannot
+    show a larger one)."""
+    from scipy import stats
+
+    s = [x for x in program.samples]
+    seen = [abs(x.delta) for x in s if x.delta is not None]
+    rudder_max = max(seen) if seen else 0.0
+    warn = []
+    if rudder_max < limit - 0.5 * DEG:
+        warn.append(f"the gear's limit was not observed (the rudder reached "
+                    f"{rudder_max / DEG:.1f} deg): delta_max_deg = {limit / DEG:g} is the "
+                    "pilot's rudder limit (--rudder-limit), not a measurement")
+    if not seen:
+        warn.append(f"no rudder angle (RSA): the gear's rate was not observed; the ship file has "
+                    f"the SOLAS minimum {SOLAS_RATE / DEG:.2f} deg/s")
+        return GearSeen(SOLAS_RATE, None, None, (), 0.0, False, tuple(warn))
+    rates, limited = _swing_rates(s)
+    if not rates:
+        warn.append(f"no rudder swing of at least {SWING_MIN / DEG:g} deg: the gear's rate was "
+                    f"not observed; the ship file has the SOLAS minimum "
+                    f"{SOLAS_RATE / DEG:.2f} deg/s")
+        return GearSeen(SOLAS_RATE, None, None, (), rudder_max, False, tuple(warn))
+    mean = float(np.mean(rates))
+    if len(rates) < 2:
+        ci, rate = None, min(rates)
+        warn.append("one rudder swing only: the gear's rate has no interval")
+    else:
+        half = float(stats.t.ppf(0.975, len(rates) - 1)) * float(np.std(rates, ddof=1)) \
+            / math.sqrt(len(rates))
+        ci = (mean - half, mean + half)
+        rate = max(ci[0], min(rates))
+    if not limited:
+        warn.append(f"the rudder did not swing at a constant rate (the gear's lag, not its rate "
+                    f"limit, set the time): its rate limit is at least {mean / DEG:.2f} deg/s")
+    return GearSeen(rate, mean, ci, tuple(rates), rudder_max, limited, tuple(warn))
+
+
+@dataclass(frozen=True)
+class SpeedLossSeen:
+    """Lee's speed loss (eq 7, ``T0 u' + u = u0 (1 - k_sigma delta^2)``) fitted to the
+    zig-zag's speed log: ``k_sigma`` (1/rad^2) with its 95 % interval (Student t on the
+    residuals, widened for their lag-1 autocorrelation), ``T0`` (s, the best of a grid),
+    ``u0`` (m/s, the approach speed), ``rho = 2 k_sigma`` (eq 14), the residual rms (m/s) and
+    the speed lost at the end of the record, ``determined`` (the interval excludes 0 and its
+    half width is at most half the value)."""
+
+    k_sigma: float
+    ci95: tuple[float, float]
+    T0: float
+    u0: float
+    rms: float
+    widen: float
+    determined: bool
+
+    @property
+    def rho(self) -> float:
+        return 2.0 * self.k_sigma
+
+
+#: surge time constants tried by :func:`speed_loss_seen`, s
+T0_GRID = tuple(float(x) for x in np.geomspace(10.0, 1000.0, 41))
+
+
+def _lag(x: np.ndarray, dt: float, T0: float) -> np.ndarray:
+    """``T0 y' + y = x``, ``y(0) = 0``, exact for ``x`` held over each step."""
+    a = math.exp(-dt / T0)
+    y = np.empty_like(x)
+    acc = 0.0
+    for i, v in enumerate(x.tolist()):
+        y[i] = acc
+        acc = a * acc + (1.0 - a) * v
+    return y
+
+
+def speed_loss_seen(log: Any) -> SpeedLossSeen | None:
+    """Fit Lee's eq 7 to the trial's speed and rudder (None: no speed log).  For each ``T0`` of
+    :data:`T0_GRID` the regressor ``x = lag_T0(delta^2)`` makes ``u0 - u = u0 k_sigma x`` linear
+    in ``k_sigma`` (least squares through the origin, as eq 10); the ``T0`` with the smallest
+    residual is kept.  The approach speed ``u0`` is the first speed of the zig-zag."""
+    from scipy import stats
+
+    if log.u is None or log.t.size < 10:
+        return None
+    u = np.asarray(log.u, float)
+    u0 = float(u[0])
+    y = u0 - u
+    best = None
+    for T0 in T0_GRID:
+        x = u0 * _lag(log.delta ** 2, log.dt, T0)
+        sxx = float(x @ x)
+        if sxx <= 0:
+            continue
+        k = float(x @ y) / sxx
+        res = y - k * x
+        sse = float(res @ res)
+        if best is None or sse < best[0]:
+            best = (sse, T0, k, sxx, res)
+    if best is None:
+        return None
+    sse, T0, k, sxx, res = best
+    n = res.size
+    r1 = float(np.corrcoef(res[:-1], res[1:])[0, 1]) if np.std(res) > 0 else 0.0
+    r1 = min(max(r1, 0.0), 0.99)
+    widen = math.sqrt((1.0 + r1) / (1.0 - r1))
+    half = float(stats.t.ppf(0.975, n - 2)) * math.sqrt(sse / (n - 2) / sxx) * widen
+    det = k - half > 0 and half <= 0.5 * k
+    return SpeedLossSeen(k, (k - half, k + half), T0, u0, math.sqrt(sse / n), widen, bool(det))
+
+
+def widening(fit: Any) -> float:
+    """Factor on the fit's 95 % half widths for residuals correlated in time: with the largest
+    lag-1 autocorrelation ``a`` of its channels (AR(1) residuals), the variance of a mean
+    grows by ``(1 + a) / (1 - a)``, so the half widths by its root (1 for white residuals)."""
+    a = min(max(max(fit.lag1.values()), 0.0), 0.99)
+    return math.sqrt((1.0 + a) / (1.0 - a))
+
+
+def determined(fit: Any, rel: float = 0.25, widen: float = 1.0) -> dict[str, bool]:
+    """Per model parameter: its 95 % interval, its half width times ``widen``, excludes 0 and
+    the half width is at most ``rel`` of the value (the fit's own rule for "poorly
+    resolved")."""
     out = {}
     for k, v in fit.model_parameters().items():
         lo, hi = fit.ci95[k]
-        out[k] = bool(math.isfinite(lo) and math.isfinite(hi) and (lo > 0 or hi < 0)
-                      and 0.5 * (hi - lo) <= rel * abs(v))
+        half = 0.5 * (hi - lo) * widen
+        out[k] = bool(math.isfinite(lo) and math.isfinite(hi) and abs(v) > half
+                      and half <= rel * abs(v))
     return out
 
 
@@ -340,17 +518,30 @@ def intervals_valid(fit: Any) -> bool:
 FILE_KEYS = {"K": "K_1_s", "T": "T_s", "T1": "T1_s", "T2": "T2_s", "T3": "T3_s"}
 
 
-def choose(fit1: Any, fit2: Any | None) -> Any:
-    """The model written to the ship file: the second-order fit when each of K, T1, T2, T3 is
-    :func:`determined` and T2 and T3 do not cancel; else the first-order one."""
-    if fit2 is None or fit2.explains_nothing:
-        return fit1
-    det = determined(fit2)
+def choose(fit1: Any, fit2: Any | None) -> tuple[Any, str]:
+    """The model written to the ship file and why: the second-order fit when each of K, T1, T2,
+    T3 is :func:`determined` on intervals widened for correlated residuals (:func:`widening`)
+    and the interval of T2 - T3, widened alike, excludes 0; else the first-order one."""
+    if fit2 is None:
+        return fit1, "order 1: the second-order fit failed"
+    if fit2.explains_nothing:
+        return fit1, "order 1: the second-order fit explains less than half of the data"
+    w = widening(fit2)
+    det = determined(fit2, widen=w)
     d23 = fit2["T2"] - fit2["T3"]
-    lo, hi = fit2.ci95["T2"][0] - fit2.ci95["T3"][1], fit2.ci95["T2"][1] - fit2.ci95["T3"][0]
-    if all(det.values()) and not (lo <= 0 <= hi) and abs(d23) > 0.01 * abs(fit2["T1"]):
-        return fit2
-    return fit1
+    half23 = 0.5 * w * ((fit2.ci95["T2"][1] - fit2.ci95["T2"][0])
+                        + (fit2.ci95["T3"][1] - fit2.ci95["T3"][0]))
+    how = (f"95 % intervals widened x{w:.2f} for the residuals' lag-1 autocorrelation "
+           f"{max(fit2.lag1.values()):.2f}" if w > 1.0 + 1e-9 else "95 % intervals")
+    und = [k for k, ok in det.items() if not ok]
+    if und:
+        return fit1, (f"order 1: the zig-zag does not determine the second-order "
+                      f"{', '.join(und)} ({how}: half width over 25 % of the value)")
+    if abs(d23) <= half23 or abs(d23) <= 0.01 * abs(fit2["T1"]):
+        return fit1, (f"order 1: the second-order T2 and T3 cancel (T2 - T3 = {d23:.3g} s "
+                      f"+- {half23:.3g} s, {how})")
+    return fit2, (f"order 2: K, T1, T2, T3 each determined ({how}: half widths at most 25 % of "
+                  f"the value) and T2 - T3 = {d23:.3g} s +- {half23:.3g} s does not cancel")
 
 
 def nominal_ship(L_m: float, U: float, delta_max: float = 35 * DEG) -> Any:
@@ -372,19 +563,24 @@ class Commissioned:
     fit: Any
     ship: Any
     U: float
-    rudder_rate: float | None
+    gear: GearSeen
     warnings: list[str]
     pid: Any
     lqr: Any
     rho: float
+    why: str = ""
+    speed_loss: SpeedLossSeen | None = None
+    speed_loss_written: bool = False
 
 
 def identify(program: ZigZagProgram, L_m: float, U: float | None = None,
              name: str = "commissioned", delta_max: float = 35 * DEG) -> Commissioned:
     """Nomoto 1 and 2 (:func:`~coursekeeper.identification.fit_nomoto`) on the zig-zag, the
-    model chosen by :func:`choose`, the ship, and the PID (Fossen's rule) and travel-time LQR
-    (Lee eqs 14-19, ``rho`` = :data:`~coursekeeper.metrics.RHO_NO_SPEED_LOSS`: a zig-zag does
-    not measure the speed loss) designed on it.  ``U`` (m/s): the speed; default the mean of
+    model chosen by :func:`choose`, the gear as seen (:func:`gear_seen`), the speed loss from
+    the zig-zag's speed log (:func:`speed_loss_seen`, Lee eqs 7-10), the ship, and the PID
+    (Fossen's rule) and travel-time LQR (Lee eqs 14-19, ``rho = 2 k_sigma``, or
+    :data:`~coursekeeper.metrics.RHO_NO_SPEED_LOSS` when the log does not determine it)
+    designed on it.  ``U`` (m/s): the speed; default the mean of
     the speed heard at the start of the zig-zag (the approach speed, as a trial reports it).
     Raises DataError when no model explains the data."""
     from ..autopilots.pid import PID
@@ -392,7 +588,7 @@ def identify(program: ZigZagProgram, L_m: float, U: float | None = None,
     from ..errors import DataError
     from ..identification import fit_nomoto
     from ..metrics import RHO_NO_SPEED_LOSS
-    from ..models import SteeringLimits
+    from ..models import SpeedLoss, SteeringLimits
 
     log, notes = trial_log(program)
     if U is None:
@@ -410,20 +606,30 @@ def identify(program: ZigZagProgram, L_m: float, U: float | None = None,
     except DataError as e:
         fit2 = None
         notes.append(f"second-order fit failed: {e}")
-    fit = choose(fit1, fit2)
+    fit, why = choose(fit1, fit2)
     warnings = list(notes)
     if fit2 is not None:
         warnings += [f"order 2: {w}" for w in fit2.warnings]
         if fit is fit1:
-            und = [k for k, ok in determined(fit2).items() if not ok]
-            warnings.append("the ship file has the first-order model: the zig-zag does not "
-                            "determine the second-order "
-                            + (", ".join(und) if und else "T2 - T3 (they cancel)")
-                            + " (95 % half width over 25 % of the value)")
+            warnings.append(f"the ship file has the first-order model - {why}")
     warnings += [f"order 1: {w}" for w in fit1.warnings]
-    rate = rudder_rate(log) if log.columns.get("delta") == "RSA" else None
-    steering = SteeringLimits(delta_max, rate if rate else 2.5 * DEG, 1.0)
-    ship = fit.ship(name, L_m, U, steering=steering)
+    gear = gear_seen(program, delta_max) if log.columns.get("delta") == "RSA" else \
+        GearSeen(SOLAS_RATE, None, None, (), 0.0, False,
+                 ("no rudder angle (RSA): the gear's rate was not observed; the ship file has "
+                  f"the SOLAS minimum {SOLAS_RATE / DEG:.2f} deg/s",))
+    warnings += list(gear.warnings)
+    loss = speed_loss_seen(log)
+    if loss is None:
+        warnings.append("no speed log in the trial: no speed loss, the LQR family needs rho")
+    elif not loss.determined:
+        warnings.append(f"the zig-zag's speed log does not determine the speed loss (k_sigma "
+                        f"{loss.k_sigma:.3g} [{loss.ci95[0]:.3g}, {loss.ci95[1]:.3g}] 1/rad^2): "
+                        "no [speed_loss] written, the LQR family needs rho")
+    sl = SpeedLoss(loss.T0, 0.0, loss.k_sigma) if loss is not None and loss.determined else None
+    steering = SteeringLimits(delta_max, gear.rate, 1.0)
+    ship = fit.ship(name, L_m, U, steering=steering, speed_loss=sl)
     pid = PID.for_ship(ship, dt=program.dt)
-    lqr = lqr_for_ship(ship, rho=RHO_NO_SPEED_LOSS)
-    return Commissioned(fit1, fit2, fit, ship, U, rate, warnings, pid, lqr, RHO_NO_SPEED_LOSS)
+    rho = loss.rho if loss is not None and sl is not None else RHO_NO_SPEED_LOSS
+    lqr = lqr_for_ship(ship, rho=rho)
+    return Commissioned(fit1, fit2, fit, ship, U, gear, warnings, pid, lqr, rho, why, loss,
+                        sl is not None)
