@@ -218,8 +218,7 @@ def _baseline(ship, gear, kb, prior, sc, quick):
     setting to the 1 deg band whose overshoot stays within FL_OVERSHOOT_MAX_DEG, run the hybrid
     with that same FL."""
     def run_fl(s):
-        return _row(simulate(ship, make_fl_adaptive(ship, {"gear": gear, **_fl_setting_opts(s)}),
-                             sc))
+        return run_fl_on(ship, gear, s, sc)
 
     if quick:
         rows = [{**s, **run_fl(s)} for s in FL_QUICK]
@@ -231,7 +230,28 @@ def _baseline(ship, gear, kb, prior, sc, quick):
         best = found["best"]
     ap = make_kb_hybrid(ship, {"gear": gear, "kb": kb, "model": prior, **_fl_setting_opts(best)})
     hy = _row(simulate(ship, ap, sc))
-    return {**found, "hybrid": hy, "targets": _targets(hy, best)}
+    disturbed = []
+    for name, sc_d in (() if quick else _disturbed(gear)):
+        fl_d = run_fl_on(ship, gear, best, sc_d)
+        hy_d = _row(simulate(ship, make_kb_hybrid(
+            ship, {"gear": gear, "kb": kb, "model": prior, **_fl_setting_opts(best)}), sc_d))
+        disturbed.append({"name": name, "fl": fl_d, "hybrid": hy_d})
+    return {**found, "hybrid": hy, "targets": _targets(hy, best), "disturbed": disturbed}
+
+
+def _disturbed(gear):
+    """The scenarios of the disturbed comparison of the tuned FL and the hybrid."""
+    return (("sensor noise (gyro 0.1°, rate 0.01°/s rms)",
+             _scenario(gear, heading_sensor=Sensor(sigma=0.1 * DEG),
+                       rate_sensor=Sensor(sigma=0.01 * DEG))),
+            ("wave-like yaw disturbance (1° rms equivalent rudder)",
+             _scenario(gear, disturbance=WaveYaw(1.0 * DEG))))
+
+
+def run_fl_on(ship, gear, setting, sc):
+    """The row of the FL with the reference model ``setting`` on scenario ``sc``."""
+    return _row(simulate(ship, make_fl_adaptive(ship, {"gear": gear,
+                                                       **_fl_setting_opts(setting)}), sc))
 
 
 def _readings(ship, gear, grid, kb, prior, fl_opts, sc, hy_res, quick):
@@ -606,8 +626,35 @@ def _report_baseline(R) -> list:
           "- " + _gain_words(B["hybrid"], b, "the tuned FL (" + _setting(b).replace(" | ", ", ")
                              + ")"),
           "- " + _gain_words(P["hybrid"], P["fl"], "the paper-like slow FL"),
-          "- " + _verdict(B["hybrid"], b, P["hybrid"], P["fl"]),
-          "", f"**Targets against the best FL** ({_setting(b).replace(' | ', ', ')}; the "
+          "- " + _verdict(B["hybrid"], b, P["hybrid"], P["fl"])]
+    ok = [x for x in B["rows"] if x["overshoot_deg"] <= FL_OVERSHOOT_MAX_DEG
+          and all(s_["0.5deg"] is not None and np.isfinite(s_["0.5deg"])
+                  for s_ in x["settling_s"])]
+    if ok:
+        b05 = min(ok, key=lambda x: float(np.mean([s_["0.5deg"] for s_ in x["settling_s"]])))
+        g05 = [_improvement(f["0.5deg"], h["0.5deg"])
+               for f, h in zip(b05["settling_s"], B["hybrid"]["settling_s"])]
+        L += [f"- Judged by the 0.5° band instead, the fastest FL run ({_setting(b05)}".replace(
+            " | ", ", ") + f") takes {_pair([s_['0.5deg'] for s_ in b05['settling_s']])} s "
+              f"(1° band {_pair([s_['1deg'] for s_ in b05['settling_s']])} s, overshoot "
+              f"{_fmt(b05['overshoot_deg'], 2)}°): the hybrid with the 1°-band FL is "
+              f"{_pair(g05)} % faster to the 0.5° band than it (negative: slower)."]
+    if B.get("disturbed"):
+        L += ["", "**Disturbed**: the tuned FL and the hybrid with it on the same scenario with "
+              "a disturbance (the rows' columns as above):", "", f"| scenario | {_ROW_HEAD} |",
+              "|" + "---|" * (_N_CELLS + 1)]
+        for d in B["disturbed"]:
+            for who in ("fl", "hybrid"):
+                L.append(f"| {d['name']}, {'tuned FL' if who == 'fl' else 'hybrid'} | "
+                         f"{_row_cells(d[who])} |")
+        L += ["", "Rudder activity under a disturbance (the KB decides every 2 s on an "
+              "observer's estimate, the FL every 0.2 s on the measurement): " + "; ".join(
+                  f"{d['name'].split(' (')[0]}: {d['hybrid']['reversals']['0.05']} against "
+                  f"{d['fl']['reversals']['0.05']} reversals at 0.05°, "
+                  f"{_fmt(d['hybrid']['rudder_travel_deg'])}° against "
+                  f"{_fmt(d['fl']['rudder_travel_deg'])}° of travel" for d in B["disturbed"])
+              + "."]
+    L += ["", f"**Targets against the best FL** ({_setting(b).replace(' | ', ', ')}; the "
           "hybrid with that same FL):", ""]
     L += _report_targets(B["targets"])
     L += ["", "**The same targets against the paper-like slow FL** (ω_d = 0.06 rad/s, r_max = "
