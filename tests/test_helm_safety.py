@@ -82,21 +82,26 @@ def test_a_tick_that_comes_early_holds_the_order_without_stepping():
     assert ap.times == [0.3, 0.4]
 
 
-def test_after_a_gap_beyond_max_gap_the_autopilot_is_reinitialised_bumplessly():
+def test_after_a_gap_beyond_max_gap_the_autopilot_resumes_with_its_state():
     ap = Recording(order=0.05)
     helm = steady_helm(ap, HelmConfig(max_gap=2.0))
     for k in range(3, 60):
         helm.feed(nmea.hdt(10 * DEG), 0.1 * k)
         helm.tick(0.1 * k + 0.001)
-    before = helm.delta_c
-    ap.order = -0.05
     n_steps = len(ap.times)
     helm.feed(nmea.hdt(10 * DEG), 8.0)
     helm.tick(8.001)  # 2.1 s without a tick
-    assert helm.counts["autopilot_reinit"] == 1 and ap.resets == 2
-    assert len(ap.times) == n_steps + 1  # not caught up over 21 periods: started afresh
-    assert helm.delta_c == pytest.approx(before)  # bumpless: the order goes on from the last
-    assert any("re-initialised" in e for _, e in helm.log)
+    assert helm.counts["autopilot_reinit"] == 1
+    assert ap.resets == 1  # not reset: a reset drops the integral, the rudder the ship needs
+    assert len(ap.times) == n_steps + 1  # not caught up over 21 periods: stepped once
+    twin = steady_helm(Recording(order=0.05), HelmConfig(max_gap=2.0))
+    for k in range(3, 81):  # the same without the gap, to the same tick at 8.001 s
+        twin.feed(nmea.hdt(10 * DEG), 0.1 * k)
+        twin.tick(0.1 * k + 0.001)
+    assert helm.delta_c == pytest.approx(twin.delta_c, rel=1e-12)  # no bump of its own
+    assert any("state kept" in e for _, e in helm.log)
+    helm.tick(8.101)
+    assert len(ap.times) == n_steps + 2  # and on at the loop's period
 
 
 @pytest.mark.parametrize("seed", [0, 1])

@@ -11,8 +11,8 @@
 The autopilots are discrete-time laws sampled every ``dt``.  A tick may come late or be
 skipped (a loaded machine, a slow device): the autopilot is then stepped once for each
 ``dt`` that passed, with the held measurement, so that its integrators, filters and
-reference models run in ship time; after a gap longer than ``max_gap`` it is re-initialised
-at the present heading (bumplessly, counted as ``autopilot_reinit``) instead.
+reference models run in ship time; after a gap longer than ``max_gap`` it is stepped once
+with its state kept (integrators, estimates: counted as ``autopilot_reinit``) instead.
 """
 from __future__ import annotations
 
@@ -176,11 +176,15 @@ class Steering:
         if not self.need_reset:
             n = max(0, round((t - self._t_ap) / dt))
             if n > self.max_steps:
+                # not caught up over the gap with a held measurement, and not reset either: a
+                # reset drops the integral (the rudder the ship needs on course: -1.1 deg on
+                # the Mariner) and the heading swung 1.7-2.4 deg while it was rebuilt (issue
+                # 18).  The autopilot is stepped once, its state kept: the order goes on from
+                # the state the law had, at the present measurement.
                 self.counts["autopilot_reinit"] += 1
-                self.log.append((t, f"no tick for {t - self._t_ap:.2f} s: autopilot "
-                                    "re-initialised"))
-                self.need_reset = True
-                self.start_bump()
+                self.log.append((t, f"no tick for {t - self._t_ap:.2f} s: autopilot resumed "
+                                    "with its state kept (stepped once)"))
+                self._t_ap = t - dt
                 n = 1
         if self.need_reset:
             self._ap_used.reset(meas0=m, psi_set0=self.setpoint.step(psi_set, dt))

@@ -96,7 +96,7 @@ class HelmConfig:
         Obey HTC and ACK/ACN from the wire (off: refused and counted).
     max_gap : s
         Longest time between two ticks the autopilot is caught up over (stepped once per
-        ``dt`` that passed); after a longer gap it is re-initialised bumplessly.
+        ``dt`` that passed); after a longer gap it is stepped once with its state kept.
     overload_hold : s
         The input-overload alarm stays active this long after the last dropped line.
     signalk_input : bool
