@@ -340,3 +340,37 @@ def test_hybrid_with_the_time_scale_identifier_recovers_a_doubled_model():
     assert ap._kb_model.b == pytest.approx(trial.b, rel=0.02)      # the tables' model
     with pytest.raises(ConfigError, match="id_model"):
         _coarse_hybrid(ship, gear, bad, id_model="nomoto2")
+
+
+def test_spiral_targets_of_a_model_agree_with_its_closed_form():
+    """Target (b)'s measures on a Norrbin model, whose steady turn solves
+    ``n3 r^3 + n1 r = K (delta + d0)`` in closed form (independent of the bisection and the
+    root search): the neutral rudder is ``-d0`` and the steady rates are the cubic's roots."""
+    from coursekeeper.reproduce.borkowski_adapt import (
+        SPIRAL_DEG,
+        model_spiral,
+        neutral_rudder,
+        spiral_error,
+    )
+
+    d0 = 0.8 * DEG
+    m = NorrbinYaw(K=0.1, T=30.0, n1=1.0, n3=30000.0)
+
+    class Biased(NorrbinYaw):
+        def f(self, r):
+            return super().f(r) + self.b * d0
+
+    mb = Biased(K=0.1, T=30.0, n1=1.0, n3=30000.0)
+    assert neutral_rudder(lambda d: 0.3 * (d - 0.01)) == pytest.approx(0.01, abs=1e-9)
+    sp = model_spiral(mb)
+    assert sp["neutral_deg"] == pytest.approx(-d0 / DEG, rel=1e-9)
+    for d in SPIRAL_DEG:
+        for sg in (1, -1):
+            roots = np.roots([m.n3, 0.0, m.n1, -m.K * (sg * d * DEG + d0)])
+            r = float(roots[np.argmin(np.abs(roots.imag))].real)
+            assert sp["rate_deg_s"][f"{sg * d:g}"] == pytest.approx(r / DEG, rel=1e-4)
+    assert spiral_error(sp, sp) == (0.0, 0.0)
+    worse = {"rate_deg_s": {k: 1.1 * v for k, v in sp["rate_deg_s"].items()},
+             "neutral_deg": sp["neutral_deg"] + 0.3}
+    err, dn = spiral_error(worse, sp)
+    assert err == pytest.approx(10.0, rel=1e-9) and dn == pytest.approx(0.3, rel=1e-9)

@@ -156,7 +156,12 @@ def _run(ship, gear, model, sc, fl_s, n_legs, refs=None, fl_opts=None, cl_ref=No
                                **(fl_opts or {}), **opts})
     res = simulate(ship, ap, sc)
     row = {"gain_pct": _gains(fl_s, _settle(res, n_legs)), "rebuilds": ap.rebuilds,
-           "rebuild_t_s": [float(t) for t in getattr(ap, "rebuild_t", [])]}
+           "rebuild_t_s": [float(t) for t in getattr(ap, "rebuild_t", [])],
+           "legs": _legs(res, n_legs)}
+    if ap.identify and ap.id_history and ap.id_model != "froude":
+        row["model_after_2"] = p2 = _model_at(ap, 2 * LEG_S - 1.0)
+        row["spiral_after_2"] = model_spiral(RBFYaw(model.centres, model.sigma,
+                                                    np.array(p2["theta"]), p2["b"]))
     if refs is not None and ap.identify:
         row["id_err_pct"] = _errors(ap, refs, n_legs)
         row["id_updates"] = ap.idf.n_updates
@@ -173,6 +178,86 @@ def _run(ship, gear, model, sc, fl_s, n_legs, refs=None, fl_opts=None, cl_ref=No
         row["swap_jump_no_carry_deg"] = max(abs(sw[3] - sw[1]) for sw in kb_swaps) / DEG
         row["swap_step_deg"] = max(abs(sw[2] - sw[4]) for sw in kb_swaps) / DEG
     return row
+
+
+def _legs(res, n_legs) -> list:
+    """Per alteration: int |e| dt (deg s) over its 800 s and its overshoot (deg)."""
+    from ..metrics import compute_metrics
+    from ..units import wrap_pi
+    e = np.abs(wrap_pi(res["psi"] - res["psi_set"]))
+    legs = compute_metrics(res, 1.0 * DEG)["legs"]
+    out = []
+    for i in range(n_legs):
+        m = (res.t >= i * LEG_S - 1e-9) & (res.t < (i + 1) * LEG_S - 1e-9)
+        out.append({"iae_deg_s": float(np.trapezoid(e[m], res.t[m])) / DEG,
+                    "overshoot_deg": float(legs[i]["overshoot_deg"])})
+    return out
+
+
+def _model_at(ap, t: float) -> dict:
+    """The identifier's model at ship time ``t``: its parameters (on the tables' basis)."""
+    p = min(ap.id_history, key=lambda h: abs(h[0] - t))[1]
+    return {"theta": [float(x) for x in p[:-1]], "b": float(p[-1])}
+
+
+#: rudder angles of target (b), deg: the spiral test from neutral, 5-20 deg
+SPIRAL_DEG = (5.0, 10.0, 15.0, 20.0)
+#: targets (issue 18): steady rate within this of the ship's (%), neutral rudder within (deg),
+#: int |e| dt per alteration within this of the correct-model KB's (%), overshoot at most (deg)
+TARGET_RATE_PCT, TARGET_NEUTRAL_DEG, TARGET_IAE_PCT, TARGET_OVERSHOOT_DEG = 10.0, 0.2, 5.0, 1.0
+
+
+def neutral_rudder(rate_of, lo: float = -5 * DEG, hi: float = 5 * DEG, n: int = 30) -> float:
+    """The rudder (rad) of zero steady turn rate, by bisection on ``rate_of(delta)``."""
+    a, b = lo, hi
+    fa = rate_of(a)
+    for _ in range(n):
+        m = 0.5 * (a + b)
+        fm = rate_of(m)
+        if (fm > 0) == (fa > 0):
+            a, fa = m, fm
+        else:
+            b = m
+    return 0.5 * (a + b)
+
+
+def spiral(ship) -> dict:
+    """The ship's spiral test: steady turn rate (deg/s) at :data:`SPIRAL_DEG` to starboard and
+    port, and its neutral rudder (deg)."""
+    rates = {f"{sg * d:g}": ship.steady_turn_rate(sg * d * DEG) / DEG
+             for d in SPIRAL_DEG for sg in (1, -1)}
+    return {"rate_deg_s": rates, "neutral_deg": neutral_rudder(ship.steady_turn_rate) / DEG}
+
+
+def model_spiral(m: RBFYaw) -> dict:
+    """The same for a model ``r' = f(r) + b delta`` (its steady rates, its neutral rudder
+    ``-f(0)/b``)."""
+    rates = {f"{sg * d:g}": m.steady_rate(sg * d * DEG) / DEG for d in SPIRAL_DEG
+             for sg in (1, -1)}
+    return {"rate_deg_s": rates, "neutral_deg": -float(m.f(np.array([0.0]))[0]) / m.b / DEG}
+
+
+def spiral_error(m: dict, ship_sp: dict) -> tuple[float, float]:
+    """(largest |steady rate error| in % over the spiral's angles, neutral rudder error deg)."""
+    errs = [100.0 * abs(m["rate_deg_s"][k] / v - 1.0) if np.isfinite(m["rate_deg_s"][k])
+            else math.inf for k, v in ship_sp["rate_deg_s"].items()]
+    return max(errs), m["neutral_deg"] - ship_sp["neutral_deg"]
+
+
+def trial_scatter(ship, gear, seeds=range(6)) -> list:
+    """The random-step trial fit (:func:`identified_model`) for each seed: b relative to seed
+    0's, f's error against seed 0's, and its spiral against the ship's."""
+    fits = [identified_model(ship, gear, seed=s) for s in seeds]
+    ref = fits[0]
+    sp = spiral(ship)
+    out = []
+    for s, m in zip(seeds, fits):
+        ms = model_spiral(m)
+        rate_err, neutral_err = spiral_error(ms, sp)
+        out.append({"seed": int(s), "b_rel": m.b / ref.b,
+                    "f_err_pct": 100.0 * f_error(m, ref, F_SPAN), "spiral": ms,
+                    "rate_err_pct": rate_err, "neutral_err_deg": neutral_err})
+    return out
 
 
 def closed_loop_fit(ship, gear, trial: RBFYaw, fl_opts, n_legs, dither_deg) -> RBFYaw:
@@ -285,12 +370,15 @@ def extend(out_dir, res: dict, gear, prior: RBFYaw, fl_opts: dict, progress=None
     and append the section to ``report.md`` in ``out_dir``."""
     from ..cli.common import write_json
     if progress is not None:
-        progress("adaptation experiments: 3 scenarios, 33 runs of 4-6 alterations "
-                 "(one to three minutes)")
+        progress("adaptation experiments: 3 scenarios, 33 runs of 4-6 alterations, 6 trial "
+                 "fits (one to three minutes)")
     out = Path(out_dir)
     sd = standin()
-    ad = {"mariner": wrong_model(get_ship("mariner"), gear, prior, fl_opts, dither_deg=0.5,
+    mariner = get_ship("mariner")
+    ad = {"mariner": wrong_model(mariner, gear, prior, fl_opts, dither_deg=0.5,
                                  closed_loop=True, probe=True, scale=True, froude=True),
+          "mariner_spiral": spiral(mariner),
+          "trial_scatter": trial_scatter(mariner, gear),
           "standin": wrong_model(sd, gear, identified_model(sd, gear), fl_opts, scale=True),
           # at 10 kn the stand-in turns at most 0.4 deg/s: a reference at 0.3 deg/s for both
           "speed_change": speed_change(gear, {"ref": default_reference(r_max=0.3 * DEG)}),
@@ -455,6 +543,8 @@ def report(A: dict) -> str:
               "the design speed):", ""]
         L += [f"- {v}" for v in _verdict(M, err="id_err_u0_pct")
               if "speed-normalised" in v] + ["", _froude_text(M), ""]
+    if "trial_scatter" in A:
+        L += _targets_text(A) + [""]
     L += _table(A["standin"], "1-DOF stand-in (Norrbin, Mariner-like K, T), KB on its trial "
                               "fit scaled ×0.5 / ×2")
     L += [f"- {v}" for v in _verdict(A["standin"])] + [""]
@@ -487,6 +577,56 @@ def report(A: dict) -> str:
               + " / ".join(_f(g - r) for g, r in zip(st["gain_pct"][n15:], ref["gain_pct"][n15:]))
               + " pp).", ""]
     return "\n".join(L) + "\n"
+
+
+def _targets_text(A: dict) -> list:
+    """Issue 18's adaptation targets (b), (c) per wrong-model row of the Mariner, and the
+    scatter of the trial fits over seeds (why parameter targets against one fit are not
+    used)."""
+    M, sp = A["mariner"], A["mariner_spiral"]
+    ref = M["rows"]["correct, identification off"]["legs"]
+    L = ["**Targets that mean something** (issue 18), from the KB built on the halved and the "
+         "doubled model, after two alterations: (b) the identified model's steady turn rate "
+         f"within {TARGET_RATE_PCT:g} % of the Mariner's spiral test at "
+         + ", ".join(f"{d:g}" for d in SPIRAL_DEG) + "° of rudder to either side, its neutral "
+         f"rudder within {TARGET_NEUTRAL_DEG:g}° of the ship's ({sp['neutral_deg']:.2f}°); (c) "
+         f"∫\\|e\\|dt of alterations 3 and 4 within {TARGET_IAE_PCT:g} % of the correct-model "
+         f"KB's ({_f(ref[2]['iae_deg_s'], 0)} / {_f(ref[3]['iae_deg_s'], 0)} ° s), overshoot "
+         f"≤ {TARGET_OVERSHOOT_DEG:g}°. Target (a), the model within its own 95 % interval of "
+         "the batch fit of the same closed-loop data in its class, is not evaluated here "
+         "(no interval is computed for the on-line model).", "",
+         "| KB, identifier | (b) largest steady-rate error [%] | (b) neutral rudder error [°] "
+         "| (c) ∫\\|e\\|dt alt. 3 / 4 vs correct [%] | (c) overshoot alt. 3 / 4 [°] | met |",
+         "|---|---|---|---|---|---|"]
+    for name, row in M["rows"].items():
+        if not name.startswith(("halved", "doubled")) or "spiral_after_2" not in row:
+            continue
+        rate_err, neutral_err = spiral_error(row["spiral_after_2"], sp)
+        iae = [100.0 * (row["legs"][i]["iae_deg_s"] / ref[i]["iae_deg_s"] - 1.0)
+               for i in (2, 3)]
+        ov = [row["legs"][i]["overshoot_deg"] for i in (2, 3)]
+        met = (rate_err <= TARGET_RATE_PCT and abs(neutral_err) <= TARGET_NEUTRAL_DEG
+               and all(abs(x) <= TARGET_IAE_PCT for x in iae)
+               and all(x <= TARGET_OVERSHOOT_DEG for x in ov))
+        L.append(f"| {name} | {_f(rate_err)} | {_f(neutral_err, 2)} | "
+                 f"{' / '.join(_f(x) for x in iae)} | {' / '.join(_f(x, 2) for x in ov)} | "
+                 f"{'yes' if met else '**no**'} |")
+    S = A["trial_scatter"]
+    L += ["", "**Scatter of the trial fit over seeds** (the same 1200 s random-step trial with "
+          f"seeds {S[0]['seed']}–{S[-1]['seed']}; b relative to seed {S[0]['seed']}'s, f's "
+          f"relative RMS error against seed {S[0]['seed']}'s over \\|r\\| ≤ "
+          f"{A['f_span_deg_s']}°/s, the fit's spiral against the Mariner's):", "",
+          "| seed | b / b(seed 0) | f error [%] | largest steady-rate error vs the Mariner [%] "
+          "| neutral rudder error [°] |", "|---|---|---|---|---|"]
+    for x in S:
+        L.append(f"| {x['seed']} | {x['b_rel']:.3f} | {_f(x['f_err_pct'])} | "
+                 f"{_f(x['rate_err_pct'])} | {_f(x['neutral_err_deg'], 2)} |")
+    b = [x["b_rel"] for x in S]
+    L += ["", f"The trial fits' b spans {min(b):.3f}–{max(b):.3f} × seed 0's: a target of "
+          "\"b within 10 % of the trial fit\" would be a target against one draw of the "
+          "trial, which is why the targets above are the ship's spiral and the steering "
+          "itself."]
+    return L
 
 
 def _froude_text(M: dict) -> str:
