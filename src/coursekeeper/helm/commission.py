@@ -625,6 +625,11 @@ def identify(program: ZigZagProgram, L_m: float, U: float | None = None,
         warnings.append(f"the zig-zag's speed log does not determine the speed loss (k_sigma "
                         f"{loss.k_sigma:.3g} [{loss.ci95[0]:.3g}, {loss.ci95[1]:.3g}] 1/rad^2): "
                         "no [speed_loss] written, the LQR family needs rho")
+    elif loss.widen > 3.0:
+        warnings.append(f"the speed log follows Lee's eq 7 only roughly (residuals' lag-1 "
+                        f"autocorrelation widens the interval x{loss.widen:.1f}): k_sigma "
+                        f"{loss.k_sigma:.3g} 1/rad^2 is this zig-zag's; another zig-zag may "
+                        "give a value outside its interval")
     sl = SpeedLoss(loss.T0, 0.0, loss.k_sigma) if loss is not None and loss.determined else None
     steering = SteeringLimits(delta_max, gear.rate, 1.0)
     ship = fit.ship(name, L_m, U, steering=steering, speed_loss=sl)
