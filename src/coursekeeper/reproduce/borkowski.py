@@ -591,9 +591,10 @@ def _report_baseline(R) -> list:
          "every point of the 3⁴ neighbourhood is run, the search moves to the best and stops "
          "when the best is the centre of its own neighbourhood. The best is the fastest to the "
          f"1° band (mean of both alterations) whose overshoot stays ≤ {FL_OVERSHOOT_MAX_DEG:g}°. "
-         "∫\\|e\\|dt and ΔT are per alteration (stbd / port); ΔT = ∫(1 − u cos e / U0)dt is "
-         "Lee's travel-time increase (eq 13) in made-good form, finite through the 90° start "
-         "of an alteration; reversals count changes of direction by more than 0.05° and 0.5°."]
+         "∫\\|e\\|dt and ΔT are per alteration (stbd / port); ΔT = T_leg − d/U0, d the "
+         "distance made good along the new course, is Lee's travel-time increase (eq 13) in "
+         "made-good form, finite through the 90° start of an alteration; reversals count "
+         "changes of direction by more than 0.05° and 0.5°."]
     if R["quick"]:
         L += ["", "*(quick mode: only the best of the full search and the previous best are "
               "run; run without `--quick` for the search.)*"]

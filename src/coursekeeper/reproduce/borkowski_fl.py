@@ -13,10 +13,12 @@ Measures of a run (:func:`measures`), per alteration ``[t0, t0 + 800 s)``:
 
 * settling in the 1 deg and 0.5 deg bands (last exit from the band), overshoot;
 * ``int |e| dt`` (deg s);
-* Lee's travel-time increase in made-good form, ``Delta T = int (1 - u cos(e) / U0) dt`` (s):
-  the time lost on the new course against sailing it at the approach speed from the start.
-  Lee eq 13 (``int ((1 + I_c)/(1 - sigma) - 1) dt``) has ``1/cos e``, infinite at the 90 deg
-  start of an alteration; to first order in ``I_c`` and ``sigma`` the two agree;
+* Lee's travel-time increase in made-good form, ``Delta T = T_leg - d / U0`` (s), ``d`` the
+  distance made good along the new course over the leg (from the track: surge, sway and the
+  turn's speed loss all count): the time lost on the new course against sailing it at the
+  approach speed from the start.  Lee eq 13 (``int ((1 + I_c)/(1 - sigma) - 1) dt``) has
+  ``1/cos e``, infinite at the 90 deg start of an alteration; to first order in ``I_c`` and
+  ``sigma`` the two agree when the ship does not drift;
 * over the run: rudder travel ``int |delta_dot| dt`` and reversals (changes of direction by more
   than a threshold) at 0.05 deg and 0.5 deg.
 """
@@ -74,18 +76,21 @@ def measures(res: Any, U0: float, t_changes: tuple[float, ...] = (0.0, LEG_S)) -
     """The continuous measures of one run (module docstring); SI inside, degrees in names."""
     t = res.t
     e = wrap_pi(res["psi"] - res["psi_set"])
-    u = res["u"]
     legs = []
     by_band = {k: compute_metrics(res, b * DEG)["legs"] for k, b in (("1deg", 1.0),
                                                                      ("0.5deg", 0.5))}
     for i, t0 in enumerate(t_changes):
         m = (t >= t0 - 1e-9) & (t < t0 + LEG_S - 1e-9)
         tt = t[m]
+        k0, k1 = np.nonzero(m)[0][[0, -1]]
+        c = float(res["psi_set"][k1])
+        made_good = (res["x"][k1] - res["x"][k0]) * math.cos(c) + \
+            (res["y"][k1] - res["y"][k0]) * math.sin(c)
         legs.append({
             "settling_s": {k: v[i]["settling_s"] for k, v in by_band.items()},
             "overshoot_deg": by_band["1deg"][i]["overshoot_deg"],
             "iae_deg_s": float(np.trapezoid(np.abs(e[m]), tt)) / DEG,
-            "dT_s": float(np.trapezoid(1.0 - u[m] * np.cos(e[m]) / U0, tt)),
+            "dT_s": float(tt[-1] - tt[0] - made_good / U0),
         })
     d = res["delta"]
     return {"legs": legs, "settling_s": [lg["settling_s"] for lg in legs],
