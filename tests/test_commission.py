@@ -103,6 +103,7 @@ def test_fuji_commissioning_recovers_lee_model(fuji: dict) -> None:
     # the gear (2.5 deg/s): never above it, within 2 % of it, with an interval around the mean
     g = r["gear"]
     assert 0.98 * 2.5 <= r["rudder_rate_deg_s"] <= 2.5
+    assert r["rudder_rate_deg_s"] == pytest.approx(g["ci95_deg_s"][0])  # the interval's low end
     assert g["ci95_deg_s"][0] <= g["mean_deg_s"] <= g["ci95_deg_s"][1] and g["rate_limited"]
     assert any("limit was not observed" in w for w in r["warnings"])
     assert r["order_reason"].startswith("order 2: K, T1, T2, T3 each determined")
@@ -215,6 +216,51 @@ def test_gear_rate_from_uneven_feedback_is_never_above_the_gear() -> None:
     assert 0.9 * 2.5 * DEG <= g.rate <= 2.5 * DEG
 
 
+def test_a_gear_that_lags_without_reaching_its_rate_limit_is_said_to() -> None:
+    """A gear with a 2 s lag and a 20 deg/s limit never reaches its limit in a 20 deg swing:
+    its rudder slows as it closes (20-50 % of the way in 0.94 s, 50-80 % in 1.83 s)."""
+    from coursekeeper.helm.commission import Sample, ZigZagPlan, ZigZagProgram, gear_seen
+
+    pr = ZigZagProgram(ZigZagPlan(), 0.1)
+    d, h = 10 * DEG, 0.01
+    for k in range(6000):
+        order = (10 if (k // 2000) % 2 == 0 else -10) * DEG
+        d += h * max(-20 * DEG, min(20 * DEG, (order - d) / 2.0))
+        if k % 10 == 0:
+            pr.samples.append(Sample(h * k, 0.0, d, order, None, None))
+    g = gear_seen(pr, 35 * DEG)
+    assert g.swings and not g.limited
+    assert any("not swing at a constant rate" in w for w in g.warnings)
+
+
+class _Fit2:
+    """A second-order fit's face as :func:`choose` sees it."""
+
+    order, explains_nothing, lag1 = 2, False, {"psi": 0.0}
+
+    def __init__(self, T2, T3, half=0.05):
+        self.p = {"K": 0.16, "T1": 10.0, "T2": T2, "T3": T3}
+        self.ci95 = {k: (v * (1 - half), v * (1 + half)) for k, v in self.p.items()}
+
+    def model_parameters(self):
+        return dict(self.p)
+
+    def __getitem__(self, k):
+        return self.p[k]
+
+
+def test_order_two_only_when_t2_and_t3_do_not_cancel() -> None:
+    from coursekeeper.helm.commission import choose
+
+    first = object()
+    fit, why = choose(first, _Fit2(4.0, 6.0))
+    assert fit is not first and why.startswith("order 2")
+    fit, why = choose(first, _Fit2(5.0, 5.3))  # determined each, but T2 - T3 within +-0.5 s
+    assert fit is first and "cancel" in why
+    fit, why = choose(first, _Fit2(4.0, 6.0, half=0.3))  # half widths 30 %: not determined
+    assert fit is first and "does not determine" in why
+
+
 def test_off_heading_limit_aborts_and_returns(tmp_path: Path) -> None:
     c = commission(tmp_path, "fuji", ["--L-m", "125", "--off-limit", "12"])
     r = c["res"]
@@ -266,3 +312,33 @@ def test_rudder_not_following_aborts_only_when_it_lasts() -> None:
     cmd = pr.step(t + 3.0, m, "RUDDER", None, ["007"], order=10 * DEG)
     assert cmd == f"auto {0.5 / DEG:.3f}" and "007 RUDDER NOT FOLLOWING" in pr.reason
     assert pr.phase == "return" and not pr.operator
+
+
+def _speed_log(k: float, T0: float, noise: float, n: int = 3000, h: float = 0.2) -> Any:
+    """A zig-zag's rudder (+-10 deg, 2.5 deg/s) and Lee's eq 7 integrated on a 20x finer step
+    (independent of the fit's exact discretisation), with white noise on the speed."""
+    from coursekeeper.identification import TrialLog
+
+    t = h * np.arange(n)
+    order = np.where((t // 40) % 2 == 0, 10 * DEG, -10 * DEG)
+    d, x = np.empty(n), 10 * DEG
+    for i in range(n):
+        x += max(-2.5 * DEG * h, min(2.5 * DEG * h, order[i] - x))
+        d[i] = x
+    u0, u, v = 7.7, np.empty(n), 7.7
+    for i in range(n):
+        u[i] = v
+        for _ in range(20):
+            v += (h / 20) * (u0 * (1 - k * d[i] ** 2) - v) / T0
+    u = u + np.random.default_rng(0).normal(0.0, noise, n)
+    return TrialLog(t, np.zeros(n), d, None, u, "synthetic", {})
+
+
+def test_speed_loss_from_a_speed_log_recovers_lee_eq_7() -> None:
+    from coursekeeper.helm.commission import speed_loss_seen
+
+    s = speed_loss_seen(_speed_log(2.0, 100.0, 0.002))
+    assert s.determined and s.ci95[0] <= 2.0 <= s.ci95[1] and s.k_sigma == pytest.approx(2.0, 0.01)
+    assert s.T0 == pytest.approx(100.0, rel=0.06) and s.rho == pytest.approx(2 * s.k_sigma)
+    flat = speed_loss_seen(_speed_log(0.0, 100.0, 0.05))  # no speed loss: nothing to write
+    assert not flat.determined and flat.ci95[0] <= 0.0 <= flat.ci95[1]

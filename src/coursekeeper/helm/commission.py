@@ -454,35 +454,37 @@ def _lag(x: np.ndarray, dt: float, T0: float) -> np.ndarray:
 
 def speed_loss_seen(log: Any) -> SpeedLossSeen | None:
     """Fit Lee's eq 7 to the trial's speed and rudder (None: no speed log).  For each ``T0`` of
-    :data:`T0_GRID` the regressor ``x = lag_T0(delta^2)`` makes ``u0 - u = u0 k_sigma x`` linear
-    in ``k_sigma`` (least squares through the origin, as eq 10); the ``T0`` with the smallest
-    residual is kept.  The approach speed ``u0`` is the first speed of the zig-zag."""
+    :data:`T0_GRID` the regressor ``x = lag_T0(delta^2)`` makes ``u = u0 - u0 k_sigma x`` linear
+    in the approach speed ``u0`` and ``u0 k_sigma`` (least squares, as eq 10 but with ``u0``
+    fitted rather than read from one noisy sample); the ``T0`` with the smallest residual is
+    kept.  ``k_sigma``'s interval: Student t on the residuals (``n - 2`` degrees of freedom),
+    widened for their lag-1 autocorrelation, divided by ``u0``."""
     from scipy import stats
 
     if log.u is None or log.t.size < 10:
         return None
     u = np.asarray(log.u, float)
-    u0 = float(u[0])
-    y = u0 - u
     best = None
     for T0 in T0_GRID:
-        x = u0 * _lag(log.delta ** 2, log.dt, T0)
-        sxx = float(x @ x)
-        if sxx <= 0:
+        A = np.column_stack([np.ones_like(u), _lag(log.delta ** 2, log.dt, T0)])
+        if float(A[:, 1] @ A[:, 1]) <= 0:
             continue
-        k = float(x @ y) / sxx
-        res = y - k * x
+        coef, *_ = np.linalg.lstsq(A, u, rcond=None)
+        res = u - A @ coef
         sse = float(res @ res)
         if best is None or sse < best[0]:
-            best = (sse, T0, k, sxx, res)
+            best = (sse, T0, coef, A, res)
     if best is None:
         return None
-    sse, T0, k, sxx, res = best
+    sse, T0, (u0, c), A, res = best
+    u0 = float(u0)
+    k = -float(c) / u0
     n = res.size
     r1 = float(np.corrcoef(res[:-1], res[1:])[0, 1]) if np.std(res) > 0 else 0.0
     r1 = min(max(r1, 0.0), 0.99)
     widen = math.sqrt((1.0 + r1) / (1.0 - r1))
-    half = float(stats.t.ppf(0.975, n - 2)) * math.sqrt(sse / (n - 2) / sxx) * widen
+    cov = np.linalg.inv(A.T @ A) * (sse / (n - 2))
+    half = float(stats.t.ppf(0.975, n - 2)) * math.sqrt(float(cov[1, 1])) * widen / u0
     det = k - half > 0 and half <= 0.5 * k
     return SpeedLossSeen(k, (k - half, k + half), T0, u0, math.sqrt(sse / n), widen, bool(det))
 
