@@ -169,7 +169,11 @@ def test_hybrid_recovers_a_halved_model_and_swaps_its_tables_bumplessly():
     from coursekeeper.engine import Scenario, simulate
     from coursekeeper.kb.autopilots import KB, STEADY_DORDER
     ship, gear, trial, bad = _wrong_standin(0.5)
-    ap = _coarse_hybrid(ship, gear, bad)
+    # 0.1 deg fine orders (the default is 0.01 deg): on this coarse grid the detector hands
+    # over to FL on course once after the second change (1022-1032 s with 0.1 deg, 1046-1084 s
+    # with 0.01 deg), and with 0.01 deg the third rebuild's swap (1048 s) falls in that FL
+    # spell: no swap while the KB steers would be left to check
+    ap = _coarse_hybrid(ship, gear, bad, fine_step=0.1 * DEG)
     assert ap.rebuild_at == "steady"
     sc = Scenario(duration=1600.0, dt=0.2, course_changes=((0.0, 90 * DEG), (800.0, 0.0)),
                   steering=gear)
