@@ -577,6 +577,45 @@ def _verdict(hy, fl, hy_p, fl_p) -> str:
             "an FL whose reference model is tuned to the ship takes most of it.")
 
 
+def _half_degree_words(B) -> list:
+    """The hybrid against the FL run that is fastest to the 0.5 deg band (overshoot <= 1 deg)."""
+    L: list = []
+    ok = [x for x in B["rows"] if x["overshoot_deg"] <= FL_OVERSHOOT_MAX_DEG
+          and all(s_["0.5deg"] is not None and np.isfinite(s_["0.5deg"])
+                  for s_ in x["settling_s"])]
+    if ok:
+        b05 = min(ok, key=lambda x: float(np.mean([s_["0.5deg"] for s_ in x["settling_s"]])))
+        g05 = [_improvement(f["0.5deg"], h["0.5deg"])
+               for f, h in zip(b05["settling_s"], B["hybrid"]["settling_s"])]
+        L += [f"- Judged by the 0.5° band instead, the fastest FL run ({_setting(b05)}".replace(
+            " | ", ", ") + f") takes {_pair([s_['0.5deg'] for s_ in b05['settling_s']])} s "
+              f"(1° band {_pair([s_['1deg'] for s_ in b05['settling_s']])} s, overshoot "
+              f"{_fmt(b05['overshoot_deg'], 2)}°): the hybrid with the 1°-band FL is "
+              f"{_pair(g05)} % faster to the 0.5° band than it (negative: slower)."]
+    return L
+
+
+def _disturbed_words(B) -> list:
+    """The tuned FL and the hybrid under sensor noise and the wave-like disturbance."""
+    L: list = []
+    if B.get("disturbed"):
+        L += ["", "**Disturbed**: the tuned FL and the hybrid with it on the same scenario with "
+              "a disturbance (the rows' columns as above):", "", f"| scenario | {_ROW_HEAD} |",
+              "|" + "---|" * (_N_CELLS + 1)]
+        for d in B["disturbed"]:
+            for who in ("fl", "hybrid"):
+                L.append(f"| {d['name']}, {'tuned FL' if who == 'fl' else 'hybrid'} | "
+                         f"{_row_cells(d[who])} |")
+        L += ["", "Rudder activity under a disturbance (the KB decides every 2 s on an "
+              "observer's estimate, the FL every 0.2 s on the measurement): " + "; ".join(
+                  f"{d['name'].split(' (')[0]}: {d['hybrid']['reversals']['0.05']} against "
+                  f"{d['fl']['reversals']['0.05']} reversals at 0.05°, "
+                  f"{_fmt(d['hybrid']['rudder_travel_deg'])}° against "
+                  f"{_fmt(d['fl']['rudder_travel_deg'])}° of travel" for d in B["disturbed"])
+              + "."]
+    return L
+
+
 def _report_baseline(R) -> list:
     from .borkowski_fl import AXES, BOUNDS, score
     B = R["baseline"]
@@ -628,33 +667,7 @@ def _report_baseline(R) -> list:
                              + ")"),
           "- " + _gain_words(P["hybrid"], P["fl"], "the paper-like slow FL"),
           "- " + _verdict(B["hybrid"], b, P["hybrid"], P["fl"])]
-    ok = [x for x in B["rows"] if x["overshoot_deg"] <= FL_OVERSHOOT_MAX_DEG
-          and all(s_["0.5deg"] is not None and np.isfinite(s_["0.5deg"])
-                  for s_ in x["settling_s"])]
-    if ok:
-        b05 = min(ok, key=lambda x: float(np.mean([s_["0.5deg"] for s_ in x["settling_s"]])))
-        g05 = [_improvement(f["0.5deg"], h["0.5deg"])
-               for f, h in zip(b05["settling_s"], B["hybrid"]["settling_s"])]
-        L += [f"- Judged by the 0.5° band instead, the fastest FL run ({_setting(b05)}".replace(
-            " | ", ", ") + f") takes {_pair([s_['0.5deg'] for s_ in b05['settling_s']])} s "
-              f"(1° band {_pair([s_['1deg'] for s_ in b05['settling_s']])} s, overshoot "
-              f"{_fmt(b05['overshoot_deg'], 2)}°): the hybrid with the 1°-band FL is "
-              f"{_pair(g05)} % faster to the 0.5° band than it (negative: slower)."]
-    if B.get("disturbed"):
-        L += ["", "**Disturbed**: the tuned FL and the hybrid with it on the same scenario with "
-              "a disturbance (the rows' columns as above):", "", f"| scenario | {_ROW_HEAD} |",
-              "|" + "---|" * (_N_CELLS + 1)]
-        for d in B["disturbed"]:
-            for who in ("fl", "hybrid"):
-                L.append(f"| {d['name']}, {'tuned FL' if who == 'fl' else 'hybrid'} | "
-                         f"{_row_cells(d[who])} |")
-        L += ["", "Rudder activity under a disturbance (the KB decides every 2 s on an "
-              "observer's estimate, the FL every 0.2 s on the measurement): " + "; ".join(
-                  f"{d['name'].split(' (')[0]}: {d['hybrid']['reversals']['0.05']} against "
-                  f"{d['fl']['reversals']['0.05']} reversals at 0.05°, "
-                  f"{_fmt(d['hybrid']['rudder_travel_deg'])}° against "
-                  f"{_fmt(d['fl']['rudder_travel_deg'])}° of travel" for d in B["disturbed"])
-              + "."]
+    L += _half_degree_words(B) + _disturbed_words(B)
     L += ["", f"**Targets against the best FL** ({_setting(b).replace(' | ', ', ')}; the "
           "hybrid with that same FL):", ""]
     L += _report_targets(B["targets"])
