@@ -378,3 +378,6 @@ def test_spiral_targets_of_a_model_agree_with_its_closed_form():
              "neutral_deg": sp["neutral_deg"] + 0.3}
     err, dn = spiral_error(worse, sp)
     assert err == pytest.approx(10.0, rel=1e-9) and dn == pytest.approx(0.3, rel=1e-9)
+    slow = {"rate_deg_s": {k: 0.8 * v for k, v in sp["rate_deg_s"].items()},
+            "neutral_deg": sp["neutral_deg"]}
+    assert spiral_error(slow, sp)[0] == pytest.approx(20.0, rel=1e-9)  # too slow counts too
