@@ -4,10 +4,12 @@ lockstep on one fake clock (tests/_lockstep.py), judged in ship time."""
 from __future__ import annotations
 
 import io
+import math
 import socket
 from pathlib import Path
 from typing import Any, Sequence
 
+import numpy as np
 import pytest
 
 from _lockstep import Lockstep
@@ -94,6 +96,17 @@ def test_fuji_commissioning_recovers_lee_model(fuji: dict) -> None:
     lo, hi = f2["T_equiv_ci95"]
     assert lo <= 8.0 <= hi
     assert r["U_kn"] == pytest.approx(15.0, abs=0.05)  # VHW heard, FUJI at 15 kn
+    # Lee eq 7 on the zig-zag's speed log: FUJI's k_sigma = 2 1/rad^2, T0 = 100 s
+    sl = r["speed_loss"]
+    assert sl["written"] and sl["k_sigma_ci95"][0] <= 2.0 <= sl["k_sigma_ci95"][1]
+    assert sl["k_sigma"] == pytest.approx(2.0, rel=0.02) and 80 <= sl["T0_s"] <= 125
+    # the gear (2.5 deg/s): never above it, within 2 % of it, with an interval around the mean
+    g = r["gear"]
+    assert 0.98 * 2.5 <= r["rudder_rate_deg_s"] <= 2.5
+    assert r["rudder_rate_deg_s"] == pytest.approx(g["ci95_deg_s"][0])  # the interval's low end
+    assert g["ci95_deg_s"][0] <= g["mean_deg_s"] <= g["ci95_deg_s"][1] and g["rate_limited"]
+    assert any("limit was not observed" in w for w in r["warnings"])
+    assert r["order_reason"].startswith("order 2: K, T1, T2, T3 each determined")
 
 
 def test_mariner_commissioning_says_what_it_determines(mariner: dict) -> None:
@@ -115,6 +128,29 @@ def test_mariner_commissioning_says_what_it_determines(mariner: dict) -> None:
     assert k_ss < f1["model"]["K_1_s"] < K_lin
     lo, hi = f2["ci95"]["T1_s"]
     assert not lo <= T1_lin <= hi  # the straight-ahead T1 is not what a 10/10 determines
+    # coloured residuals widen the intervals the order is judged on: order 1, with the reason
+    # and the other fit stated
+    assert r["order"] == 1 and "widened" in r["order_reason"]
+    text = (mariner["out"] / "report.md").read_text()
+    assert "**order 1**" in text and "The other fit, order 2: K = " in text
+    assert "None" not in text
+    assert r["rudder_rate_deg_s"] <= 2.5  # the gear's rate, never above it
+
+
+def test_mariner_ship_file_steers_with_the_lqr(mariner: dict) -> None:
+    """The zig-zag's speed log gives k_sigma, so the LQR family builds from the file alone
+    (before: "no rudder speed-loss coefficient ... give rho")."""
+    from coursekeeper.cli.pilot import _config, build_helm
+    from coursekeeper.metrics import speed_loss_rho
+
+    r = mariner["res"]
+    sl = r["speed_loss"]
+    assert sl["written"] and 0 < sl["k_sigma_ci95"][0] < sl["k_sigma"] < sl["k_sigma_ci95"][1]
+    ship = load_ship(Path(r["ship_file"]))
+    assert speed_loss_rho(ship) == pytest.approx(2 * sl["k_sigma"], rel=1e-5)
+    args = build_parser().parse_args(["pilot", "--connect", "udp://127.0.0.1:9"])
+    for ap in ("lqr-observer", "lqg"):  # (plain lqr needs the true state: refused at a helm)
+        build_helm(ap, r["ship_file"], _config(args))
 
 
 def test_ship_file_loads_designs_and_steers(fuji: dict, tmp_path: Path) -> None:
@@ -128,13 +164,16 @@ def test_ship_file_loads_designs_and_steers(fuji: dict, tmp_path: Path) -> None:
     model = r["model"]
     assert K == pytest.approx(model["K_1_s"], rel=1e-5)
     assert ship.L_m == 125.0 and ship.U0 / 0.514444 == pytest.approx(r["U_kn"], rel=1e-5)
-    d = lqr_for_ship(ship, rho=4.0)
+    d = lqr_for_ship(ship)  # rho = 2 k_sigma from the file's [speed_loss] (Lee eq 14)
     assert all(p.real < 0 for p in d.poles)
-    assert d.W[0] == pytest.approx(r["lqr"]["W"][0], rel=1e-9)
+    assert d.W[0] == pytest.approx(r["lqr"]["W"][0], rel=1e-5)
+    assert r["lqr"]["rho"] == pytest.approx(2 * r["speed_loss"]["k_sigma"], rel=1e-12)
     args = build_parser().parse_args(["pilot", "--connect", "udp://127.0.0.1:9",
                                       "--ship-model", str(path)])
     helm = build_helm("pid", str(path), _config(args))
     assert helm.ap.Kp == pytest.approx(r["pid"]["Kp"], rel=1e-4)
+    for ap in ("lqr-observer", "lqg"):  # no "give rho": the file has the speed loss
+        build_helm(ap, str(path), _config(args))
     assert main(["simulate", "--ship", str(path), "--autopilot", "pid", "--course-change",
                  "20", "--duration", "60", "--out", str(tmp_path / "sim")]) == 0
     assert main(["sim-server", "--ship", str(path), "--listen", f"udp://127.0.0.1:{_port()}",
@@ -151,6 +190,75 @@ def test_heading_cut_aborts_and_returns(tmp_path: Path) -> None:
     assert r["returned"] is True
     assert not (c["out"] / "ship.toml").exists()
     assert abs(((c["sim"].psi / DEG - PSI0) + 180) % 360 - 180) <= 2.0
+    text = (c["out"] / "report.md").read_text()
+    assert "None" not in text and "Back on the initial heading." in text
+
+
+def test_gear_rate_from_uneven_feedback_is_never_above_the_gear() -> None:
+    """A 2.5 deg/s gear swinging +-10 deg, its RSA heard at uneven times (two updates in one
+    tick, then none): the per-sample rate read 2x the gear's; the swings' rate does not."""
+    from coursekeeper.helm.commission import Sample, ZigZagPlan, ZigZagProgram, gear_seen
+
+    rng = np.random.default_rng(3)
+    pr = ZigZagProgram(ZigZagPlan(), 0.1)
+    rate, h = 2.5 * DEG, 0.01
+    true, heard, t_next = 10 * DEG, 10 * DEG, 0.0
+    for k in range(12000):  # 120 s on a 0.01 s clock; order +-10 deg, reversed every 20 s
+        t = h * k
+        order = (10 if (k // 2000) % 2 == 0 else -10) * DEG
+        true += math.copysign(min(abs(order - true), rate * h), order - true)
+        if t >= t_next:  # RSA heard at its own uneven times, 0.05-0.25 s apart
+            heard, t_next = true, t + rng.uniform(0.05, 0.25)
+        if k % 10 == 0:  # the pilot's 10 Hz tick records what it last heard
+            pr.samples.append(Sample(t, 0.0, heard, order, None, None))
+    g = gear_seen(pr, 35 * DEG)
+    assert len(g.swings) == 5 and g.limited
+    assert 0.9 * 2.5 * DEG <= g.rate <= 2.5 * DEG
+
+
+def test_a_gear_that_lags_without_reaching_its_rate_limit_is_said_to() -> None:
+    """A gear with a 2 s lag and a 20 deg/s limit never reaches its limit in a 20 deg swing:
+    its rudder slows as it closes (20-50 % of the way in 0.94 s, 50-80 % in 1.83 s)."""
+    from coursekeeper.helm.commission import Sample, ZigZagPlan, ZigZagProgram, gear_seen
+
+    pr = ZigZagProgram(ZigZagPlan(), 0.1)
+    d, h = 10 * DEG, 0.01
+    for k in range(6000):
+        order = (10 if (k // 2000) % 2 == 0 else -10) * DEG
+        d += h * max(-20 * DEG, min(20 * DEG, (order - d) / 2.0))
+        if k % 10 == 0:
+            pr.samples.append(Sample(h * k, 0.0, d, order, None, None))
+    g = gear_seen(pr, 35 * DEG)
+    assert g.swings and not g.limited
+    assert any("not swing at a constant rate" in w for w in g.warnings)
+
+
+class _Fit2:
+    """A second-order fit's face as :func:`choose` sees it."""
+
+    order, explains_nothing, lag1 = 2, False, {"psi": 0.0}
+
+    def __init__(self, T2, T3, half=0.05):
+        self.p = {"K": 0.16, "T1": 10.0, "T2": T2, "T3": T3}
+        self.ci95 = {k: (v * (1 - half), v * (1 + half)) for k, v in self.p.items()}
+
+    def model_parameters(self):
+        return dict(self.p)
+
+    def __getitem__(self, k):
+        return self.p[k]
+
+
+def test_order_two_only_when_t2_and_t3_do_not_cancel() -> None:
+    from coursekeeper.helm.commission import choose
+
+    first = object()
+    fit, why = choose(first, _Fit2(4.0, 6.0))
+    assert fit is not first and why.startswith("order 2")
+    fit, why = choose(first, _Fit2(5.0, 5.3))  # determined each, but T2 - T3 within +-0.5 s
+    assert fit is first and "cancel" in why
+    fit, why = choose(first, _Fit2(4.0, 6.0, half=0.3))  # half widths 30 %: not determined
+    assert fit is first and "does not determine" in why
 
 
 def test_off_heading_limit_aborts_and_returns(tmp_path: Path) -> None:
@@ -233,3 +341,33 @@ def test_the_return_ends_only_inside_its_band_and_steady() -> None:
         k += 1
     assert pr.phase == "done" and pr.returned is True
     assert 0.1 * (k - 1) == pytest.approx(pr.plan.steady_s, abs=0.11)
+
+
+def _speed_log(k: float, T0: float, noise: float, n: int = 3000, h: float = 0.2) -> Any:
+    """A zig-zag's rudder (+-10 deg, 2.5 deg/s) and Lee's eq 7 integrated on a 20x finer step
+    (independent of the fit's exact discretisation), with white noise on the speed."""
+    from coursekeeper.identification import TrialLog
+
+    t = h * np.arange(n)
+    order = np.where((t // 40) % 2 == 0, 10 * DEG, -10 * DEG)
+    d, x = np.empty(n), 10 * DEG
+    for i in range(n):
+        x += max(-2.5 * DEG * h, min(2.5 * DEG * h, order[i] - x))
+        d[i] = x
+    u0, u, v = 7.7, np.empty(n), 7.7
+    for i in range(n):
+        u[i] = v
+        for _ in range(20):
+            v += (h / 20) * (u0 * (1 - k * d[i] ** 2) - v) / T0
+    u = u + np.random.default_rng(0).normal(0.0, noise, n)
+    return TrialLog(t, np.zeros(n), d, None, u, "synthetic", {})
+
+
+def test_speed_loss_from_a_speed_log_recovers_lee_eq_7() -> None:
+    from coursekeeper.helm.commission import speed_loss_seen
+
+    s = speed_loss_seen(_speed_log(2.0, 100.0, 0.002))
+    assert s.determined and s.ci95[0] <= 2.0 <= s.ci95[1] and s.k_sigma == pytest.approx(2.0, 0.01)
+    assert s.T0 == pytest.approx(100.0, rel=0.06) and s.rho == pytest.approx(2 * s.k_sigma)
+    flat = speed_loss_seen(_speed_log(0.0, 100.0, 0.05))  # no speed loss: nothing to write
+    assert not flat.determined and flat.ci95[0] <= 0.0 <= flat.ci95[1]
