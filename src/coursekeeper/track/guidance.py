@@ -74,6 +74,14 @@ XTD_DEFAULT_M = 185.2
 #: and the largest difference of heading and track course at which track control starts
 APPROACH_XTE_DELTAS = 1.0
 APPROACH_COURSE = 45.0 * DEG
+#: a route with a waypoint farther than this (m) from its first is followed on the ellipsoid
+#: (each leg and its turn in the azimuthal equidistant frame of its waypoint,
+#: :class:`~coursekeeper.track.geo.GeodesicFrame`): the one tangent plane shortens distances
+#: by ``cos(d/R)``, 1.2e-4 at this distance (docs/track.md, "Positions")
+PLANE_LIMIT_M = 100e3
+#: the largest arc (rad) between a route's first waypoint and any other on the ellipsoid:
+#: positions are exchanged in the first waypoint's tangent plane, which folds beyond 90 deg
+MAX_ROUTE_ARC = 80.0 * DEG
 
 
 class TrackCommand(NamedTuple):
@@ -377,17 +385,20 @@ class TrackGuidance:
     def _plan(self) -> None:
         route, ship = self.route, self.ship
         P = route.ne()
-        self.points = P
+        self.points = P   # in the route's plane (plots, metrics); per leg below on the ellipsoid
         n = len(P)
-        seg = np.diff(P, axis=0)
-        self.leg_len = np.hypot(seg[:, 0], seg[:, 1])
-        self.chi = np.arctan2(seg[:, 1], seg[:, 0])
         src = route.source or route.name
+        self._geo_legs(route, src)
+        if not self.geo:
+            seg = np.diff(P, axis=0)
+            self.leg_len = np.hypot(seg[:, 0], seg[:, 1])
+            self.chi = np.arctan2(seg[:, 1], seg[:, 0])
+            self.chi_in = np.concatenate([[self.chi[0]], self.chi])
         r_min = None
         turns: list[Turn | None] = [None] * n
         for j in range(1, n - 1):
             w = route.waypoints[j]
-            ch = float(wrap_pi(self.chi[j] - self.chi[j - 1]))
+            ch = float(wrap_pi(self.chi[j] - self.chi_in[j]))
             if abs(ch) < 0.1 * DEG:
                 continue
             where = w.where or f"{src}: waypoint {w.name!r}"
@@ -420,11 +431,37 @@ class TrackGuidance:
                     "point); lengthen the leg or give smaller radii")
         self.turns = turns
 
+    def _geo_legs(self, route: Route, src: str) -> None:
+        """On a route longer than :data:`PLANE_LIMIT_M`: each leg's length and azimuths on
+        the ellipsoid and each waypoint's :class:`GeodesicFrame` (``self.geo``)."""
+        from .geo import GeodesicFrame, geodesic
+        w = route.waypoints
+        far = [geodesic(w[0].lat_deg, w[0].lon_deg, v.lat_deg, v.lon_deg)[0] for v in w]
+        self.geo = max(far) > PLANE_LIMIT_M
+        self.frames: list[GeodesicFrame] = []
+        if not self.geo:
+            return
+        k = int(np.argmax(far))
+        if far[k] / 6371e3 > MAX_ROUTE_ARC:
+            raise DataError(
+                f"{w[k].where or src}: waypoint {w[k].name!r} is {far[k] / 1e3:.0f} km "
+                f"({math.degrees(far[k] / 6371e3):.0f} deg of arc) from the first waypoint; "
+                f"a route may reach at most {math.degrees(MAX_ROUTE_ARC):.0f} deg from its "
+                "first waypoint (positions are exchanged in its tangent plane): split it")
+        legs = [geodesic(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg)
+                for a, b in zip(w[:-1], w[1:])]
+        self.leg_len = np.array([g[0] for g in legs])
+        self.chi = np.array([g[1] for g in legs])        # leaving each waypoint, true
+        self.chi_in = np.array([legs[0][1]] + [g[2] for g in legs])  # arriving at each, true
+        self.frames = [GeodesicFrame(v.lat_deg, v.lon_deg) for v in w]
+        self._plane = route.frame()
+
     def _turn(self, j: int, R: float, ch: float) -> Turn:
-        """The turn at waypoint ``j`` of radius ``R`` by the course change ``ch`` (rad)."""
-        W = self.points[j]
+        """The turn at waypoint ``j`` of radius ``R`` by the course change ``ch`` (rad); on
+        the ellipsoid in the frame of waypoint ``j`` (origin there)."""
+        W = np.zeros(2) if self.geo else self.points[j]
         tm = turn_model(self.ship, self.gear, R, self.U)
-        ci, co = float(self.chi[j - 1]), float(self.chi[j])
+        ci, co = float(self.chi_in[j]), float(self.chi[j])
         sign = 1 if ch > 0 else -1
         change = abs(ch)
         tan = R * math.tan(change / 2.0)
@@ -454,8 +491,19 @@ class TrackGuidance:
 
     def wheel_over_points(self) -> np.ndarray:
         """``(m, 2)`` north, east (m) of the wheel-over points, in route order."""
-        pts = [t.wop for t in self.turns if t is not None]
+        pts = [self._to_plane(t.wp, t.wop[None, :])[0] for t in self.turns if t is not None]
         return np.array(pts).reshape(-1, 2)
+
+    def _to_plane(self, j: int, pts: Any) -> np.ndarray:
+        """Points (``(k, 2)`` north, east) of the frame of waypoint ``j`` in the route's
+        plane (the same points off the ellipsoid)."""
+        pts = np.asarray(pts, dtype=float)
+        if not self.geo:
+            return pts
+        out = np.empty_like(pts)
+        for k, (n, e) in enumerate(pts):
+            out[k] = self._plane.to_ne(*self.frames[j].to_geodetic(float(n), float(e)))
+        return out
 
     def planned_track(self, ds: float = 5.0) -> np.ndarray:
         """The planned track (the route's legs and arcs) as an ``(k, 2)`` polyline of north,
@@ -466,13 +514,12 @@ class TrackGuidance:
             if t is None:
                 out.append(self.points[j])
                 continue
-            out.append(t.start)
             m = max(int(t.radius * t.change / ds), 2)
             ang = np.linspace(0.0, t.change, m + 1)
             phi0 = t.chi_in - t.sign * math.pi / 2.0
             phi = phi0 + t.sign * ang
-            out.extend(t.center + t.radius * np.column_stack([np.cos(phi), np.sin(phi)]))
-            out.append(t.end)
+            arc = t.center + t.radius * np.column_stack([np.cos(phi), np.sin(phi)])
+            out.extend(self._to_plane(j, np.vstack([t.start, arc, t.end])))
         out.append(self.points[-1])
         return np.array(out)
 
@@ -482,11 +529,26 @@ class TrackGuidance:
         return float(w.xtd_m) if w.xtd_m is not None else self.xtd_default
 
     # -- geometry of one position --
-    def _line(self, i: int, p: np.ndarray) -> tuple[float, float, float]:
-        """``(along, xte, chi)`` of ``p`` on the straight of leg ``i`` (from waypoint i)."""
+    def _pos(self, north: float, east: float, latlon: Any = None) -> "_Pos":
+        return _Pos(self, np.array([north, east], dtype=float), latlon)
+
+    def _line(self, i: int, pos: "_Pos") -> tuple[float, float, float]:
+        """``(along, xte, chi)`` of the position on the straight of leg ``i`` (from waypoint
+        i): on the ellipsoid in the leg's frame, ``chi`` the leg's true course at the ship."""
         chi = float(self.chi[i])
-        d = p - self.points[i]
-        return (float(d @ _unit(chi)), float(d @ _right(chi)), chi)
+        p, gamma, k = pos.at3(i)
+        d = p - (0.0 if self.geo else self.points[i])
+        return (float(d @ _unit(chi)), k * float(d @ _right(chi)), chi - gamma)
+
+    def _arc_at(self, t: Turn, pos: "_Pos") -> tuple[float, float]:
+        p, gamma = pos.at(t.wp)
+        xte, chi = self._arc(t, p)
+        return xte, chi - gamma
+
+    def _on_path_at(self, t: Turn, pos: "_Pos") -> tuple[float, float, float, bool]:
+        p, gamma = pos.at(t.wp)
+        xte, chi, kap, past = self._on_path(t, p)
+        return xte, chi - gamma, kap, past
 
     def _arc(self, t: Turn, p: np.ndarray) -> tuple[float, float]:
         """``(xte, chi)`` of ``p`` from the planned track of turn ``t``: its arc, or before
@@ -534,19 +596,20 @@ class TrackGuidance:
         track where the guidance now is (the present leg's straight, or its turn's arc): the
         ``xte_m`` its last :meth:`step` would have given for that position, without changing
         any state (for the true position when the guidance steers on measured ones)."""
-        p = np.array([north, east], dtype=float)
+        pos = self._pos(north, east)
         if self.in_turn:
             tt = self.turns[self.leg]
             assert tt is not None
-            return self._arc(tt, p)[0]
-        return self._line(self.leg, p)[1]
+            return self._arc_at(tt, pos)[0]
+        return self._line(self.leg, pos)[1]
 
     # -- running --
-    def start(self, north: float, east: float, psi: float, u: float) -> None:
+    def start(self, north: float, east: float, psi: float, u: float,
+              latlon: Any = None) -> None:
         """Engage on leg 0 after the approach check (MSC.74(69) Annex 2, 4.2); raises
-        :class:`ApproachRefused` naming the reason."""
-        p = np.array([north, east], dtype=float)
-        along, xte, chi = self._line(0, p)
+        :class:`ApproachRefused` naming the reason.  ``latlon``: the same position geodetic
+        (deg), if known (spares the conversion on a route followed on the ellipsoid)."""
+        along, xte, chi = self._line(0, self._pos(north, east, latlon))
         tb = self.turns[1] if len(self.turns) > 1 else None
         s_wop = float(self.leg_len[0]) - (tb.before if tb is not None else 0.0)
         src = self.route.source or self.route.name
@@ -578,12 +641,13 @@ class TrackGuidance:
         self.started = True
 
     def step(self, t: float, north: float, east: float, psi: float, u: float,
-             dt: float) -> TrackCommand:
-        """The command at time ``t`` (s) for the ship at ``(north, east)`` (m) with heading
-        ``psi`` (rad) and speed ``u`` (m/s); ``dt`` (s) advances the integral states."""
+             dt: float, latlon: Any = None) -> TrackCommand:
+        """The command at time ``t`` (s) for the ship at ``(north, east)`` (m, the route's
+        plane; ``latlon`` the same geodetic, if known) with heading ``psi`` (rad) and speed
+        ``u`` (m/s); ``dt`` (s) advances the integral states."""
         if not self.started:
-            self.start(north, east, psi, u)
-        p = np.array([north, east], dtype=float)
+            self.start(north, east, psi, u, latlon)
+        p = self._pos(north, east, latlon)
         events: list[str] = []
         n_legs = len(self.leg_len)
         lines: dict[int, tuple[float, float, float]] = {}
@@ -598,7 +662,7 @@ class TrackGuidance:
         if self.in_turn:
             tt = self.turns[self.leg]
             assert tt is not None
-            on_path = self._on_path(tt, p)
+            on_path = self._on_path_at(tt, p)
             if on_path[3]:
                 self.in_turn = False
                 on_path = None
@@ -622,13 +686,13 @@ class TrackGuidance:
         if self.in_turn:
             tt = self.turns[self.leg]
             assert tt is not None
-            xte, chi_p = self._arc(tt, p)
+            xte, chi_p = self._arc_at(tt, p)
             if on_path is None:                 # the turn began at this step's wheel-over
-                on_path = self._on_path(tt, p)
+                on_path = self._on_path_at(tt, p)
             ye, chi_f, kap, _ = on_path
             rate = max(u, 0.0) * kap
             drift = tt.beta * kap * tt.radius       # the steady drift, grown with curvature
-            y_int, beta = self.turned(float(wrap_pi(chi_f - tt.chi_in)), u)
+            y_int, beta = self.turned(float(wrap_pi(chi_f + p.at(tt.wp)[1] - tt.chi_in)), u)
             course = self._law(chi_f + drift, ye, dt, integrate=False, y_int=y_int, beta=beta)
         else:
             along, xte, chi_p = line(self.leg)
@@ -714,3 +778,29 @@ class TrackGuidance:
         along = line(self.leg)[0]
         d = max(0.0, float(self.leg_len[self.leg]) - tb.before - along)
         return d, d / max(u, 0.1)
+
+
+class _Pos:
+    """One step's position: in the route's plane and, on a route followed on the ellipsoid,
+    in the frame of each waypoint asked for (computed once a step)."""
+
+    def __init__(self, g: TrackGuidance, p: np.ndarray, latlon: Any = None) -> None:
+        self.g, self.p, self._ll = g, p, latlon
+        self._at: dict[int, tuple[np.ndarray, float, float]] = {}
+
+    def at3(self, j: int) -> tuple[np.ndarray, float, float]:
+        """``(north-east, gamma, k)`` in the frame of waypoint ``j``
+        (:meth:`GeodesicFrame.place`; the plane: ``(p, 0, 1)``)."""
+        if not self.g.geo:
+            return self.p, 0.0, 1.0
+        if j not in self._at:
+            if self._ll is None:
+                self._ll = self.g._plane.to_geodetic(float(self.p[0]), float(self.p[1]))
+            n, e, gamma, k = self.g.frames[j].place(*self._ll)
+            self._at[j] = (np.array([n, e]), gamma, k)
+        return self._at[j]
+
+    def at(self, j: int) -> tuple[np.ndarray, float]:
+        """``(north-east, gamma)`` in the frame of waypoint ``j``."""
+        p, gamma, _ = self.at3(j)
+        return p, gamma

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -35,13 +36,22 @@ import numpy as np
 
 from ..errors import ConfigError, DataError
 from ..units import KNOT
-from .geo import LocalFrame, check_latlon
+from .geo import LocalFrame, check_latlon, geodesic
 
 #: metres per nautical mile (the unit of RTZ radii and cross-track distances)
 NM = 1852.0
-#: the RTZ namespaces read (schema versions 1.0, 1.1, 1.2); 1.0 is written
-RTZ_NAMESPACES = {"http://www.cirm.org/RTZ/1/0": "1.0", "http://www.cirm.org/RTZ/1/1": "1.1",
-                  "http://www.cirm.org/RTZ/1/2": "1.2"}
+#: the RTZ namespaces read and the schema versions each may declare (``version``): the three
+#: of the schemas (1.0, 1.1, 1.2) and the address of the schemas' page, which route sets in
+#: use declare with any version (e.g. the Norwegian Coastal Administration's, version 1.0);
+#: 1.0 is written
+_ANY = ("1.0", "1.1", "1.2")
+RTZ_NAMESPACES = {"http://www.cirm.org/RTZ/1/0": ("1.0",), "http://www.cirm.org/RTZ/1/1": ("1.1",),
+                  "http://www.cirm.org/RTZ/1/2": ("1.2",), "https://cirm.org/rtz-xml-schemas": _ANY,
+                  "http://cirm.org/rtz-xml-schemas": _ANY,
+                  "https://www.cirm.org/rtz-xml-schemas": _ANY,
+                  "http://www.cirm.org/rtz-xml-schemas": _ANY}
+#: the values of an RTZ leg's ``geometryType`` (the schemas' GeometryType)
+RTZ_GEOMETRY = ("Loxodrome", "Orthodrome")
 RTZ_WRITE_NS = "http://www.cirm.org/RTZ/1/0"
 #: two consecutive waypoints closer than this (m) are duplicates
 DUPLICATE_M = 1.0
@@ -86,6 +96,9 @@ class Route:
     name: str
     waypoints: tuple[Waypoint, ...]
     source: str = ""
+    #: what the file does that its format advises against but that does not change the route
+    #: (an RTZ ``routeName`` that is not the file's name), for the user to read; not compared
+    warnings: tuple[str, ...] = field(default=(), compare=False)
 
     def __post_init__(self) -> None:
         check_route(self)
@@ -139,8 +152,7 @@ def check_route(route: Route) -> None:
             if v is not None and not (math.isfinite(v) and v > 0):
                 raise DataError(f"{where}: waypoint {w.name!r}: {label} {v!r}: must be a "
                                 "number > 0")
-    ne = route.ne()
-    d = np.hypot(*np.diff(ne, axis=0).T)
+    d = leg_lengths(route)
     for i in np.flatnonzero(d < DUPLICATE_M):
         a, b = route.waypoints[i], route.waypoints[i + 1]
         raise DataError(f"{b.where or src}: waypoint {b.name!r} duplicates the previous one "
@@ -148,30 +160,116 @@ def check_route(route: Route) -> None:
                         f">= {DUPLICATE_M:g} m)")
 
 
+def leg_lengths(route: Route) -> np.ndarray:
+    """The length (m) of each leg on the WGS-84 ellipsoid (the geodesic between its
+    waypoints, :func:`~coursekeeper.track.geo.geodesic`)."""
+    w = route.waypoints
+    return np.array([geodesic(a.lat_deg, a.lon_deg, b.lat_deg, b.lon_deg)[0]
+                     for a, b in zip(w[:-1], w[1:])])
+
+
 # ---- reading ------------------------------------------------------------------------------
-def read_route(path: Any) -> Route:
-    """The route of a ``.rtz``, ``.gpx`` or ``.csv`` file (by its extension).
+def read_route(path: Any, name: str | None = None) -> Route:
+    """The route of a ``.rtz``, ``.rtzp``, ``.gpx`` or ``.csv`` file (by its extension).
+
+    An RTZ file may be a ZIP bundle of several routes (as route sets are published; an
+    ``.rtzp`` is one route with its attachments): ``name`` (or ``FILE#NAME``) chooses the route
+    by its ``routeName`` or its file name in the bundle, exactly or as the only one that begins
+    with it; a bundle of one route needs none.
 
     Raises :class:`ConfigError` for an unknown extension or a missing file, and
     :class:`DataError` naming the file, line/element and value for bad content.
     """
-    p = Path(path)
+    p, name = _split_name(path, name)
     ext = p.suffix.lower()
-    readers = {".rtz": _read_rtz, ".gpx": _read_gpx, ".csv": _read_csv}
+    readers: dict[str, Any] = {".rtz": _read_rtz, ".rtzp": _read_rtz, ".gpx": _read_gpx,
+                               ".csv": _read_csv}
     if ext not in readers:
         raise ConfigError(f"route file {str(p)!r}: unknown extension {ext or '(none)'!r}; "
-                          "accepted .rtz, .gpx, .csv")
+                          "accepted .rtz, .rtzp, .gpx, .csv")
+    data = _read_bytes(p)
+    if ext in (".rtz", ".rtzp") and data[:4] == b"PK\x03\x04":
+        return _from_bundle(data, str(p), name)
+    if name is not None:
+        raise DataError(f"{p}: route {name!r} asked for, but the file is one route, not a "
+                        "bundle")
+    if ext == ".csv":
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise DataError(f"{p}: not UTF-8 text (byte {e.start})") from None
+        return _read_csv(text, str(p))
+    return readers[ext](data, str(p))
+
+
+def route_names(path: Any) -> list[str]:
+    """The ``routeName`` of every route in an RTZ file or bundle (one for a plain file)."""
+    p, _ = _split_name(path, None)
+    data = _read_bytes(p)
+    if data[:4] == b"PK\x03\x04":
+        return [_rtz_name(m, d) for m, d in _bundle_members(data, str(p))]
+    return [_read_rtz(data, str(p)).name]
+
+
+def _split_name(path: Any, name: str | None) -> tuple[Path, str | None]:
+    """``FILE#NAME`` (when no file of the whole name exists) into the file and the name."""
+    s = str(path)
+    if name is None and "#" in s and not Path(s).exists():
+        s, _, name = s.rpartition("#")
+    return Path(s), name
+
+
+def _read_bytes(p: Path) -> bytes:
     try:
         size = p.stat().st_size
     except OSError as e:
         raise ConfigError(f"route file {str(p)!r}: cannot be read ({e.strerror})") from None
     if size > MAX_FILE_BYTES:
         raise DataError(f"{p}: {size} bytes; a route file may have at most {MAX_FILE_BYTES}")
+    return p.read_bytes()
+
+
+def _bundle_members(data: bytes, src: str) -> list[tuple[str, bytes]]:
+    """``(member name, bytes)`` of each ``.rtz`` inside a ZIP bundle."""
+    import io
+    import zipfile
     try:
-        text = p.read_text(encoding="utf-8-sig")
-    except UnicodeDecodeError as e:
-        raise DataError(f"{p}: not UTF-8 text (byte {e.start})") from None
-    return readers[ext](text, str(p))
+        z = zipfile.ZipFile(io.BytesIO(data))
+        infos = [i for i in z.infolist() if i.filename.lower().endswith(".rtz")]
+        if sum(i.file_size for i in infos) > MAX_FILE_BYTES:
+            raise DataError(f"{src}: the routes in the bundle unpack to more than "
+                            f"{MAX_FILE_BYTES} bytes")
+        out = [(i.filename, z.read(i)) for i in infos]
+    except (zipfile.BadZipFile, OSError, EOFError, RuntimeError) as e:
+        raise DataError(f"{src}: not a readable ZIP bundle ({e})") from None
+    if not out:
+        raise DataError(f"{src}: a ZIP bundle without any .rtz file")
+    return out
+
+
+def _rtz_name(member: str, data: bytes) -> str:
+    """A bundle member's ``routeName`` (its file name without one)."""
+    m = re.search(rb'routeName\s*=\s*"([^"]*)"', data[:4000])
+    stem = Path(member).stem
+    return m.group(1).decode("utf-8", "replace") if m and m.group(1) else stem
+
+
+def _from_bundle(data: bytes, src: str, name: str | None) -> Route:
+    members = _bundle_members(data, src)
+    keys = [(m, d, _rtz_name(m, d)) for m, d in members]
+    if name is None:
+        pick = keys
+    else:
+        pick = [k for k in keys if name in (k[2], Path(k[0]).stem, k[0])]
+        if not pick:
+            pick = [k for k in keys if k[2].startswith(name) or Path(k[0]).stem.startswith(name)]
+    if len(pick) != 1:
+        names = ", ".join(k[2] for k in keys)
+        why = (f"holds {len(keys)} routes; choose one with FILE#NAME" if name is None else
+               f"has {'no' if not pick else str(len(pick))} route(s) named {name!r}")
+        raise DataError(f"{src}: the bundle {why} (its routes: {names})")
+    member, d, _ = pick[0]
+    return _read_rtz(d, f"{src}#{member}", bundled=True)
 
 
 def _number(text: Any, where: str, what: str, scale: float = 1.0) -> float | None:
@@ -187,11 +285,46 @@ def _number(text: Any, where: str, what: str, scale: float = 1.0) -> float | Non
     return v * scale
 
 
-def _parse_xml(text: str, src: str) -> tuple[ET.Element, dict[int, int]]:
-    """The element tree of an XML text and the line of each element (for messages), built
-    with expat (no DTD or external entities are loaded)."""
+#: encodings expat reads itself; others declared in the XML declaration are decoded by Python
+_EXPAT_ENCODINGS = ("utf-8", "utf8", "utf-16", "utf16", "iso-8859-1", "latin-1", "latin1",
+                    "us-ascii", "ascii")
+
+
+_DECLARATION = re.compile(rb'\s*<\?xml[^>]*?encoding\s*=\s*["\']([A-Za-z0-9._:-]+)["\']')
+
+
+def _declared(data: bytes) -> str | None:
+    """The encoding an XML declaration names (None without one)."""
+    m = _DECLARATION.match(data)
+    return m.group(1).decode() if m else None
+
+
+def _xml_input(data: bytes, src: str) -> bytes | str:
+    """What expat parses: the bytes (expat honours the declared encodings it knows and the
+    byte-order marks), or for another declared encoding (windows-1252, ISO-8859-15, ...) the
+    text decoded by Python with the declaration made UTF-8."""
+    import codecs
+    if data[:3] == codecs.BOM_UTF8 or data[:2] in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE):
+        return data
+    m = _DECLARATION.match(data)
+    if m is None or m.group(1).decode().lower() in _EXPAT_ENCODINGS:
+        return data
+    enc = m.group(1).decode()
+    try:
+        text = data.decode(enc)
+    except LookupError:
+        raise DataError(f"{src}:1: declared encoding {enc!r} is unknown") from None
+    except UnicodeDecodeError as e:
+        raise DataError(f"{src}: not {enc} text as declared (byte {e.start})") from None
+    return text[:m.start(1)] + "UTF-8" + text[m.end(1):]
+
+
+def _parse_xml(data: bytes | str, src: str) -> tuple[ET.Element, dict[int, int]]:
+    """The element tree of an XML file and the line of each element (for messages), built
+    with expat in its declared encoding (no DTD or external entities are loaded)."""
     from xml.parsers import expat
 
+    raw = _xml_input(data, src) if isinstance(data, bytes) else data
     p = expat.ParserCreate(namespace_separator="}")
     lines: dict[int, int] = {}
     stack: list[ET.Element] = []
@@ -207,41 +340,51 @@ def _parse_xml(text: str, src: str) -> tuple[ET.Element, dict[int, int]]:
     p.StartElementHandler = start
     p.EndElementHandler = lambda tag: stack.pop()
     try:
-        p.Parse(text, True)
+        p.Parse(raw, True)
     except expat.ExpatError as e:
         raise DataError(f"{src}:{e.lineno}: column {e.offset}: not well-formed XML "
                         f"({expat.ErrorString(e.code)})") from None
     return roots[0], lines
 
 
-def _read_rtz(text: str, src: str) -> Route:
-    root, lines = _parse_xml(text, src)
+def _read_rtz(data: bytes | str, src: str, bundled: bool = False) -> Route:
+    """One RTZ route.  The schema's rules that matter to a route are checked, each error
+    naming its rule (:func:`_rtz_rules`); the ``routeName`` of a plain file should be its
+    file name (a warning, :attr:`Route.warnings`, as a renamed file is still the route)."""
+    root, lines = _parse_xml(data, src)
     ns, _, tag = root.tag[1:].partition("}") if root.tag.startswith("{") else ("", "", root.tag)
     if tag != "route" or ns not in RTZ_NAMESPACES:
         raise DataError(f"{src}:{lines.get(id(root), 1)}: root element <{tag}> in namespace "
                         f"{ns!r}: an RTZ file has <route> in one of {', '.join(RTZ_NAMESPACES)}")
     q = lambda name: f"{{{ns}}}{name}"
     at = lambda el: f"{src}:{lines.get(id(el), '?')}"
+    version = root.get("version")
+    if version not in RTZ_NAMESPACES[ns]:
+        raise DataError(f"{at(root)}: <route version={version!r}>: the namespace {ns!r} "
+                        f"declares version {' or '.join(RTZ_NAMESPACES[ns])} (RTZ schema: "
+                        "attribute version, required)")
     info = root.find(q("routeInfo"))
     name = (info.get("routeName") if info is not None else None) or Path(src).stem
+    warnings: tuple[str, ...] = ()
+    stem = Path(src.rpartition("#")[2] if bundled else src).stem
+    if info is not None and info.get("routeName") and info.get("routeName") != stem \
+            and not bundled:
+        warnings = (f"{at(info)}: routeName {name!r} is not the file's name {stem!r} (RTZ: "
+                    "the file name is the route name); the route is read as it is",)
     wps_el = root.find(q("waypoints"))
     if wps_el is None:
         raise DataError(f"{at(root)}: <route> has no <waypoints> element")
+    _rtz_rules(root, q, at)
     default = wps_el.find(q("defaultWaypoint"))
     d_radius = d_xtd = d_speed = None
     if default is not None:
-        d_radius = _number(default.get("radius"), at(default), "defaultWaypoint radius (NM)", NM)
+        d_radius = _radius(default, at(default), "defaultWaypoint")
         d_xtd, d_speed = _rtz_leg(default.find(q("leg")), at, "defaultWaypoint")
     out: list[Waypoint] = []
-    ids: dict[Any, Any] = {}
-    for i, el in enumerate(wps_el.findall(q("waypoint"))):
+    for el in wps_el.findall(q("waypoint")):
         wid = el.get("id")
-        label = f"<waypoint id={wid!r}>" if wid is not None else f"<waypoint> #{i + 1}"
+        label = f"<waypoint id={wid!r}>"
         where = f"{at(el)}: {label}"
-        if wid is not None and wid in ids:
-            raise DataError(f"{where}: id {wid!r} already used by the waypoint at line "
-                            f"{ids[wid]}; waypoint ids must be unique")
-        ids[wid] = lines.get(id(el), "?")
         pos = el.find(q("position"))
         if pos is None:
             raise DataError(f"{where}: no <position lat=... lon=...> element")
@@ -249,13 +392,129 @@ def _read_rtz(text: str, src: str) -> Route:
         lon = _number(pos.get("lon"), f"{at(pos)}: {label} <position>", "lon")
         if lat is None or lon is None:
             raise DataError(f"{at(pos)}: {label} <position>: needs both lat and lon")
-        radius = _number(el.get("radius"), where, "radius (NM)", NM)
+        radius = _radius(el, where, label)
         xtd, speed = _rtz_leg(el.find(q("leg")), at, label)
-        out.append(Waypoint(el.get("name") or str(wid if wid is not None else i + 1), lat, lon,
+        out.append(Waypoint(el.get("name") or str(wid), lat, lon,
                             d_radius if radius is None else radius,
                             d_xtd if xtd is None else xtd, d_speed if speed is None else speed,
                             where=where))
-    return Route(name, tuple(out), src)
+    return Route(name, tuple(out), src, warnings)
+
+
+def _radius(el: ET.Element, where: str, label: str) -> float | None:
+    """A waypoint's turn radius (m): None when absent or 0 (RTZ: radius >= 0; 0 is no radius
+    of its own, the turn of the preset rate of turn)."""
+    r = _number(el.get("radius"), where, f"{label} radius (NM)", NM)
+    if r is not None and r < 0:
+        raise DataError(f"{where}: radius {el.get('radius')!r} NM: accepted radius >= 0 (RTZ "
+                        "schema: RadiusType)")
+    return None if r == 0 else r
+
+
+def _rtz_rules(root: ET.Element, q: Any, at: Any) -> None:
+    """The rules of the RTZ schemas (1.0-1.2) a route depends on, each error naming the rule:
+    waypoint ``id`` required, a non-negative integer and unique; ``revision`` a non-negative
+    integer; a leg's ``geometryType`` Loxodrome or Orthodrome; ``routeInfo`` holds only an
+    ``extensions`` element and its validity period starts before it stops; the schedules
+    (:func:`_rtz_schedules`)."""
+    info = root.find(q("routeInfo"))
+    if info is not None:
+        for child in info:
+            if child.tag != q("extensions"):
+                raise DataError(f"{at(child)}: <routeInfo> may hold only <extensions>, not "
+                                f"<{child.tag.rpartition('}')[2]}> (RTZ schema: RouteInfo)")
+        t0, t1 = (_datetime(info, k, at) for k in ("validityPeriodStart", "validityPeriodStop"))
+        if t0 is not None and t1 is not None and t0 >= t1:
+            raise DataError(f"{at(info)}: validityPeriodStart {info.get('validityPeriodStart')}"
+                            f" is not before validityPeriodStop {info.get('validityPeriodStop')}")
+    ids: dict[int, Any] = {}
+    wps = root.find(q("waypoints"))
+    assert wps is not None
+    for i, el in enumerate(wps.findall(q("waypoint"))):
+        where = f"{at(el)}: <waypoint> #{i + 1}"
+        wid = _nonneg_int(el, "id", where, required=True)
+        assert wid is not None
+        if wid in ids:
+            raise DataError(f"{where}: id {el.get('id')!r} already used by the waypoint at line "
+                            f"{ids[wid]}; waypoint ids must be unique (RTZ: unique waypoint "
+                            "identifier)")
+        ids[wid] = at(el).rpartition(":")[2]
+        _nonneg_int(el, "revision", where)
+    for leg in root.iter(q("leg")):
+        g = leg.get("geometryType")
+        if g is not None and g not in RTZ_GEOMETRY:
+            raise DataError(f"{at(leg)}: <leg geometryType={g!r}>: accepted "
+                            f"{' or '.join(RTZ_GEOMETRY)} (RTZ schema: GeometryType)")
+    _rtz_schedules(root, q, at, list(ids))
+
+
+def _nonneg_int(el: ET.Element, key: str, where: str, required: bool = False) -> int | None:
+    v = el.get(key)
+    if v is None:
+        if required:
+            raise DataError(f"{where}: attribute {key} missing (RTZ schema: required "
+                            "nonNegativeInteger)")
+        return None
+    s = v.strip()
+    if not (s.lstrip("+").isdigit()):
+        raise DataError(f"{where}: {key} {v!r}: must be an integer >= 0 (RTZ schema: "
+                        "nonNegativeInteger)")
+    return int(s)
+
+
+def _datetime(el: ET.Element, key: str, at: Any) -> Any:
+    """An ``xsd:dateTime`` attribute as an aware datetime (UTC without a zone), or None."""
+    import datetime as dt
+    v = el.get(key)
+    if v is None:
+        return None
+    try:
+        t = dt.datetime.fromisoformat(v.strip().replace("Z", "+00:00"))
+    except ValueError:
+        raise DataError(f"{at(el)}: {key} {v!r}: not a date and time (RTZ schema: xsd:dateTime, "
+                        "e.g. 2020-02-18T00:00:00Z)") from None
+    return t if t.tzinfo is not None else t.replace(tzinfo=dt.timezone.utc)
+
+
+def _rtz_schedules(root: ET.Element, q: Any, at: Any, ids: list[int]) -> None:
+    """Each schedule element names a waypoint of the route (``waypointId``), its times are
+    ``xsd:dateTime``, its directions ``0 <= deg < 360`` and speeds ``>= 0`` (CourseType,
+    SpeedType); in each manual or calculated schedule, taken in the route's order, no time
+    comes before one at an earlier waypoint (a departure after the next arrival)."""
+    order = {w: k for k, w in enumerate(ids)}
+    for sched in root.iter(q("schedule")):
+        for part in [c for c in sched if c.tag in (q("manual"), q("calculated"))]:
+            rows = []
+            for el in part.findall(q("scheduleElement")):
+                wid = _nonneg_int(el, "waypointId", f"{at(el)}: <scheduleElement>",
+                                  required=True)
+                if wid not in order:
+                    raise DataError(f"{at(el)}: <scheduleElement waypointId="
+                                    f"{el.get('waypointId')!r}>: no waypoint of the route has "
+                                    "that id (RTZ: waypointId refers to a waypoint)")
+                for k in ("windDirection", "currentDirection"):
+                    v = _number(el.get(k), at(el), k)
+                    if v is not None and not 0.0 <= v < 360.0:
+                        raise DataError(f"{at(el)}: {k} {el.get(k)!r}: accepted 0 <= deg < 360 "
+                                        "(RTZ schema: CourseType)")
+                for k in ("speed", "windSpeed", "currentSpeed"):
+                    v = _number(el.get(k), at(el), k)
+                    if v is not None and v < 0:
+                        raise DataError(f"{at(el)}: {k} {el.get(k)!r}: accepted >= 0 (RTZ "
+                                        "schema: SpeedType)")
+                times = [_datetime(el, k, at) for k in ("eta", "etd")]
+                rows.append((order[wid], el, [t for t in times if t is not None]))
+            rows.sort(key=lambda r: r[0])
+            last = None
+            for _, el, times in rows:
+                for t in times:
+                    if last is not None and t < last[0]:
+                        raise DataError(
+                            f"{at(el)}: <scheduleElement waypointId={el.get('waypointId')!r}> "
+                            f"at {t.isoformat()} is before {last[0].isoformat()} at waypoint "
+                            f"{last[1].get('waypointId')!r} earlier on the route (RTZ schedule:"
+                            " times in route order)")
+                    last = (t, el) if last is None or t >= last[0] else last
 
 
 def _rtz_leg(leg: ET.Element | None, at: Any, label: str) -> tuple[Any, Any]:
@@ -264,16 +523,29 @@ def _rtz_leg(leg: ET.Element | None, at: Any, label: str) -> tuple[Any, Any]:
         return None, None
     where = f"{at(leg)}: {label} <leg>"
     xs = [_number(leg.get(k), where, f"{k} (NM)", NM) for k in ("starboardXTD", "portsideXTD")]
-    given = [x for x in xs if x is not None]
+    for k, x in zip(("starboardXTD", "portsideXTD"), xs):
+        if x is not None and x < 0:
+            raise DataError(f"{where}: {k} {leg.get(k)!r} NM: accepted >= 0 (RTZ schema: "
+                            "LengthType)")
+    # 0 (the schema allows it) is no limit of the leg's own: the preset one applies
+    given = [x for x in xs if x is not None and x > 0]
     speed = _number(leg.get("speedMax"), where, "speedMax (kn)", KNOT)
     return (min(given) if given else None), speed
 
 
-def _read_gpx(text: str, src: str) -> Route:
+def _read_gpx(data: bytes, src: str) -> Route:
     import gpxpy
     import gpxpy.gpx
+    raw = _xml_input(data, src)
+    if isinstance(raw, bytes):  # an encoding expat knows, or none declared: decode it here
+        enc = _declared(raw) or "utf-8"
+        enc = "utf-8-sig" if enc.lower().replace("-", "").replace("_", "") == "utf8" else enc
+        try:
+            raw = raw.decode(enc)
+        except UnicodeDecodeError as e:
+            raise DataError(f"{src}: not {enc} text as declared (byte {e.start})") from None
     try:
-        g = gpxpy.parse(text)
+        g = gpxpy.parse(raw)
     except (gpxpy.gpx.GPXException, ValueError) as e:
         raise DataError(f"{src}: not a readable GPX file ({e})") from None
     pts: list[Any]

@@ -1,0 +1,267 @@
+"""Real route files (tests/data/routes, their sources and licences in its README.md): every
+one loads with its waypoint count and first and last positions as a plain ElementTree /
+zipfile read of the same file gives them; the RTZ project's error samples are refused with
+the rule named; bundles, radius 0 and declared encodings; leg lengths and courses on the
+ellipsoid against an independent geodesic (Vincenty's, pymap3d)."""
+import math
+import re
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pymap3d.vincenty import vdist, vreckon
+
+from coursekeeper.errors import DataError
+from coursekeeper.models import get_ship
+from coursekeeper.track.guidance import TrackGuidance
+from coursekeeper.track.route import NM, Route, Waypoint, read_route, route_names
+
+DATA = Path(__file__).resolve().parent / "data" / "routes"
+RTZ_DIRS = ("nca", "rtz-project", "furuno-stm")
+GPX_DIRS = ("gpxpy", "opencpn")
+
+
+def _local(tag):
+    return tag.rpartition("}")[2]
+
+
+def _rtz_plain(data):
+    """(routeName, [(lat, lon)]) by a plain ElementTree read."""
+    root = ET.fromstring(data)
+    info = [e for e in root if _local(e.tag) == "routeInfo"]
+    wps = [e for e in root.iter() if _local(e.tag) == "waypoint"]
+    pos = [next(float(c.get("lat")) for c in w if _local(c.tag) == "position") for w in wps]
+    lon = [next(float(c.get("lon")) for c in w if _local(c.tag) == "position") for w in wps]
+    return info[0].get("routeName"), list(zip(pos, lon))
+
+
+def _gpx_plain(path):
+    root = ET.parse(path).getroot()
+    rte = [e for e in root if _local(e.tag) == "rte"]
+    pts = [e for e in rte[0] if _local(e.tag) == "rtept"] if rte else []
+    if not pts:
+        pts = [e for e in root if _local(e.tag) == "wpt"]
+    return [(float(e.get("lat")), float(e.get("lon"))) for e in pts]
+
+
+def _rtz_cases():
+    out = []
+    for d in RTZ_DIRS:
+        for f in sorted((DATA / d).glob("*.rtz*")):
+            data = f.read_bytes()
+            if data[:2] == b"PK":
+                z = zipfile.ZipFile(f)
+                for m in z.namelist():
+                    if m.endswith(".rtz"):
+                        out.append((d, f, m, *_rtz_plain(z.read(m))))
+            else:
+                out.append((d, f, None, *_rtz_plain(data)))
+    return out
+
+
+RTZ_CASES = _rtz_cases()
+
+
+def test_the_corpus_is_large_enough_and_every_file_has_its_source():
+    producers = {c[0] for c in RTZ_CASES}
+    assert len(RTZ_CASES) >= 20 and len(producers) >= 3
+    gpx = [f for d in GPX_DIRS for f in (DATA / d).glob("*.gpx")]
+    assert len(gpx) >= 5 and len({f.parent for f in gpx}) >= 2
+    readme = (DATA / "README.md").read_text()
+    for f in DATA.glob("*/*"):
+        if f.suffix.lower() in (".rtz", ".rtzp", ".gpx"):
+            assert f.name in readme, f"{f} has no source in tests/data/routes/README.md"
+    # each folder's row names a licence
+    for d in (*RTZ_DIRS, "rtz-project-errors", *GPX_DIRS):
+        row = next(line for line in readme.splitlines() if line.startswith(f"| `{d}/`"))
+        assert re.search(r"licen[cs]e|License", row, re.I), d
+
+
+@pytest.mark.parametrize("case", RTZ_CASES, ids=lambda c: f"{c[1].name}#{c[2] or ''}")
+def test_every_real_rtz_route_loads_as_the_file_says(case):
+    _, f, member, name, pts = case
+    names = route_names(f)
+    r = read_route(f, name if len(names) > 1 else None)
+    assert r.name == name
+    assert len(r.waypoints) == len(pts)
+    for w, (lat, lon) in ((r.waypoints[0], pts[0]), (r.waypoints[-1], pts[-1])):
+        assert (w.lat_deg, w.lon_deg) == (lat, lon)
+    assert name in names
+
+
+@pytest.mark.parametrize("f", [f for d in GPX_DIRS for f in sorted((DATA / d).glob("*.gpx"))],
+                         ids=lambda f: f.name)
+def test_every_real_gpx_route_loads_as_the_file_says(f):
+    pts = _gpx_plain(f)
+    r = read_route(f)
+    assert len(r.waypoints) == len(pts)
+    assert (r.waypoints[0].lat_deg, r.waypoints[0].lon_deg) == pts[0]
+    assert (r.waypoints[-1].lat_deg, r.waypoints[-1].lon_deg) == pts[-1]
+
+
+@pytest.mark.parametrize("name, rule", [
+    ("DuplicateWaypointIdError", "waypoint ids must be unique"),
+    ("MissingWaypointIdError", "attribute id missing (RTZ schema: required"),
+    ("NegativeRevisionError", "revision '-1': must be an integer >= 0 (RTZ schema: "
+                              "nonNegativeInteger)"),
+    ("GeometryTypeError", "'GreatCircle'>: accepted Loxodrome or Orthodrome (RTZ schema: "
+                          "GeometryType)"),
+    ("NonsenseGeometryTypeError", "'Nonsense'>: accepted Loxodrome or Orthodrome"),
+    ("ScheduleError", "is before 2020-02-28T00:00:00+00:00 at waypoint '11' earlier on the "
+                      "route (RTZ schedule: times in route order)"),
+    ("EsotericRouteInfoError", "may hold only <extensions>, not <extension>"),
+    ("EsotericScheduleError", "windDirection '370': accepted 0 <= deg < 360 (RTZ schema: "
+                              "CourseType)"),
+])
+def test_the_rtz_projects_error_samples_are_refused_with_the_rule_named(name, rule):
+    f = DATA / "rtz-project-errors" / f"{name}.rtz"
+    with pytest.raises(DataError) as e:
+        read_route(f)
+    assert rule in str(e.value) and str(f) in str(e.value)
+    assert re.search(rf"{re.escape(str(f))}:\d+:", str(e.value))   # and the line
+
+
+def test_a_route_name_that_is_not_the_file_name_is_a_warning_not_a_refusal():
+    r = read_route(DATA / "rtz-project-errors" / "RouteNameDoesNotMatchFilenameError.rtz")
+    assert len(r.warnings) == 1 and "'RouteNameDoesMatchFilename' is not the file's name " \
+        "'RouteNameDoesNotMatchFilenameError'" in r.warnings[0]
+    assert read_route(DATA / "furuno-stm" / "HAN-VIS.rtz").warnings == ()
+    assert len(read_route(DATA / "furuno-stm" / "monitored.rtz").warnings) == 1
+
+
+def test_schedule_details_and_more_rules(tmp_path):
+    base = (DATA / "rtz-project" / "ScheduleWarnings.rtz").read_text()
+    assert read_route(DATA / "rtz-project" / "ScheduleWarnings.rtz").name == "ScheduleWarnings"
+    cases = [(base.replace('windDirection="277"', 'windDirection="-1"'), "CourseType"),
+             (base.replace('windSpeed="5.9"', 'windSpeed="-0.1"'), "SpeedType"),
+             (base.replace('waypointId="43" eta="2020-02-25T17:36:25Z"  />',
+                           'waypointId="44" eta="2020-02-25T17:36:25Z"  />'),
+              "no waypoint of the route has that id"),
+             (base.replace('etd="2020-02-18T00:00:00Z" windDirection',
+                           'etd="2020-02-30T00:00:00Z" windDirection'), "xsd:dateTime"),
+             (base.replace('version="1.2"', 'version="1.0"', 1), "declares version 1.2"),
+             (base.replace('radius="0.3"', 'radius="-0.3"', 1), "radius >= 0")]
+    for k, (text, rule) in enumerate(cases):
+        assert text != base, k
+        p = tmp_path / "ScheduleWarnings.rtz"
+        p.write_text(text)
+        with pytest.raises(DataError, match=re.escape(rule)):
+            read_route(p)
+
+
+def test_bundles_are_chosen_by_name():
+    f = DATA / "nca" / "oslo_routes.rtz"
+    assert route_names(f) == ["NCA_OsloEast_In_20250801", "NCA_OsloWest_In_20250801"]
+    with pytest.raises(DataError, match="holds 2 routes; choose one with FILE#NAME"):
+        read_route(f)
+    east = read_route(f, "NCA_OsloEast_In_20250801")
+    assert read_route(f"{f}#NCA_OsloEast_In_20250731.rtz") == east     # the member's name
+    assert read_route(f"{f}#NCA_OsloEast") == east                      # a unique prefix
+    assert read_route(f, "NCA_OsloWest").name == "NCA_OsloWest_In_20250801"
+    with pytest.raises(DataError, match="has 2 route"):
+        read_route(f, "NCA_Oslo")
+    with pytest.raises(DataError, match="no route"):
+        read_route(f, "Bergen")
+    one = read_route(DATA / "rtz-project" / "defaultwaypoint.rtzp")    # one route inside
+    plain = read_route(DATA / "rtz-project" / "DefaultWaypoint.rtz")
+    assert one.name == plain.name and one.waypoints == plain.waypoints
+    assert one.source.endswith("defaultwaypoint.rtzp#DefaultWaypoint.rtz")
+
+
+def test_radius_zero_is_the_planned_turn_and_xtd_zero_the_preset_limit(tmp_path):
+    text = (DATA / "furuno-stm" / "HAN-VIS.rtz").read_text()
+    p = tmp_path / "HAN-VIS.rtz"
+    p.write_text(text.replace('radius="0.800000"', 'radius="0.000000"'))
+    r = read_route(p)
+    assert all(w.radius_m is None for w in r.waypoints)
+    assert read_route(DATA / "furuno-stm" / "HAN-VIS.rtz").waypoints[3].radius_m == \
+        pytest.approx(0.8 * NM)
+    g = TrackGuidance(r, get_ship("mariner"))
+    assert all(t.radius == g.radius_default for t in g.turns if t is not None)
+    # the NCA's starboardXTD="0" portsideXTD="0" at one waypoint: no limit of its own, the
+    # file's defaultWaypoint leg (0.1 NM) applies there
+    b = read_route(DATA / "nca" / "bergen_routes.rtz", "NCA_7_5m_Bergen_Stad_Krakhelle")
+    zero = [w for w in b.waypoints if w.name == "Nordre Kalvata lt"]
+    z = zipfile.ZipFile(DATA / "nca" / "bergen_routes.rtz")
+    raw = z.read("NCA_7_5m_Bergen_Stad_Krakhelle_In_20250731.rtz").decode()
+    assert 'starboardXTD="0" portsideXTD="0"' in raw.replace(".0\"", "\"")
+    assert '<leg starboardXTD="0.1" portsideXTD="0.1"' in raw.split("</defaultWaypoint>")[0]
+    assert len(zero) == 1 and zero[0].xtd_m == pytest.approx(0.1 * NM)
+
+
+@pytest.mark.parametrize("enc", ["ISO-8859-1", "windows-1252", "UTF-16"])
+def test_declared_encodings(tmp_path, enc):
+    z = zipfile.ZipFile(DATA / "nca" / "alesund_routes.rtz")
+    m = "NCA_7_5m_AlesundN_Stad_Flavaer_In_20250731.rtz"
+    text = z.read(m).decode("utf-8")
+    assert any(ord(c) > 127 for c in text)
+    p = tmp_path / "NCA_7_5m_AlesundN_Stad_Flavaer_In_20250801.rtz"
+    p.write_bytes(text.replace('encoding="utf-8"', f'encoding="{enc}"').encode(enc))
+    want = read_route(DATA / "nca" / "alesund_routes.rtz", "NCA_7_5m_AlesundN_Stad_Flavaer")
+    got = read_route(p)
+    assert [w.name for w in got.waypoints] == [w.name for w in want.waypoints]
+    assert got.waypoints == want.waypoints
+    bad = tmp_path / "bad.rtz"
+    bad.write_bytes(text.replace('encoding="utf-8"', 'encoding="no-such-code"').encode())
+    with pytest.raises(DataError, match="declared encoding 'no-such-code' is unknown"):
+        read_route(bad)
+
+
+def test_gpx_declared_latin1(tmp_path):
+    text = (DATA / "opencpn" / "foo.gpx").read_text(encoding="utf-8")
+    text = text.replace("<name>003</name>", "<name>Færder sør</name>")
+    p = tmp_path / "foo.gpx"
+    p.write_bytes(text.replace('<?xml version="1.0"?>',
+                               '<?xml version="1.0" encoding="ISO-8859-1"?>').encode("latin-1"))
+    assert "Færder".encode("latin-1") in p.read_bytes()
+    assert read_route(p).waypoints[2].name == "Færder sør"
+
+
+# ---- long routes on the ellipsoid --------------------------------------------------------
+def _ocean_route():
+    """Nagoya -> off Hawaii (the first two waypoints of the RTZ project's JPNGO_STLAW sample)
+    -> the open Pacific at 30 N 140 W: legs of ~6 000 and ~2 000 km."""
+    pts = [(34.25855, 137.17881667), (22.2433308, -158.686186), (30.0, -140.0)]
+    return Route("ocean", tuple(Waypoint(f"W{i}", la, lo, 50 * NM, where=f"ocean: #{i}")
+                                for i, (la, lo) in enumerate(pts)), "ocean")
+
+
+def test_ocean_route_lengths_and_courses_on_the_ellipsoid_against_vincenty():
+    r = _ocean_route()
+    g = TrackGuidance(r, get_ship("mariner"))
+    assert g.geo
+    w = r.waypoints
+    frame = r.frame()
+    for i in range(2):
+        s, az = vdist(w[i].lat_deg, w[i].lon_deg, w[i + 1].lat_deg, w[i + 1].lon_deg)
+        s, az = float(s), float(az)
+        assert s > 2e6
+        assert g.leg_len[i] == pytest.approx(s, rel=1e-6)            # far inside 0.1 %
+        assert math.degrees(g.chi[i]) % 360 == pytest.approx(az, abs=1e-6)
+        # the tangent plane alone would be short by several per cent
+        ne = r.ne()
+        assert np.hypot(*(ne[i + 1] - ne[i])) / s < 0.99
+    # the ship on the true geodesic of leg 0 at 20 / 50 / 80 %, 40 m to starboard of it
+    s0, az0 = (float(v) for v in vdist(w[0].lat_deg, w[0].lon_deg, w[1].lat_deg, w[1].lon_deg))
+    tb = g.turns[1]
+    for frac in (0.2, 0.5, 0.8):
+        la, lo = (float(v) for v in vreckon(w[0].lat_deg, w[0].lon_deg, frac * s0, az0))
+        s_rest, az_here = (float(v) for v in vdist(la, lo, w[1].lat_deg, w[1].lon_deg))
+        la2, lo2 = (float(v) for v in vreckon(la, lo, 40.0, az_here + 90.0))
+        g.started = False
+        c = g.step(0.0, *frame.to_ne(la2, lo2), math.radians(az_here), 7.0, 0.1)
+        assert c.xte_m == pytest.approx(40.0, abs=0.5)
+        assert math.degrees(c.track_course) % 360 == pytest.approx(az_here % 360, abs=0.01)
+        assert c.dist_to_wop_m == pytest.approx(s_rest - tb.before, rel=1e-3)
+    # the turn's planned arc at W1 is in W1's own frame: its tangent points where they belong
+    p_in = tb.start
+    assert np.hypot(*p_in) == pytest.approx(tb.tangent, rel=1e-9)
+
+
+def test_a_route_beyond_80_degrees_of_arc_is_refused_at_planning():
+    with pytest.raises(DataError, match=r"deg of arc\) from the first waypoint; a route may "
+                                        r"reach at most 80 deg"):
+        TrackGuidance(read_route(DATA / "rtz-project" / "JPNGO_STLAW_BASE_RTZ.rtz"),
+                      get_ship("mariner"))
