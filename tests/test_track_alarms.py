@@ -143,3 +143,64 @@ def test_settings_checked():
         TrackAlarmSettings(early_warning_s=30.0)
     with pytest.raises(Exception, match="course_diff_limit"):
         TrackAlarmSettings(course_diff_limit=1 * DEG)
+
+
+def _jump_run(ta, am, jump_at=50.0, back_at=None, ground=True, t_end=200.0):
+    """1 Hz fixes of a ship going north at 5 m/s; from ``jump_at`` BOTH receivers 1 km east
+    (until ``back_at``); the motion over ground known (as RMC/VTG give it) or not."""
+    fails = []
+    for k in range(int(t_end)):
+        t = float(k)
+        ne = (5.0 * t, 0.0)
+        jumped = t >= jump_at and (back_at is None or t < back_at)
+        fix = (ne[0], ne[1] + (1000.0 if jumped else 0.0))
+        fails.append(ta.positions(t + 0.05, (fix, t), (fix, t),
+                                  ground=(5.0, 0.0) if ground else None))
+        am.update(t + 0.05)
+    return fails
+
+
+def test_a_jump_of_both_receivers_fails_and_is_not_taken_until_confirmed():
+    """Both receivers 1 km off together: they agree (no POSITION MONITOR), the fixes are
+    implausible against the dead-reckoned track: POSITION SENSOR FAIL after the timeout, and
+    the jumped position is not taken while it stays off the dead-reckoned track (150 s)."""
+    ta, am = make(position_timeout=3.0)
+    fails = _jump_run(ta, am)
+    assert raised(am, al.POSITION_FAIL) == [pytest.approx(52.05)]   # last good fix at 49 s
+    assert all(fails[52:]) and not any(fails[:52])
+    assert ta.pos.ne == (245.0, 0.0) and ta.pos.cause == "jump"     # the last good fix kept
+    assert raised(am, al.POSITION_MONITOR) == []
+    assert ta.pos.counts["jump"] == 150
+    # the operator accepts the new position (acknowledging 017): the jumped fixes are good
+    assert ta.pos.relock(200.0)
+    assert not ta.positions(200.05, ((1000.0, 1000.0), 200.0), (None, None), ground=(5.0, 0.0))
+    assert ta.pos.ne == (1000.0, 1000.0)
+
+
+def test_fixes_back_on_the_dead_reckoned_track_end_the_failure():
+    ta, am = make(position_timeout=3.0)
+    fails = _jump_run(ta, am, back_at=80.0, t_end=100.0)
+    assert fails[79] and fails[81] and not fails[82]      # fixes 80, 81, 82 agree again
+    assert ta.pos.ne == (5.0 * 99, 0.0)
+    assert not ta.pos.relock(100.0)                       # nothing to accept
+
+
+def test_without_the_motion_over_ground_a_jump_is_taken_only_once_plausible_at_30_kn():
+    """Without speed and course over ground the ship may be anywhere within 30 kn of the
+    last good fix: the 1 km jump (955 m from where it was 50 s before... ) becomes plausible
+    once 50 m + 15.43 m/s x elapsed reaches it."""
+    ta, am = make(position_timeout=3.0)
+    fails = _jump_run(ta, am, ground=False)
+    k = fails.index(False, 53)
+    t_ok = 49.0 + (math.hypot(1000.0, 5.0 * (k - 49)) - 50.0) / (30 * KNOT)
+    assert k - 3 < t_ok <= k  # the first plausible fix, then two more to agree
+
+
+def test_the_first_fix_is_a_candidate_until_two_more_agree():
+    ta, am = make()
+    ta.positions(0.05, ((5000.0, 0.0), 0.0), (None, None))        # one wild first fix
+    for k in range(1, 5):
+        ta.positions(k + 0.05, ((5.0 * k, 0.0), float(k)), (None, None))
+        if k < 3:
+            assert ta.pos.ne is None
+    assert ta.pos.ne == (20.0, 0.0) and ta.pos.counts["unconfirmed"] == 1

@@ -36,7 +36,7 @@ def test_new_plan_staged_then_followed_with_next(tmp_path: Path) -> None:
         sim.advance_to(t)
         for ln in sim.sentences():
             helm.feed(ln, t)
-        if k == 10:
+        if k == 15:  # 3 s: the first fix is confirmed by the two after it (0, 1, 2 s)
             replies["next0"] = helm.command(t, "next")
             replies["track"] = helm.command(t, "track")
         if k == 50:

@@ -68,7 +68,7 @@ def twins(tmp_path_factory):
                 continue
             for sl in reader.lines(d):
                 assert b.feed(sl, t) == "ok", sl
-        if k == 10:
+        if k == 15:  # 3 s: the first fix is confirmed by the two after it (0, 1, 2 s)
             assert a.command(t, "track") == "ok" and b.command(t, "track") == "ok"
         out_a, out_b = a.tick(t), b.tick(t)
         for ln in out_a:

@@ -288,8 +288,9 @@ class Operator:
         self.modes.track(t)
 
     def ack(self, t: float, number: str | None = None) -> None:
-        """Acknowledge an alarm (None: all); acknowledging a heading *jump* failure accepts
-        the new heading, acknowledging the wheel-over alarm confirms the wheel-over."""
+        """Acknowledge an alarm (None: all); acknowledging a heading (or position) *jump*
+        failure accepts the new heading (position), acknowledging the wheel-over alarm
+        confirms the wheel-over."""
         trk = self.tracking
         if trk is not None and number in (None, al.WHEEL_OVER) and trk.alarms.confirm(t):
             self.log.append((t, "wheel-over confirmed (acknowledged)"))
@@ -297,6 +298,8 @@ class Operator:
         hs = self.alarms.hs
         if number in (None, al.HEADING_FAIL) and hs.cause == "jump" and hs.relock(t):
             self.log.append((t, "heading jump accepted by the operator"))
+        if trk is not None and number in (None, al.POSITION_FAIL) and trk.alarms.pos.relock(t):
+            self.log.append((t, "position jump accepted by the operator"))
         if done:
             self.log.append((t, f"acknowledged {' '.join(done)}"))
 

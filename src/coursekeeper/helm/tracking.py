@@ -28,7 +28,7 @@ from typing import Any
 from ..alerts import AlertManager
 from ..errors import ConfigError, DataError
 from ..eventlog import EventLog
-from ..track.alarms import TrackAlarms, TrackAlarmSettings
+from ..track.alarms import TrackAlarms, TrackAlarmSettings, over_ground
 from ..track.geo import LocalFrame, dead_reckon
 from ..track.guidance import TrackCommand, TrackGuidance
 from ..track.route import Route
@@ -256,7 +256,8 @@ class Tracking:
         monitor = (None, None) if f2 is None else (self._ne(f2.lat_deg, f2.lon_deg), f2.t)
         if not self.source.needs_position and (self.engaged or self.data_lost):
             self.data_lost = bool(self.source.lost(t, inp))
-        self.failed = self.alarms.positions(t, primary, monitor, self.data_lost)
+        self.failed = self.alarms.positions(t, primary, monitor, self.data_lost,
+                                            inp.ground_value(t))
         return self.failed
 
     def position(self, t: float) -> tuple[float, float] | None:
@@ -350,8 +351,7 @@ class Tracking:
         cmd = src.step(t, ne, psi, u, dt, self.inputs)
         if cmd is None:
             return self.course, "no track command"
-        if math.isfinite(cmd.dist_to_wop_m):  # when the ship gets there: over the ground
-            cmd = cmd._replace(time_to_wop_s=cmd.dist_to_wop_m / max(speed, 0.1))
+        cmd = over_ground(cmd, speed)  # when the ship gets there (what the alarms use too)
         self.cmd, self.course = cmd, cmd.course
         self.xte_max = max(self.xte_max, abs(cmd.xte_m))
         for ev in cmd.events:

@@ -72,9 +72,14 @@ class TrackAlarmSettings:
     position_timeout : s
         No plausible fix for this long: position-sensor failure.
     max_speed : m/s
-        A fix further from the last good one than ``max_speed * dt + jump_margin_m`` is
-        implausible (dropped); MSC.74(69) covers ships up to 30 kn.
+        Without the motion over ground, a fix further from the last good one than
+        ``max_speed * dt + jump_margin_m`` is implausible (dropped); MSC.74(69) covers ships
+        up to 30 kn.
     jump_margin_m : m
+    dr_error_speed : m/s
+        With the motion over ground, a fix further from the dead-reckoned position than
+        ``dr_error_speed * dt + jump_margin_m`` is implausible (the growth of the dead
+        reckoning's error: 1 kn).
     recover_fixes : int
         Consecutive good fixes that end a failure.
     monitor_limit_m : m
@@ -93,6 +98,7 @@ class TrackAlarmSettings:
     position_timeout: float = 3.0
     max_speed: float = 30 * KNOT
     jump_margin_m: float = 50.0
+    dr_error_speed: float = 1 * KNOT
     recover_fixes: int = 3
     monitor_limit_m: float = 30.0
     monitor_delay: float = 10.0
@@ -107,7 +113,7 @@ class TrackAlarmSettings:
                 raise ConfigError(f"track alarm setting {name} = {v!r}: accepted {lo:g}..{hi:g} "
                                   "(SI units)")
         for name in ("xte_delay", "course_diff_delay", "low_speed_delay", "position_timeout",
-                     "max_speed", "monitor_delay"):
+                     "max_speed", "monitor_delay", "dr_error_speed"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise ConfigError(f"track alarm setting {name} = {v!r}: must be > 0")
@@ -115,48 +121,113 @@ class TrackAlarmSettings:
             raise ConfigError(f"recover_fixes = {self.recover_fixes!r}: integer >= 1")
 
 
+def over_ground(cmd: Any, sog: float | None) -> Any:
+    """``cmd`` (a :class:`~coursekeeper.track.guidance.TrackCommand`) with the time to the
+    wheel-over line at the speed over ground ``sog`` (m/s; None: as the guidance gave it, at
+    the speed through the water): when the ship gets there, whatever the current - the one
+    rule of the early course-change indication in simulation and at the helm."""
+    if sog is None or not math.isfinite(cmd.dist_to_wop_m):
+        return cmd
+    return cmd._replace(time_to_wop_s=cmd.dist_to_wop_m / max(sog, 0.1))
+
+
 class PositionSensor:
     """Checks the fixes of the selected position source (north, east in m) and holds the
-    last good one: a fix further from the last good one than the ship can have sailed is
-    dropped (``jump``); no good fix for ``position_timeout`` is a failure, which ends after
-    ``recover_fixes`` consecutive fixes that agree with each other."""
+    last good (confirmed) one: the same plausibility logic for ``simulate --route`` and the
+    pilot (docs/track.md, "Positions at the helm").
+
+    * The position expected at a fix is the last good one dead-reckoned with the motion over
+      ground (``ground``: speed, course; without it the last good one), within
+      ``jump_margin_m`` plus ``dr_error_speed`` (with the motion) or ``max_speed`` (without)
+      times the time since: a fix outside is a *jump* and is dropped.
+    * The first fix is only a candidate until ``recover_fixes`` consecutive fixes agree with
+      each other (as the heading sensor confirms its first sample).
+    * No good fix for ``position_timeout`` is a failure (``cause`` ``jump`` when the fixes
+      kept coming but jumped, else ``timeout``).  It ends after ``recover_fixes`` consecutive
+      fixes that agree with each other *and* with the expected position; so when every
+      receiver jumps together (they agree, the monitor stays quiet) the jumped position is
+      not taken until the fixes come back to the dead-reckoned track, or the operator accepts
+      it (:meth:`relock`, on acknowledging POSITION SENSOR FAIL).
+    """
 
     def __init__(self, s: TrackAlarmSettings):
         self.s = s
         self.ne: tuple[float, float] | None = None
         self.t_good: float | None = None
         self.failed = False
+        self.cause = ""
         self.run = 0
+        self.ground: tuple[float, float] | None = None   # (sog m/s, cog rad), latest
         self._prev: tuple[float, float, float] | None = None  # last sample (n, e, t)
-        self.counts = {"ok": 0, "invalid": 0, "jump": 0}
+        self._last_bad = ""
+        self.counts = {"ok": 0, "invalid": 0, "jump": 0, "unconfirmed": 0}
 
-    def _near(self, ne: tuple[float, float], ref: tuple[float, float], dt: float) -> bool:
-        return math.dist(ne, ref) <= self.s.jump_margin_m + self.s.max_speed * max(dt, 0.0)
+    def _near(self, ne: tuple[float, float], ref: tuple[float, float], dt: float,
+              speed: float) -> bool:
+        return math.dist(ne, ref) <= self.s.jump_margin_m + speed * max(dt, 0.0)
 
-    def sample(self, t: float, ne: tuple[float, float] | None) -> str:
-        """One fix at ``t`` (None: the receiver says no fix); returns its kind."""
+    def expected(self, t: float) -> tuple[float, float] | None:
+        """The last good fix carried to ``t`` with the motion over ground (if known)."""
+        if self.ne is None or self.t_good is None:
+            return None
+        if self.ground is None:
+            return self.ne
+        sog, cog = self.ground
+        dt = t - self.t_good
+        return self.ne[0] + sog * math.cos(cog) * dt, self.ne[1] + sog * math.sin(cog) * dt
+
+    def _plausible(self, t: float, ne: tuple[float, float]) -> bool:
+        """The fix agrees with the expected position (see the class docstring)."""
+        ref = self.expected(t)
+        assert ref is not None and self.t_good is not None
+        speed = self.s.max_speed if self.ground is None else self.s.dr_error_speed
+        return self._near(ne, ref, t - self.t_good, speed)
+
+    def sample(self, t: float, ne: tuple[float, float] | None,
+               ground: tuple[float, float] | None = None) -> str:
+        """One fix at ``t`` (None: the receiver says no fix) and the latest motion over
+        ground ``(sog, cog)`` (m/s, rad; None: unknown); returns its kind."""
+        if ground is not None and all(math.isfinite(x) for x in ground):
+            self.ground = (float(ground[0]), float(ground[1]))
         if ne is None or not all(math.isfinite(x) for x in ne):
-            kind = "invalid"
-        elif self.failed:  # relock on fixes that agree with each other
-            p = self._prev
-            kind = "ok" if p is None or self._near(ne, p[:2], t - p[2]) else "jump"
-        elif self.ne is not None and self.t_good is not None:
-            kind = "ok" if self._near(ne, self.ne, t - self.t_good) else "jump"
-        else:
-            kind = "ok"
-        self.counts[kind] += 1
-        if ne is not None and kind != "invalid":
-            self._prev = (ne[0], ne[1], t)
-        if kind != "ok":
             self.run = 0
+            self._last_bad = "invalid"
+            self.counts["invalid"] += 1
+            return "invalid"
+        p, self._prev = self._prev, (ne[0], ne[1], t)
+        agrees = p is None or self._near(ne, p[:2], t - p[2], self.s.max_speed)
+        if self.ne is None:  # the first fix: a candidate until fixes agree with it
+            if not agrees:
+                self.counts["unconfirmed"] += 1
+                self.run = 0
+            self.run += 1
+            self.counts["ok"] += 1
+            if self.run >= self.s.recover_fixes:
+                self.ne, self.t_good = ne, t
+            return "ok"
+        kind = "ok" if self._plausible(t, ne) else "jump"
+        self.counts[kind] += 1
+        if kind == "jump":
+            self.run = 0
+            self._last_bad = "jump"
             return kind
-        assert ne is not None
-        self.run += 1
+        self.run = self.run + 1 if (agrees or not self.failed) else 1
         if self.failed and self.run >= self.s.recover_fixes:
-            self.failed = False
+            self.failed, self.cause = False, ""
         if not self.failed:
-            self.ne, self.t_good = ne, t
+            self.ne, self.t_good, self._last_bad = ne, t, ""
         return kind
+
+    def relock(self, t: float) -> bool:
+        """The operator accepts the present fixes after a *jump* failure (acknowledging
+        POSITION SENSOR FAIL): the latest fix becomes the good one, if fixes come."""
+        p = self._prev
+        if not (self.failed and self.cause == "jump") or p is None or t - p[2] > \
+                self.s.position_timeout:
+            return False
+        self.ne, self.t_good = (p[0], p[1]), p[2]
+        self.failed, self.cause, self.run = False, "", 0
+        return True
 
     def update(self, t: float) -> bool:
         """Failed at ``t``: no good fix for the timeout since the last good one (only once a
@@ -164,6 +235,7 @@ class PositionSensor:
         if not self.failed and self.t_good is not None \
                 and t - self.t_good > self.s.position_timeout:
             self.failed, self.run = True, 0
+            self.cause = "jump" if self._last_bad == "jump" else "timeout"
         return self.failed
 
 
@@ -221,13 +293,15 @@ class TrackAlarms:
     # ------------------------------------------------------------------ positions
     def positions(self, t: float, primary: tuple[tuple[float, float] | None, float] | None,
                   monitor: tuple[tuple[float, float] | None, float | None],
-                  track_data_lost: bool = False) -> bool:
+                  track_data_lost: bool = False,
+                  ground: tuple[float, float] | None = None) -> bool:
         """A new fix of the selected source ``(ne or None, t_fix)`` (None: no new fix this
-        tick) and the latest fix of the monitor source; updates 017 and 018.  Returns the
-        failure state.  ``track_data_lost``: a chart plotter's track data (our position
-        source in ``--track-source apb``) is lost in track control: 017 too."""
+        tick), the latest fix of the monitor source and the motion over ground ``(sog,
+        cog)`` (None: unknown); updates 017 and 018.  Returns the failure state.
+        ``track_data_lost``: a chart plotter's track data (our position source in
+        ``--track-source apb``) is lost in track control: 017 too."""
         if primary is not None:
-            self.pos.sample(primary[1], primary[0])
+            self.pos.sample(primary[1], primary[0], ground)
         failed = self.pos.update(t)
         self._set(t, al.POSITION_FAIL, failed or track_data_lost,
                   al.TEXTS[al.POSITION_FAIL] + (": NO TRACK DATA" if track_data_lost
@@ -242,10 +316,13 @@ class TrackAlarms:
     def update(self, t: float, cmd: Any, psi: float | None, speed: float | None,
                time_to_end_s: float | None = None) -> None:
         """One tick in track control: ``cmd`` a TrackCommand (or None when there is no
-        guidance this tick), the heading (rad), the speed (m/s) and the time to the last
-        waypoint (s; None: the command's distance to the end at ``speed``, inf when
+        guidance this tick), the heading (rad), the speed over ground (m/s; the early
+        indication and END OF TRACK come at it, :func:`over_ground`) and the time to the
+        last waypoint (s; None: the command's distance to the end at ``speed``, inf when
         unknown)."""
         s = self.s
+        if cmd is not None:
+            cmd = over_ground(cmd, speed)
         if time_to_end_s is None:
             d = math.inf if cmd is None else cmd.dist_to_end_m
             time_to_end_s = d / max(speed or 0.0, 0.1)

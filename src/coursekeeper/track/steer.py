@@ -150,9 +150,9 @@ class TrackCourse:
             self._noise = PositionNoise(self.position.sigma, seed, "gnss")
             self._fix: tuple[float, float] | None = None
             self._t_fix = self._t_next_fix = 0.0
-            self._prev: tuple[float, float, float] | None = None   # (t, north, east), true
+        self._last: tuple[float, float, float] | None = None   # (t, north, east), true
         north, east, psi, u = self._pose(x)
-        fn, fe = self._measured(0.0, north, east)
+        fn, fe, _ = self._measured(0.0, north, east, None)
         self.guidance.start(fn, fe, psi, u)
         return self.course(0.0, x)
 
@@ -161,25 +161,40 @@ class TrackCourse:
         return (float(x[s.i_x]), float(x[s.i_y]), float(x[s.i_psi]),
                 float(s.speed(x, SCALAR)))
 
-    def _measured(self, t: float, north: float, east: float) -> tuple[float, float]:
+    def _ground(self, t: float, north: float, east: float) -> tuple[float, float] | None:
+        """The true motion over ground over the last autopilot period ``(sog, cog)`` (what
+        the sim-server's RMC/VTG give the pilot); None at the first tick."""
+        g = None
+        if self._last is not None and t > self._last[0]:
+            t0, n0, e0 = self._last
+            vn, ve = (north - n0) / (t - t0), (east - e0) / (t - t0)
+            g = (math.hypot(vn, ve), math.atan2(ve, vn))
+        self._last = (t, north, east)
+        return g
+
+    def _measured(self, t: float, north: float, east: float,
+                  ground: tuple[float, float] | None) -> tuple[float, float, bool]:
         """The position the guidance sees at ``t``: the true one, or the sensor's latest fix
-        dead-reckoned to ``t`` (a new fix every ``1 / rate`` s)."""
+        dead-reckoned to ``t`` (a new fix every ``1 / rate`` s); and whether a fix came."""
         if self.position is None:
-            return north, east
-        if self._fix is None or t >= self._t_next_fix - 1e-9:
+            return north, east, True
+        new = self._fix is None or t >= self._t_next_fix - 1e-9
+        if new:
             self._fix, self._t_fix = self._noise.fix(north, east), t
             self._t_next_fix = t + 1.0 / self.position.rate
-        sog = cog = 0.0
-        if self._prev is not None and t > self._prev[0]:
-            t0, n0, e0 = self._prev
-            vn, ve = (north - n0) / (t - t0), (east - e0) / (t - t0)
-            sog, cog = math.hypot(vn, ve), math.atan2(ve, vn)
-        self._prev = (t, north, east)
-        return dead_reckon(self._fix, sog, cog, t - self._t_fix)
+        assert self._fix is not None
+        sog, cog = ground if ground is not None else (0.0, 0.0)
+        n, e = dead_reckon(self._fix, sog, cog, t - self._t_fix)
+        return n, e, new
 
     def course(self, t: float, x: list) -> float:
         north, east, psi, u = self._pose(x)
-        fn, fe = self._measured(t, north, east)     # at t = 0 the fix of the engagement
+        ground = self._ground(t, north, east)
+        fn, fe, new = self._measured(t, north, east, ground)  # at t = 0: the engagement's
+        # the position alarms on the fixes the guidance gets (a true position every tick
+        # without a sensor), with the motion over ground; no monitor source in simulation
+        fix = (self._fix if self.position is not None else (north, east), t) if new else None
+        self.alarms.positions(t, fix, (None, None), ground=ground)
         cmd = self.guidance.step(t, fn, fe, psi, u, self.dt)
         self.last = cmd
         xte = cmd.xte_m if self.position is None else self.guidance.planned_xte(north, east)
@@ -188,7 +203,8 @@ class TrackCourse:
                            fn, fe, cmd.xte_m))
         for e in cmd.events:
             self.events.append((t, e))
-        self.alarms.update(t, cmd, psi, u)
+        # the speed over ground (through the water at the first tick), as the pilot feeds it
+        self.alarms.update(t, cmd, psi, ground[0] if ground is not None else u)
         self.alarms.confirm(t)  # no operator: a wheel-over is confirmed at once
         return cmd.course
 
