@@ -59,6 +59,11 @@ LAWS = ("los", "ilos", "alos")
 #: against the cross-track loop's (about 2 Delta / U), short against a leg
 ALONG_TAU = 60.0
 TRANSITION_FACTOR = 2.0
+#: the largest inward shift of the followed path's arc from the planned one, ``Ls^2 / (24
+#: R)``, in ship lengths: it caps the transition ``Ls`` at large radii, where the ship's own
+#: advance (``TRANSITION_FACTOR * lead``) would move the path inside the planned arc by more
+#: than the turn's tolerance (Mariner 90 deg at 1500 m: 19 m; capped, 4.8 m; docs/track.md)
+SHIFT_MAX_L = 0.03
 #: the default look-ahead distance in ship lengths (docs/track.md, "Tuning": with the track
 #: PID of track.steer.TRACK_WN_FACTOR the cross-track loop settles within ~1 km on the Mariner)
 LOOKAHEAD_L = 1.5
@@ -179,9 +184,30 @@ def _right(chi: float) -> np.ndarray:
 _LEAD_CACHE: dict = {}
 
 
+def _freeze(v: Any) -> Any:
+    """A hashable value standing for ``v`` (arrays, dataclasses, containers, objects by
+    their attributes), for the cache key of a ship and its gear."""
+    import dataclasses
+    if isinstance(v, (str, bytes, int, float, bool, type(None))):
+        return v
+    if isinstance(v, np.ndarray):
+        return ("array", v.shape, tuple(np.asarray(v, dtype=float).ravel().tolist()))
+    if dataclasses.is_dataclass(v) and not isinstance(v, type):
+        return (type(v).__name__, tuple((f.name, _freeze(getattr(v, f.name)))
+                                        for f in dataclasses.fields(v)))
+    if isinstance(v, dict):
+        return tuple(sorted((str(k), _freeze(x)) for k, x in v.items()))
+    if isinstance(v, (list, tuple)):
+        return tuple(_freeze(x) for x in v)
+    if hasattr(v, "__dict__"):
+        return (type(v).__name__, _freeze(vars(v)))
+    return repr(v)
+
+
 def _ship_key(ship: Any, gear: Any) -> tuple:
-    nm = tuple(float(np.mean(v)) for v in ship.nomoto2())
-    return (type(ship).__name__, ship.name, ship.L_m, ship.U0, nm, repr(gear))
+    """Every parameter of the ship model and of the gear (all their attributes): two ships
+    that differ in any coefficient (e.g. only Norrbin's n3) never share a cached turn."""
+    return (type(ship).__name__, _freeze(vars(ship)), _freeze(gear))
 
 
 def steady_radius(ship: Any, delta: float, U: float | None = None) -> float:
@@ -380,6 +406,7 @@ class TrackGuidance:
         self.started = False
         self.y_int = self.beta_hat = self.v_along = 0.0  # the states of start()
         self._along: float | None = None
+        self._end_course: float | None = None
 
     # -- geometry --
     def _plan(self) -> None:
@@ -469,7 +496,8 @@ class TrackGuidance:
         center = start + sign * R * _right(ci)
         # the transition: the ship's own advance (a clothoid's circle lies half its length
         # ahead of its start), at most a quarter of the course change on each curve
-        Ls = min(TRANSITION_FACTOR * tm.lead, R * change / 2.0)
+        Ls = min(TRANSITION_FACTOR * tm.lead, R * change / 2.0,
+                 math.sqrt(24.0 * R * SHIFT_MAX_L * self.ship.L_m))
         path_c, T = transition_path(R, change, Ls)
         ti, ni = _unit(ci), _right(ci) * sign
         ts = W - T * ti
@@ -637,6 +665,7 @@ class TrackGuidance:
         self.beta_hat = 0.0
         self.v_along = 0.0    # estimate of the current along the leg (m/s)
         self._along = None    # the last along-track position on this leg (m)
+        self._end_course = None  # the order after the last waypoint (rad)
         self._k = 0
         self.started = True
 
@@ -694,11 +723,17 @@ class TrackGuidance:
             drift = tt.beta * kap * tt.radius       # the steady drift, grown with curvature
             y_int, beta = self.turned(float(wrap_pi(chi_f + p.at(tt.wp)[1] - tt.chi_in)), u)
             course = self._law(chi_f + drift, ye, dt, integrate=False, y_int=y_int, beta=beta)
+        elif self.finished:
+            # after the last waypoint: the last leg's course made good (its course less the
+            # crab of the leg's integral state), frozen at the end: no more steering to a line
+            _, xte, chi_p = line(self.leg)
+            if self._end_course is None:
+                self._end_course = chi_p - self._crab()
+            course = self._end_course
         else:
             along, xte, chi_p = line(self.leg)
-            course = self._law(chi_p, xte, dt, integrate=not self.finished)
-            if not self.finished:
-                self._observe_along(along, psi - chi_p, u, dt)
+            course = self._law(chi_p, xte, dt, integrate=True)
+            self._observe_along(along, psi - chi_p, u, dt)
         dist, tnext = self._to_wop(line, u)
         to_end = math.inf
         if self.finished:
