@@ -34,9 +34,10 @@ def _kinematic(g, y0, T, dt=0.05, U=None, v_along=0.0):
     U = g.U if U is None else U
     n, e = 0.0, y0
     out = []
-    g.start(n, e, 0.0, U)
+    psi = 0.0
+    g.start(n, e, psi, U)
     for k in range(int(T / dt)):
-        c = g.step(k * dt, n, e, 0.0 if k == 0 else psi, U, dt)
+        c = g.step(k * dt, n, e, psi, U, dt)
         psi = c.course
         n += dt * (U * math.cos(psi) + v_along)
         e += dt * U * math.sin(psi)
@@ -133,7 +134,7 @@ def test_the_early_indication_comes_once_per_wheel_over():
         if k == 20:   # the indication cleared by hand (as at a wheel-over) in between
             am.set(t, al.EARLY_COURSE_CHANGE, False)
         t += 0.5
-    for k in range(4):
+    for _ in range(4):
         ta.update(t, _cmd(leg=1, t_wop=65.0), 0.0, 5.0)
         am.update(t)
         t += 0.5
