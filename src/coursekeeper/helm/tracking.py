@@ -25,15 +25,23 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numpy as np
+
 from ..alerts import AlertManager
 from ..errors import ConfigError, DataError
 from ..eventlog import EventLog
 from ..track.alarms import TrackAlarms, TrackAlarmSettings, over_ground
 from ..track.geo import LocalFrame, dead_reckon
-from ..track.guidance import TrackCommand, TrackGuidance
+from ..track.guidance import TrackCommand, TrackGuidance, min_radius
 from ..track.route import Route
 from ..units import DEG, wrap_pi
 from .inputs import Inputs
+
+#: a chart plotter's bearing switch beyond this is turned on the ship's own radius
+#: (:meth:`PlotterSource._turn_plan`); smaller changes are followed at once
+SWITCH_TURN = 10.0 * DEG
+#: the turn plan hands back to the plotter's leg within this many ship lengths of it
+PLAN_END_L = 0.1
 
 
 class Refused(ValueError):
@@ -120,6 +128,13 @@ class PlotterSource:
         self.chi: float | None = None
         self.started = False
         self.g = self._guidance(0.0)  # checks the law and options now
+        self.rmb: tuple[float, float, float] | None = None  # (range m, bearing rad, t)
+        self.plan: Any = None        # a turn onto the plotter's new leg (_turn_plan)
+        self.late = False            # the last switch came too late for a turn
+        self._last_where: np.ndarray | None = None
+        self._last_t = 0.0
+        self._chi_old = 0.0
+        self._psi = 0.0
 
     def _guidance(self, chi: float) -> TrackGuidance:
         """The guidance of a straight leg of course ``chi`` through the local origin."""
@@ -130,7 +145,8 @@ class PlotterSource:
                              **self.opts)
 
     def data(self, t: float, inputs: Inputs) -> tuple[float, float, str, float | None] | None:
-        """``(xte_m, track_course, dest, range_m)`` of the newest valid plotter data, or None."""
+        """``(xte_m, track_course, dest, range_m)`` of the newest valid plotter data, or None
+        (the RMB's bearing to the destination and the data's age in :attr:`rmb`)."""
         tr = inputs.track
         fresh = {k: d.s for k, d in tr.items() if t - d.t <= self.timeout}
         xte = next((fresh[k].xte_m for k in ("APB", "XTE", "RMB")
@@ -146,6 +162,9 @@ class PlotterSource:
             return None
         dest = (apb.dest if apb is not None else "") or (rmb.dest if rmb is not None else "")
         rng = rmb.range_m if rmb is not None and rmb.valid else None
+        self.rmb = None
+        if rng is not None and rmb is not None and rmb.bearing_to_dest is not None:
+            self.rmb = (rng, float(rmb.bearing_to_dest), tr["RMB"].t)
         return xte, course, dest, rng
 
     def lost(self, t: float, inputs: Inputs) -> str:
@@ -169,30 +188,171 @@ class PlotterSource:
         g.start(*self._place(xte), psi, u)
         self.g, self.started = g, True
 
+    def _where(self, t: float, xte: float, inputs: Inputs) -> np.ndarray | None:
+        """The ship's position in the plane of the plotter's present leg (origin at its
+        destination, the leg along ``self.chi``) from RMB's range to the destination and the
+        cross-track error, dead-reckoned from the RMB's time with the motion over ground;
+        None without a valid RMB (or past the destination)."""
+        if self.rmb is None or self.chi is None:
+            return None
+        rng, _, t_rmb = self.rmb
+        if rng < abs(xte):
+            return None
+        u, n = np.array([math.cos(self.chi), math.sin(self.chi)]), \
+            np.array([-math.sin(self.chi), math.cos(self.chi)])
+        p = -math.sqrt(rng * rng - xte * xte) * u + xte * n
+        g = inputs.ground_value(t)
+        if g is not None and t > t_rmb:
+            p = p + (t - t_rmb) * g[0] * np.array([math.cos(g[1]), math.sin(g[1])])
+        return p
+
+    def _turn_plan(self, t: float, turn: float, xte: float, u_s: float,
+                   inputs: Inputs) -> None:
+        """A bearing switch beyond :data:`SWITCH_TURN` (the plotter's waypoint, no arc): a
+        route of the old leg, the waypoint and the new leg with a turn on the ship's own
+        radius (the preset rate of turn's; smaller, down to its steady turn at the rudder
+        limit, when the switch came too late for it), followed by the track guidance with its
+        wheel-over and rate of turn instead of a step of the track course.  Without RMB (no
+        range to the waypoint) the old behaviour: the new leg at once."""
+        old_p = self._last_where   # the ship on the old leg, W (the old destination) at 0
+        self.plan = None
+        if old_p is None or self.rmb is None or self.chi is None:
+            return
+        rng, brg, _ = self.rmb
+        p = old_p + (t - self._last_t) * u_s * np.array([math.cos(self._chi_old),
+                                                         math.sin(self._chi_old)])
+        d_new = p + rng * np.array([math.cos(brg), math.sin(brg)])   # the new destination
+        L_new = float(np.hypot(*d_new))
+        if L_new < 1.0:
+            return
+        chi_new = math.atan2(d_new[1], d_new[0])
+        a = float(-(p @ np.array([math.cos(self._chi_old), math.sin(self._chi_old)])))
+        g_try = self._guidance(0.0)
+        r_own, r_min = g_try.radius_default, min_radius(self.ship, g_try.rudder_limit, g_try.U)
+        far = max(5000.0, 10.0 * r_own)
+        back = np.array([math.cos(self._chi_old), math.sin(self._chi_old)]) * -far
+        ahead = np.array([math.cos(chi_new), math.sin(chi_new)]) * max(L_new, far)
+        for R in np.linspace(r_own, r_min * 1.0001, 8):
+            try:
+                route = Route.from_ne("chart plotter turn", [back, [0.0, 0.0], ahead], 0.0,
+                                      0.0, radius_m=[None, float(R), None])
+                g = TrackGuidance(route, self.ship, self.law, self.lookahead,
+                                  along_current=False, **self.opts)
+            except DataError:
+                continue
+            tb = g.turns[1]
+            if tb is not None and tb.before <= a:
+                q = p - back
+                try:
+                    g.start(float(q[0]), float(q[1]), self._psi, u_s)
+                except DataError:
+                    break
+                g.y_int, g.beta_hat = self.g.y_int, self.g.beta_hat   # the same leg's states
+                self.plan = (g, back, chi_new, d_new)
+                return
+        # too late for the turn even at the ship's smallest radius (the plotter switched at
+        # or near the waypoint): the turn on the ship's own radius begins now, from a
+        # waypoint placed on the ship's line its wheel-over distance ahead, onto a leg that
+        # meets the plotter's new leg far on; the operator is told (:attr:`late`)
+        self.late = True
+        for meet in (4.0 * r_own, far):   # where the plan's leg meets the plotter's
+            if self._late_plan(p, u_s, chi_new, d_new, r_own, far, meet):
+                return
+
+    def _late_plan(self, p: np.ndarray, u_s: float, chi_new: float, d_new: np.ndarray,
+                   r_own: float, far: float, meet: float) -> bool:
+        """The turn plan of a late switch (:meth:`_turn_plan`): its leg after the turn meets
+        the plotter's new leg ``meet`` metres past the waypoint."""
+        u_old = np.array([math.cos(self._chi_old), math.sin(self._chi_old)])
+        f = np.array([math.cos(chi_new), math.sin(chi_new)]) * meet
+        ahead_m = 2.0
+        for _ in range(8):   # the wheel-over distance depends on the change, which on it
+            w = p + (ahead_m + 2.0) * u_old
+            try:
+                route = Route.from_ne("chart plotter turn", [w - far * u_old, w, f], 0.0, 0.0,
+                                      radius_m=[None, r_own, None])
+                g = TrackGuidance(route, self.ship, self.law, self.lookahead,
+                                  along_current=False, **self.opts)
+            except DataError:
+                return False
+            tb = g.turns[1]
+            if tb is None:
+                return False
+            done = abs(tb.before - ahead_m) < 0.5
+            ahead_m = tb.before
+            if done:
+                break
+        q = p - (w - far * u_old)
+        try:
+            g.start(float(q[0]), float(q[1]), self._psi, u_s)
+        except DataError:
+            return False
+        g.y_int, g.beta_hat = self.g.y_int, self.g.beta_hat
+        self.plan = (g, w - far * u_old, chi_new, d_new)
+        return True
+
     def step(self, t: float, ne: tuple[float, float] | None, psi: float, u: float, dt: float,
              inputs: Inputs) -> TrackCommand | None:
         d = self.data(t, inputs)
         if d is None or not self.started:
             return None
         xte, chi, dest, rng = d
+        self._psi = psi
         events: tuple[str, ...] = ()
         assert self.chi is not None
         if dest != self.dest or abs(wrap_pi(chi - self.chi)) > 1 * DEG:
-            if dest != self.dest:  # the plotter switched to the next waypoint
+            switched = dest != self.dest
+            if switched:  # the plotter switched to the next waypoint
                 self.leg += 1
                 events = ("wheel_over", "leg_change")
             old, turn = self.g, float(wrap_pi(chi - self.chi))
+            self._chi_old = self.chi
             self.chi, self.dest = chi, dest
+            self.late = False
+            if switched and abs(turn) > SWITCH_TURN:
+                g = inputs.ground_value(t)
+                self._turn_plan(t, turn, xte, g[0] if g is not None else u, inputs)
+                if self.late:
+                    events += ("late_switch",)
+            else:
+                self.plan = None
             self.g = self._guidance(chi)  # the ship follows the new leg either way: no check
             self.g.leg, self.g.in_turn, self.g.finished = 0, False, False
             # the integral states turned with the track (the across share: no along current)
             self.g.y_int, self.g.beta_hat = old.turned(turn, u)
             self.g.started = True
+        here = self._where(t, xte, inputs)
+        if here is not None:
+            self._last_where, self._last_t = here, t
+        if self.plan is not None:
+            cmd = self._plan_step(t, xte, here, psi, u, dt)
+            if cmd is not None:
+                return cmd._replace(leg=self.leg, events=events + cmd.events,
+                                    dist_to_end_m=math.inf)
         cmd = self.g.step(t, *self._place(xte), psi, u, dt)
         t_wop = math.inf if rng is None else rng / max(u, 0.1)
         return cmd._replace(leg=self.leg, events=events + cmd.events, time_to_wop_s=t_wop,
                             dist_to_wop_m=math.inf if rng is None else rng,
                             dist_to_end_m=math.inf)  # the plotter knows the end; we do not
+
+    def _plan_step(self, t: float, xte: float, here: np.ndarray | None, psi: float,
+                   u: float, dt: float) -> TrackCommand | None:
+        """The turn plan's command, the ship placed in the plan's plane from the plotter's
+        new leg (destination ``d_new``); the plan ends (back to the plotter's leg) once its
+        turn is done, or without a position."""
+        g, back, chi_new, d_new = self.plan
+        if here is None:
+            self.plan = None
+            return None
+        p = d_new + here            # the new leg's destination plane -> the waypoint's
+        q = p - back
+        cmd = g.step(t, float(q[0]), float(q[1]), psi, u, dt)
+        # back to the plotter's leg once the turn is done and the ship is on that leg (after
+        # a late switch the plan's leg meets it further on)
+        if cmd.leg >= 1 and not cmd.in_turn and abs(xte) <= PLAN_END_L * self.ship.L_m:
+            self.g.y_int, self.g.beta_hat = g.y_int, g.beta_hat   # carried into the leg
+            self.plan = None
+        return cmd._replace(time_to_wop_s=math.inf, dist_to_wop_m=math.inf)
 
     def rate_of_turn(self) -> float:
         return self.g.U / self.g.radius_default

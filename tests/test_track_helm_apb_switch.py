@@ -1,0 +1,122 @@
+"""A chart plotter's sharp switch at a waypoint (no arc) with ``pilot --track-source apb``:
+the Mariner turns onto the new leg on its own radius (the track guidance's turn, its
+wheel-over and rate of turn) instead of a step of the track course.  Software in the loop
+(SimShip and the pilot's Helm on one ship-time axis), the plotter emulated from the ship's
+true position with plain geometry: it switches on entering its arrival circle (OpenCPN's
+arrival radius), or, late, at the waypoint's perpendicular."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from coursekeeper.cli import build_parser
+from coursekeeper.cli.pilot import _config, build_helm, track_spec
+from coursekeeper.helm import alarms as al
+from coursekeeper.helm import nmea
+from coursekeeper.helm.simship import SimShip
+from coursekeeper.models import get_ship
+from coursekeeper.units import DEG
+
+RATE = 5.0
+NM = 1852.0
+
+
+class Plotter:
+    """The active leg's cross-track error, bearings and RMB range; the next leg once inside
+    ``arrival`` metres of the destination or past its perpendicular."""
+
+    def __init__(self, wps: np.ndarray, arrival: float):
+        self.wps, self.leg, self.arrival = wps, 0, arrival
+
+    def sentences(self, n: float, e: float) -> list[bytes]:
+        a, b = self.wps[self.leg], self.wps[self.leg + 1]
+        d = b - a
+        u = d / np.hypot(*d)
+        p = np.array([n, e])
+        if self.leg + 2 < len(self.wps) and ((p - a) @ u > np.hypot(*d)
+                                             or np.hypot(*(b - p)) < self.arrival):
+            self.leg += 1
+            return self.sentences(n, e)
+        xte = float((p - a) @ np.array([-u[1], u[0]]))
+        to = b - p
+        brg, rng = math.atan2(to[1], to[0]), float(np.hypot(*to))
+        dest = f"WP{self.leg + 2}"
+        rmb = nmea.frame(f"ECRMB,A,{abs(xte) / NM:.4f},{'L' if xte > 0 else 'R'},WP"
+                         f"{self.leg + 1},{dest},5000.000,N,00100.000,W,{rng / NM:.3f},"
+                         f"{math.degrees(brg) % 360:.1f},15.0,V,A")
+        return [nmea.apb(xte, math.atan2(d[1], d[0]), dest, brg, brg), nmea.xte(xte, "EC"),
+                rmb]
+
+
+def run(change_deg: float, arrival: float, duration: float = 480.0) -> dict:
+    c = change_deg * DEG
+    wps = np.array([[-100.0, 0.0], [1500.0, 0.0],
+                    [1500.0 + 6000 * math.cos(c), 6000 * math.sin(c)]])
+    args = build_parser().parse_args(["pilot", "--connect", "udp://127.0.0.1:9", "--rate",
+                                      f"{RATE:g}", "--track-source", "apb"])
+    helm = build_helm("pid", "mariner", _config(args), None, track_spec(args))
+    sim = SimShip(get_ship("mariner"), psi0=0.0, dt=0.05, seed=2)
+    plotter = Plotter(wps, arrival)
+    rows = []
+    helm.command(0.0, "auto")
+    for k in range(int(duration * RATE)):
+        t = k / RATE
+        sim.advance_to(t)
+        lines = sim.sentences()
+        if k % int(RATE) == 0:
+            lines += plotter.sentences(sim.north, sim.east)
+        for ln in lines:
+            helm.feed(ln, t)
+        if k == int(3 * RATE):
+            assert helm.command(t, "track") == "ok"
+        if helm.tracking.alarms.wheel_over_pending and t > helm.am.alerts[
+                al.WHEEL_OVER].t_raised + 5.0:
+            helm.command(t, "confirm")
+        for ln in helm.tick(t):
+            sim.handle(ln)
+        a, b = wps[1], wps[2]
+        u = (b - a) / np.hypot(*(b - a))
+        rows.append((t, plotter.leg, float((np.array([sim.north, sim.east]) - a)
+                                           @ np.array([-u[1], u[0]])), sim.delta))
+    h = np.array(rows)
+    after = h[h[:, 1] == 1]
+    reached = np.flatnonzero(after[:, 2] <= 0.0)   # the ship on (or past) the new leg
+    return {"helm": helm, "after": after, "first": int(reached[0]) if len(reached) else None}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("change, arrival_nm", [(60.0, 0.25), (90.0, 0.4)])
+def test_a_plotters_switch_becomes_a_turn_within_half_a_ship_length(change, arrival_nm):
+    r = run(change, arrival_nm * NM)
+    L = get_ship("mariner").L_m
+    after, k = r["after"], r["first"]
+    assert k is not None
+    overshoot = float(np.max(np.abs(after[k:, 2])))
+    assert overshoot < 0.5 * L, overshoot       # before: 354-358 m (60), 977 m (90)
+    # no swing: the rudder off its limit (35 deg), the turn at the rudder of the ship's turn
+    assert np.max(np.abs(after[:, 3])) < 35 * DEG - 1e-6
+    assert r["helm"].tracking.source.late is False
+    wo = [t for t, n, e in r["helm"].summary()["alarm_history"]
+          if n == al.WHEEL_OVER and e == "raised"]
+    assert len(wo) == 1   # the switch is still a wheel-over for the operator to confirm
+
+
+@pytest.mark.slow
+def test_a_switch_too_late_for_the_turn_is_turned_without_a_swing_and_told():
+    """The plotter switches at the waypoint itself: no turn fits any more, the pilot begins
+    the turn on its own radius at once (the excursion is then the turn's own, at least
+    R (1 - cos 60 deg) = 318 m for the Mariner's 636 m) and says so; the rudder is not swung
+    from limit to limit (before: +-35 deg for over 500 s)."""
+    r = run(60.0, 0.0, 600.0)
+    after = r["after"]
+    assert r["helm"].tracking.source.late is True
+    assert any("late switch" in e for _, e in r["helm"].summary()["events"])
+    d = after[:, 3]
+    at_limit = np.sum(np.abs(d) > 34 * DEG) / RATE
+    assert at_limit <= 5.0, at_limit                        # measured 2.2 s
+    big = np.sign(d[np.abs(d) > 20 * DEG])
+    assert np.sum(np.diff(big) != 0) <= 1                   # in, then one check: no swing
+    assert np.max(np.abs(after[:, 2])) < 450.0              # measured 401 m
+    assert abs(after[-1, 2]) < 0.5 * get_ship("mariner").L_m   # back on the plotter's leg
