@@ -25,17 +25,19 @@ WPS = np.array([[-100.0, 0.0], [1600.0, 0.0], [1600.0 + 1500 * math.cos(40 * DEG
 class Plotter:
     """A chart plotter on a route: the active leg, its cross-track error (+ starboard), the
     bearings, the destination's range; the next leg once the perpendicular at the destination
-    is passed (what most plotters do)."""
+    is passed (what most plotters do), or once inside ``arrival`` metres of it (an arrival
+    circle, as OpenCPN's)."""
 
-    def __init__(self, wps: np.ndarray):
-        self.wps, self.leg = wps, 0
+    def __init__(self, wps: np.ndarray, arrival: float = 0.0):
+        self.wps, self.leg, self.arrival = wps, 0, arrival
 
     def sentences(self, n: float, e: float) -> list[bytes]:
         a, b = self.wps[self.leg], self.wps[self.leg + 1]
         d = b - a
         u = d / np.hypot(*d)
         p = np.array([n, e])
-        if (p - a) @ u > np.hypot(*d) and self.leg + 2 < len(self.wps):
+        if self.leg + 2 < len(self.wps) and ((p - a) @ u > np.hypot(*d)
+                                             or np.hypot(*(b - p)) < self.arrival):
             self.leg += 1
             return self.sentences(n, e)
         xte = float((p - a) @ np.array([-u[1], u[0]]))

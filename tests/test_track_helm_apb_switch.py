@@ -14,40 +14,13 @@ import pytest
 from coursekeeper.cli import build_parser
 from coursekeeper.cli.pilot import _config, build_helm, track_spec
 from coursekeeper.helm import alarms as al
-from coursekeeper.helm import nmea
 from coursekeeper.helm.simship import SimShip
 from coursekeeper.models import get_ship
 from coursekeeper.units import DEG
+from test_track_helm_apb import Plotter
 
 RATE = 5.0
 NM = 1852.0
-
-
-class Plotter:
-    """The active leg's cross-track error, bearings and RMB range; the next leg once inside
-    ``arrival`` metres of the destination or past its perpendicular."""
-
-    def __init__(self, wps: np.ndarray, arrival: float):
-        self.wps, self.leg, self.arrival = wps, 0, arrival
-
-    def sentences(self, n: float, e: float) -> list[bytes]:
-        a, b = self.wps[self.leg], self.wps[self.leg + 1]
-        d = b - a
-        u = d / np.hypot(*d)
-        p = np.array([n, e])
-        if self.leg + 2 < len(self.wps) and ((p - a) @ u > np.hypot(*d)
-                                             or np.hypot(*(b - p)) < self.arrival):
-            self.leg += 1
-            return self.sentences(n, e)
-        xte = float((p - a) @ np.array([-u[1], u[0]]))
-        to = b - p
-        brg, rng = math.atan2(to[1], to[0]), float(np.hypot(*to))
-        dest = f"WP{self.leg + 2}"
-        rmb = nmea.frame(f"ECRMB,A,{abs(xte) / NM:.4f},{'L' if xte > 0 else 'R'},WP"
-                         f"{self.leg + 1},{dest},5000.000,N,00100.000,W,{rng / NM:.3f},"
-                         f"{math.degrees(brg) % 360:.1f},15.0,V,A")
-        return [nmea.apb(xte, math.atan2(d[1], d[0]), dest, brg, brg), nmea.xte(xte, "EC"),
-                rmb]
 
 
 def run(change_deg: float, arrival: float, duration: float = 480.0) -> dict:
