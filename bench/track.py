@@ -11,6 +11,12 @@ Run: ``python bench/track.py``.
 2. A whole route run of the Mariner (examples/route.rtz, ILOS, 1 kn current) against the same
    ship, autopilot and duration keeping a course (no route): the share of a route run's time
    the guidance and its alarms take.
+3. One step on an ocean leg followed on the ellipsoid (the leg's geodesic frame, a position in
+   the route's plane converted to geodetic and placed in it) against the same step on a
+   short leg in the plane, CPU time.
+4. Reading the 36 routes of the Norwegian Coastal Administration's ten bundles
+   (tests/data/routes/nca: unzip, parse, the schema's rules) against a plain ElementTree read
+   of the same members (positions only), CPU time.
 """
 from __future__ import annotations
 
@@ -91,7 +97,58 @@ def bench_route() -> None:
           "the course-keeping run of the same length (best of 3 each)")
 
 
+def bench_geodesic() -> None:
+    ship = get_ship("mariner")
+    ocean = Route.from_ne("o", [[0.0, 0.0], [1.0, 0.0]])  # replaced below
+    from coursekeeper.track.route import NM, Waypoint
+    pts = [(34.25855, 137.17881667), (22.2433308, -158.686186)]
+    ocean = Route("ocean", tuple(Waypoint(f"W{i}", a, b, 50 * NM) for i, (a, b) in
+                                 enumerate(pts)), "ocean")
+    short = Route.from_ne("short", [[0.0, 0.0], [20_000.0, 0.0]])
+    out = {}
+    for name, r in (("ellipsoid", ocean), ("plane", short)):
+        g = TrackGuidance(r, ship, law="ilos")
+        n, e = (float(v) for v in r.ne()[1] * 0.3) if name == "ellipsoid" else (5000.0, 3.0)
+        g.start(n, e, float(g.chi[0]), ship.U0)
+        k = 2000
+        t0 = time.process_time()
+        for i in range(k):
+            g.step(i * DT, n, e + 0.001 * i, float(g.chi[0]), ship.U0, DT)
+        out[name] = (time.process_time() - t0) / k
+        assert g.geo == (name == "ellipsoid")
+    print(f"guidance step on the ellipsoid: {1e6 * out['ellipsoid']:.0f} us CPU, in the plane "
+          f"{1e6 * out['plane']:.1f} us ({out['ellipsoid'] / out['plane']:.0f}x)")
+
+
+def bench_read() -> None:
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    from coursekeeper.track.route import read_route, route_names
+    files = sorted((ROOT / "tests" / "data" / "routes" / "nca").glob("*.rtz"))
+    t0 = time.process_time()
+    n = 0
+    for f in files:
+        for name in route_names(f):
+            n += len(read_route(f, name).waypoints)
+    ours = time.process_time() - t0
+    t0 = time.process_time()
+    m = 0
+    for f in files:
+        z = zipfile.ZipFile(f)
+        for member in z.namelist():
+            root = ET.fromstring(z.read(member))
+            m += sum(1 for el in root.iter() if el.tag.endswith("}position")
+                     and float(el.get("lat")) is not None)
+    ref = time.process_time() - t0
+    assert n == m, (n, m)
+    print(f"reading the NCA's 36 routes ({n} waypoints): {1e3 * ours:.0f} ms CPU, plain "
+          f"ElementTree {1e3 * ref:.0f} ms ({ours / ref:.1f}x)")
+
+
 if __name__ == "__main__":
     bench_step("los")
     bench_step("ilos")
     bench_route()
+    bench_geodesic()
+    bench_read()

@@ -146,10 +146,11 @@ class TrackCourse:
         self.ship, self.dt = ship, float(dt)
         self._rows, self.events, self.last = [], [], None
         self.alarms = self._alarms()
+        self._t_next_fix = 0.0
         if self.position is not None:
             self._noise = PositionNoise(self.position.sigma, seed, "gnss")
             self._fix: tuple[float, float] | None = None
-            self._t_fix = self._t_next_fix = 0.0
+            self._t_fix = 0.0
         self._last: tuple[float, float, float] | None = None   # (t, north, east), true
         north, east, psi, u = self._pose(x)
         fn, fe, _ = self._measured(0.0, north, east, None)
@@ -176,8 +177,11 @@ class TrackCourse:
                   ground: tuple[float, float] | None) -> tuple[float, float, bool]:
         """The position the guidance sees at ``t``: the true one, or the sensor's latest fix
         dead-reckoned to ``t`` (a new fix every ``1 / rate`` s); and whether a fix came."""
-        if self.position is None:
-            return north, east, True
+        if self.position is None:   # the true position; a fix for the alarms once a second
+            new = t >= self._t_next_fix - 1e-9
+            if new:
+                self._t_next_fix = t + 1.0
+            return north, east, new
         new = self._fix is None or t >= self._t_next_fix - 1e-9
         if new:
             self._fix, self._t_fix = self._noise.fix(north, east), t
@@ -191,8 +195,8 @@ class TrackCourse:
         north, east, psi, u = self._pose(x)
         ground = self._ground(t, north, east)
         fn, fe, new = self._measured(t, north, east, ground)  # at t = 0: the engagement's
-        # the position alarms on the fixes the guidance gets (a true position every tick
-        # without a sensor), with the motion over ground; no monitor source in simulation
+        # the position alarms on the fixes the guidance gets (without a sensor the true
+        # position once a second), with the motion over ground; no monitor in simulation
         fix = (self._fix if self.position is not None else (north, east), t) if new else None
         self.alarms.positions(t, fix, (None, None), ground=ground)
         cmd = self.guidance.step(t, fn, fe, psi, u, self.dt)
