@@ -151,6 +151,22 @@ def test_schedule_details_and_more_rules(tmp_path):
             read_route(p)
 
 
+def test_a_validity_period_that_stops_before_it_starts_is_refused(tmp_path):
+    f = DATA / "rtz-project" / "12AndOldSTMSchema.rtz"
+    text = f.read_text()
+    assert read_route(f).name == "12AndOldSTMSchema"
+    swapped = text.replace('validityPeriodStart="2014-01-03T03:15:00Z"', "@@").replace(
+        'validityPeriodStop="2014-01-06T10:15:00Z"',
+        'validityPeriodStop="2014-01-03T03:15:00Z"').replace(
+        "@@", 'validityPeriodStart="2014-01-06T10:15:00Z"')
+    assert swapped != text
+    p = tmp_path / f.name
+    p.write_text(swapped)
+    with pytest.raises(DataError, match="validityPeriodStart 2014-01-06T10:15:00Z is not "
+                                        "before validityPeriodStop 2014-01-03T03:15:00Z"):
+        read_route(p)
+
+
 def test_bundles_are_chosen_by_name():
     f = DATA / "nca" / "oslo_routes.rtz"
     assert route_names(f) == ["NCA_OsloEast_In_20250801", "NCA_OsloWest_In_20250801"]

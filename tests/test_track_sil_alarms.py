@@ -52,3 +52,27 @@ def test_simulate_and_the_sil_helm_raise_the_same_alarms_at_the_same_times(tmp_p
     assert not any(n in ("POSITION SENSOR FAIL", "POSITION MONITOR")
                    for _, n in m["track_alarms"])
     assert raised(h, al.POSITION_FAIL) == raised(h, al.POSITION_MONITOR) == []
+
+
+@pytest.mark.slow
+def test_both_receivers_jumping_together_fail_and_stay_failed_at_the_helm(tmp_path: Path):
+    """sim-server's two receivers both 1 km east from 60 s (they agree: no POSITION MONITOR):
+    POSITION SENSOR FAIL after the timeout and safe heading mode, the jumped position not
+    taken (before: taken 3 s later, with no alarm left) - until the operator, who
+    acknowledges every alarm 10 s after it comes (tests/test_track_helm_e2e.py), accepts it."""
+    pts = leg_points((0.0, 0.0), [(6000.0, 0.0)])
+    route = write_route(tmp_path / "leg.csv", pts, 400.0, 50.0)
+    r = run(tmp_path, route, 150.0, ["--fault", "gnss-bias:1000@60:200",
+                                     "--fault", "gnss2-bias:1000@60:200"])
+    s, helm = r["summary"], r["helm"]
+    fail = raised(s, al.POSITION_FAIL)
+    assert len(fail) == 1 and 60.0 < fail[0] <= 60.0 + 3.0 + 1.0 + 0.5
+    assert raised(s, al.POSITION_MONITOR) == []
+    t, modes = r["truth"][:, 0], r["modes"]
+    held = [m for tt, m in zip(t, modes) if fail[0] + 0.5 < tt < fail[0] + 9.5]
+    assert held and set(held) == {"AUTO"}                    # safe heading mode until the ack
+    ev = [(tt, e) for tt, e in s["events"] if "position jump accepted" in e]
+    assert len(ev) == 1 and ev[0][0] == pytest.approx(fail[0] + 10.0, abs=0.6)
+    assert not helm.tracking.failed
+    good = helm.tracking.alarms.pos.ne
+    assert good is not None and good[1] > 900.0            # the new position, accepted

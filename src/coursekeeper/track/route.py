@@ -302,7 +302,7 @@ def _declared(data: bytes) -> str | None:
 def _xml_input(data: bytes, src: str) -> bytes | str:
     """What expat parses: the bytes (expat honours the declared encodings it knows and the
     byte-order marks), or for another declared encoding (windows-1252, ISO-8859-15, ...) the
-    text decoded by Python with the declaration made UTF-8."""
+    text decoded by Python (expat reads a str as what it is, whatever its declaration)."""
     import codecs
     if data[:3] == codecs.BOM_UTF8 or data[:2] in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE):
         return data
@@ -316,7 +316,7 @@ def _xml_input(data: bytes, src: str) -> bytes | str:
         raise DataError(f"{src}:1: declared encoding {enc!r} is unknown") from None
     except UnicodeDecodeError as e:
         raise DataError(f"{src}: not {enc} text as declared (byte {e.start})") from None
-    return text[:m.start(1)] + "UTF-8" + text[m.end(1):]
+    return text
 
 
 def _parse_xml(data: bytes | str, src: str) -> tuple[ET.Element, dict[int, int]]:
