@@ -204,3 +204,23 @@ def test_the_first_fix_is_a_candidate_until_two_more_agree():
         if k < 3:
             assert ta.pos.ne is None
     assert ta.pos.ne == (20.0, 0.0) and ta.pos.counts["unconfirmed"] == 1
+
+
+def test_recovery_needs_fixes_that_agree_with_each_other_too():
+    """After an outage, fixes each within the dead-reckoning tolerance of the expected
+    position but 90 m apart from one another (more than 50 m + 30 kn x 1 s) do not end the
+    failure; three that agree do."""
+    ta, am = make(position_timeout=3.0)
+    fails = []
+    for k in range(60):
+        t = float(k)
+        ne = (5.0 * t, 0.0)
+        if 10 <= t < 20:
+            fix = None                                         # the receiver silent
+        elif 20 <= t < 40:
+            fix = ((ne[0], 45.0 if k % 2 else -45.0), t)      # scattered about the track
+        else:
+            fix = (ne, t)
+        fails.append(ta.positions(t + 0.05, fix, (None, None), ground=(5.0, 0.0)))
+    assert fails[13] and all(fails[13:41])
+    assert not fails[42]                                       # fixes 40, 41, 42 agree

@@ -271,6 +271,13 @@ def test_ocean_route_lengths_and_courses_on_the_ellipsoid_against_vincenty():
         assert c.xte_m == pytest.approx(40.0, abs=0.5)
         assert math.degrees(c.track_course) % 360 == pytest.approx(az_here % 360, abs=0.01)
         assert c.dist_to_wop_m == pytest.approx(s_rest - tb.before, rel=1e-3)
+    # the turn at W1 joins the legs' true courses there: arriving (the back azimuth from W1
+    # to W0, reversed) and leaving (W1 to W2)
+    back = float(vdist(w[1].lat_deg, w[1].lon_deg, w[0].lat_deg, w[0].lon_deg)[1])
+    out = float(vdist(w[1].lat_deg, w[1].lon_deg, w[2].lat_deg, w[2].lon_deg)[1])
+    assert math.degrees(tb.chi_in) % 360 == pytest.approx((back + 180.0) % 360, abs=1e-6)
+    assert math.degrees(tb.chi_out) % 360 == pytest.approx(out % 360, abs=1e-6)
+    assert abs(math.degrees(tb.chi_in) % 360 - math.degrees(g.chi[0]) % 360) > 5.0
     # the turn's planned arc at W1 is in W1's own frame: its tangent points where they belong
     p_in = tb.start
     assert np.hypot(*p_in) == pytest.approx(tb.tangent, rel=1e-9)

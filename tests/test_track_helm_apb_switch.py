@@ -93,3 +93,22 @@ def test_a_switch_too_late_for_the_turn_is_turned_without_a_swing_and_told():
     assert np.sum(np.diff(big) != 0) <= 1                   # in, then one check: no swing
     assert np.max(np.abs(after[:, 2])) < 450.0              # measured 401 m
     assert abs(after[-1, 2]) < 0.5 * get_ship("mariner").L_m   # back on the plotter's leg
+
+
+def test_the_plotters_position_is_dead_reckoned_from_its_rmb():
+    """Between the plotter's sentences (1 Hz) the ship's place on the plotter's leg moves on
+    with the motion over ground: from the RMB's range and the cross-track error at its time,
+    plus speed x elapsed along the course over ground."""
+    from coursekeeper.helm.tracking import PlotterSource
+
+    class Ground:
+        def ground_value(self, t):
+            return (5.0, 0.0)        # 5 m/s north
+
+    src = PlotterSource(get_ship("mariner"))
+    src.chi = 0.0                    # the leg north, its destination at the origin
+    src.rmb = (1000.0, 0.0, 10.0)    # 1 km to go at t = 10 s
+    p0 = src._where(10.0, 30.0, Ground())
+    p1 = src._where(12.0, 30.0, Ground())
+    assert p0 == pytest.approx([-math.sqrt(1000.0 ** 2 - 30.0 ** 2), 30.0])
+    assert p1 - p0 == pytest.approx([10.0, 0.0])
