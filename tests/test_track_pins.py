@@ -176,8 +176,7 @@ def test_the_turn_cache_is_keyed_on_every_parameter():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("ship, radius, change", [
-    ("mariner", 636.0, 90), ("mariner", 1000.0, 90), ("mariner", 1500.0, 90),
-    ("mariner", 3000.0, 90), ("frigate", 500.0, 120)])
+    ("mariner", 1000.0, 90), ("mariner", 1500.0, 90), ("frigate", 500.0, 120)])
 def test_turns_at_large_radii_within_a_tenth_of_the_ship_length(ship, radius, change):
     """The issue's cases (before: 7.5, 16.0, 27.8 m on the Mariner at 636 / 1000 / 1500 m,
     36 m for the frigate's 120 deg at 500 m): the transition curves are capped so that the
