@@ -125,6 +125,8 @@ def build(spec: Spec | None = None, **overrides: Any) -> Built:
     ship = _ship(spec, cfg)
     kw = _scenario_kw(spec, cfg, ship)
     track = _track(spec, cfg, ship, kw)
+    if track is not None:   # what the route file does that its format advises against
+        warnings.extend(track.guidance.route.warnings)
     _check_steps(spec, kw)
     seaway = _seaway(spec, cfg, ship, kw, warnings)
     if seaway is not None:
