@@ -238,7 +238,7 @@ def test_gpx_declared_latin1(tmp_path):
 # ---- long routes on the ellipsoid --------------------------------------------------------
 def _ocean_route():
     """Nagoya -> off Hawaii (the first two waypoints of the RTZ project's JPNGO_STLAW sample)
-    -> the open Pacific at 30 N 140 W: legs of ~6 000 and ~2 000 km."""
+    -> the open Pacific at 30 N 140 W: legs of 6 332 and 2 053 km (Vincenty)."""
     pts = [(34.25855, 137.17881667), (22.2433308, -158.686186), (30.0, -140.0)]
     return Route("ocean", tuple(Waypoint(f"W{i}", la, lo, 50 * NM, where=f"ocean: #{i}")
                                 for i, (la, lo) in enumerate(pts)), "ocean")
