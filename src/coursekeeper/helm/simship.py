@@ -391,12 +391,26 @@ def serve(sim: SimShip, transport: Transport, rate_hz: float = 10.0, time_factor
         writer = csv.writer(logf)
         writer.writerow(["t_s", "psi_deg", "r_deg_s", "delta_deg", "delta_c_deg", "u_kn"])
     counts = {"sent": 0, "orders": 0, "ignored": 0}
+
+    def emit(t: float) -> None:
+        sim.advance_to(t)
+        transport.send(b"".join(sim.sentences()))
+        counts["sent"] += 1
+        if writer is not None:
+            writer.writerow([f"{sim.t:.3f}", f"{sim.psi / DEG:.4f}", f"{sim.r / DEG:.5f}",
+                             f"{sim.delta / DEG:.4f}", f"{sim.delta_c / DEG:.4f}",
+                             f"{sim.u / 0.514444:.3f}"])
+
     t0 = clock()
     next_emit, next_status = 0.0, 0.0
     try:
         while True:
             now = (clock() - t0) * time_factor
             if duration is not None and now >= duration:
+                # the last sample at the end of the run, whatever emissions a stalled
+                # process skipped on the way (the log ends at the duration it was given)
+                if sim.t < duration:
+                    emit(duration)
                 break
             lines = transport.poll()
             if lines:
@@ -407,14 +421,7 @@ def serve(sim: SimShip, transport: Transport, rate_hz: float = 10.0, time_factor
                     else:
                         counts["ignored"] += 1
             if now >= next_emit:
-                sim.advance_to(next_emit)
-                data = b"".join(sim.sentences())
-                transport.send(data)
-                counts["sent"] += 1
-                if writer is not None:
-                    writer.writerow([f"{sim.t:.3f}", f"{sim.psi / DEG:.4f}", f"{sim.r / DEG:.5f}",
-                                     f"{sim.delta / DEG:.4f}", f"{sim.delta_c / DEG:.4f}",
-                                     f"{sim.u / 0.514444:.3f}"])
+                emit(next_emit)
                 next_emit += period
                 if next_emit < now - period:  # far behind (suspended?): skip, do not burst
                     next_emit = now + period
