@@ -38,13 +38,20 @@ def _sign_scalar(x):
     return (x > 0) - (x < 0)
 
 
+def _numpy_on_floats(f):
+    """numpy's ``f`` on floats, returning a float: numpy's ``exp`` and ``arctan2`` round some
+    arguments differently from the C library's (``math``), so the float path uses numpy's to
+    give the bits of an array element (a batch member equals its single run)."""
+    return lambda *a: float(f(*a))
+
+
 SCALAR = SimpleNamespace(
     name="scalar",
     sin=math.sin,
     cos=math.cos,
     sqrt=math.sqrt,
-    exp=math.exp,
-    atan2=math.atan2,
+    exp=_numpy_on_floats(np.exp),
+    atan2=_numpy_on_floats(np.arctan2),
     abs=abs,
     sign=_sign_scalar,
     clip=_clip_scalar,

@@ -22,8 +22,10 @@ are written at midship, with ``v`` the lateral velocity *at midship* (``v_m`` in
   ``X_R = -(1 - t_R) F_N sin delta``, ``Y_R = -(1 + a_H) F_N cos delta``,
   ``N_R = -(x_R + a_H x_H) F_N cos delta``.
 
-``u_R`` is evaluated in the algebraically identical form ``eps sqrt(eta (u_P + kappa (sqrt(u_P^2
-+ 8 K_T n^2 D^2/pi) - u_P))^2 + (1 - eta) u_P^2)``, which needs no division by ``J``.
+``F_N`` is evaluated as ``1/2 rho A_R f_alpha U_R (u_R sin delta - v_R cos delta)`` (the same
+for ``u_R > 0``, without an arc tangent) and ``u_R`` in the algebraically identical form
+``eps sqrt(eta (u_P + kappa (sqrt(u_P^2 + 8 K_T n^2 D^2/pi) - u_P))^2 + (1 - eta) u_P^2)``,
+which needs no division by ``J``.
 
 The propeller revolutions ``n`` (rps) are an input held by the model (the engine has one input,
 the rudder): by default the revolutions at which the ship is in longitudinal equilibrium at
@@ -192,9 +194,10 @@ class MMG3(ShipModel):
         v_R = U * ops.where(beta_R < 0.0, c["gamma_R_minus"], c["gamma_R_plus"]) * beta_R
         jet = u_P + c["kappa"] * (ops.sqrt(u_P * u_P + 8.0 * K_T * (n * D) ** 2 / math.pi) - u_P)
         u_R = c["epsilon"] * ops.sqrt(self._eta * jet * jet + (1.0 - self._eta) * u_P * u_P)
-        F_N = self._fn * (u_R * u_R + v_R * v_R) * ops.sin(delta - ops.atan2(v_R, u_R))
-        cd = ops.cos(delta)
-        return (X_P, -(1.0 - c["t_R"]) * F_N * ops.sin(delta), -(1.0 + c["a_H"]) * F_N * cd,
+        # U_R^2 sin(alpha_R) = U_R (u_R sin delta - v_R cos delta), alpha_R = delta - atan(v_R/u_R)
+        sd, cd = ops.sin(delta), ops.cos(delta)
+        F_N = self._fn * ops.sqrt(u_R * u_R + v_R * v_R) * (u_R * sd - v_R * cd)
+        return (X_P, -(1.0 - c["t_R"]) * F_N * sd, -(1.0 + c["a_H"]) * F_N * cd,
                 -self._arm * F_N * cd)
 
     def equilibrium_revs(self, U: float) -> float:
@@ -231,6 +234,13 @@ class MMG3(ShipModel):
     def speed(self, x, ops):
         """Speed through the water ``U = sqrt(u^2 + v^2)`` (m/s)."""
         return ops.sqrt(x[0] * x[0] + x[1] * x[1])
+
+    def steady_turn_rate(self, delta: float, duration: float | None = None) -> float:
+        """As :meth:`ShipModel.steady_turn_rate`, integrated for ``30 L/U0`` by default (a
+        full-form ship settles in its turn within a few ship lengths; the linear ``T1`` of a
+        near-neutral hull, thousands of seconds, says nothing about the nonlinear turn)."""
+        return super().steady_turn_rate(delta, 30.0 * self.L_m / self.U0 if duration is None
+                                        else duration)
 
     def nomoto2(self):
         """The sway-yaw linearisation at ``U0`` (:mod:`coursekeeper.models.linear`): computed
