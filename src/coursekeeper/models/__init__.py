@@ -93,7 +93,7 @@ def register(name: str, factory: Callable[[], ShipModel]) -> None:
 
 def _load_optional():
     # Ships defined in their own modules register themselves on import.
-    from . import mariner, mmg  # noqa: F401
+    from . import fossen, mariner, mmg  # noqa: F401
 
 
 #: models a ship file describes by its coefficients (:func:`coursekeeper.config.ship_from_dict`)
