@@ -17,9 +17,10 @@ def test_builtin_ships_pass(name):
 PILOTS = [a for a in AUTOPILOTS if a not in ("none", "kb", "kb-hybrid")]
 
 
-# full-state lqr needs the design model's states in the plant: not the 3-DOF Mariner
-COMBOS = [(a, s) for a in PILOTS for s in ("fuji", "fuji1", "mariner")
-          if (a, s) != ("lqr", "mariner")]
+# full-state lqr needs the design model's states in the plant: not the 3-DOF (4-DOF) ships
+NONLINEAR = ("mariner", "kvlcc2", "container", "esso-osaka")
+COMBOS = [(a, s) for a in PILOTS for s in ("fuji", "fuji1") + NONLINEAR
+          if not (a == "lqr" and s in NONLINEAR)]
 
 
 @pytest.mark.parametrize("ap_name,ship_name", COMBOS)
@@ -28,8 +29,8 @@ def test_builtin_autopilots_pass(ap_name, ship_name):
     opts = {}
     if ap_name == "state-feedback" and ship.model != "nomoto2":
         opts["W"] = [0.5, 10.0]  # gains on (e, r) for the ships without x3
-    if ap_name.startswith("lq") and ship_name == "mariner":
-        opts["rho"] = 4.0  # the Mariner has no speed-loss data: rho must be given
+    if ap_name.startswith("lq") and ship_name in NONLINEAR:
+        opts["rho"] = 4.0  # these ships have no speed-loss data: rho must be given
     check_autopilot(make_autopilot(ap_name, ship, opts), ship)
 
 

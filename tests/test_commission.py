@@ -204,3 +204,18 @@ def test_rudder_not_following_aborts_only_when_it_lasts() -> None:
     cmd = pr.step(t + 3.0, m, "RUDDER", None, ["007"], order=10 * DEG)
     assert cmd == f"auto {0.5 / DEG:.3f}" and "007 RUDDER NOT FOLLOWING" in pr.reason
     assert pr.phase == "return" and not pr.operator
+
+
+@pytest.mark.slow
+def test_container_commissioning_finds_the_swing_of_the_4dof_ship(tmp_path: Path) -> None:
+    """The SIL commissioning on the Son & Nomoto container ship (4-DOF, rolling, 10 deg of
+    rudder): the zig-zag fit reproduces the trial and its gain is that of the swing the ship
+    made, near the nonlinear steady-turn gain r_ss(10 deg) / 10 deg (the straight-ahead
+    linearisation is course-unstable, K < 0, and says nothing here)."""
+    out = commission(tmp_path, "container", ["--L-m", "175", "--reversals", "2"])
+    r = out["res"]
+    assert out["code"] == 0 and not r["aborted"] and r["returned"] and r["reversals"] == 2
+    f1, f2 = r["fits"]["1"], r["fits"]["2"]
+    assert f2["explained_variance"]["psi"] >= 0.99
+    k_ss = get_ship("container").steady_turn_rate(10 * DEG) / (10 * DEG)
+    assert 0.5 * k_ss < f1["model"]["K_1_s"] < 2.0 * k_ss

@@ -18,7 +18,7 @@ from scipy.signal import lsim  # noqa: E402
 from coursekeeper import maneuvers as M  # noqa: E402
 from coursekeeper.cli import main  # noqa: E402
 from coursekeeper.config import load_ship  # noqa: E402
-from coursekeeper.engine import Scenario, simulate_batch  # noqa: E402
+from coursekeeper.engine import Scenario, simulate, simulate_batch  # noqa: E402
 from coursekeeper.errors import DataError  # noqa: E402
 from coursekeeper.identification import (  # noqa: E402
     fit_nomoto,
@@ -265,3 +265,18 @@ def test_second_order_fit_of_first_order_data_says_so(zigzags):
     fit = fit_nomoto(log_from_result(zigzags["fuji1"]), 2, passes=1)
     assert fit.T_equiv == pytest.approx(8.0, rel=1e-3) and fit.K == pytest.approx(0.16, rel=1e-3)
     assert any("the data are first order" in w for w in fit.warnings)
+
+
+@pytest.mark.parametrize("ship", ["kvlcc2", "container", "esso-osaka-shallow"])
+def test_zigzag_of_the_nonlinear_benchmark_ships_is_fitted_and_flagged(ship):
+    """A noise-free 10/10 zig-zag of KVLCC2, the container ship (4-DOF) and the Esso Osaka
+    (shallow): the first-order fit reproduces the heading (>= 99 % of its variance), its gain
+    is that of the swing made - within a factor 2 of the nonlinear steady-turn gain
+    r_ss(10 deg)/10 deg - and it says the residuals are coloured (the ship is not Nomoto)."""
+    s = get_ship(ship)
+    res = simulate(s, M.ZigZagPilot(10 * DEG, 10 * DEG), Scenario(duration=600.0, dt=0.1))
+    fit = fit_nomoto(log_from_result(res), 1)
+    assert fit.explained["psi"] >= 0.99
+    k_ss = s.steady_turn_rate(10 * DEG) / (10 * DEG)
+    assert 0.5 * k_ss < fit.K < 2.0 * k_ss
+    assert any("correlated in time" in w for w in fit.warnings)

@@ -141,3 +141,27 @@ def test_cli_writes_summary(tmp_path, capsys):
     text = (tmp_path / "o" / "summary.md").read_text()
     assert "| pid | fuji |" in text and "| lqr | fuji |" in text
     assert (tmp_path / "o" / "delta_T_s_vs_sea_state.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ship", ["kvlcc2", "container", "esso-osaka"])
+def test_a_task_on_a_benchmark_ship_equals_single_runs(tmp_path, ship):
+    """The batch engine under the sweep on the MMG, 4-DOF and tanker models: every run of a
+    task is its single run (J to 1e-12)."""
+    from coursekeeper.autopilots.registry import make_autopilot
+    from coursekeeper.engine import Scenario, simulate
+    from coursekeeper.metrics import compute_metrics
+    from coursekeeper.models import get_ship
+    from coursekeeper.sensors import heading_sensor, rate_sensor
+    from coursekeeper.units import DEG
+    spec = _spec(tmp_path, SPEC.replace('["pid", "lqr"]', '["pid"]')
+                 .replace('["fuji"]', f'["{ship}"]'))
+    s = get_ship(ship)
+    sc = Scenario(duration=60, course_changes=((0.0, 0.0), (10.0, 15 * DEG)),
+                  heading_sensor=heading_sensor(0.5), rate_sensor=rate_sensor(0.05))
+    for cell, seeds in spec.tasks()[:1]:
+        r = S.run_task(spec.as_dict(), cell, seeds)
+        for i, seed in enumerate(seeds):
+            ap = make_autopilot(cell["autopilot"], s, {})
+            m = compute_metrics(simulate(s, ap, sc, seed=seed))
+            assert r["J"][i] == pytest.approx(m["J"], rel=1e-12)

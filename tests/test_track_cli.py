@@ -80,3 +80,16 @@ def test_route_sweep_over_current_directions(tmp_path):
         f.write_text('[sweep]\ncurrent_kn = 1.0\n[grid]\nautopilots = ["pid"]\n'
                      'ships = ["fuji"]\n')
         read_sweep(f)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("ship", ["kvlcc2", "container"])
+def test_benchmark_ships_follow_the_example_route(capsys, ship):
+    """KVLCC2 (MMG) and the container ship (4-DOF, 10 deg of rudder) follow the example route's
+    800 m turns inside its 100 m cross-track limits to the end of the track (the Esso Osaka,
+    whose 10 deg steady radius is 880 m, cannot: docs/ships.md)."""
+    assert main(["simulate", "--ship", ship, "--route", str(ROUTE), "--json"]) == 0
+    m = json.loads(capsys.readouterr().out)["metrics"]
+    assert m["xte_max_m"] < 100.0 and m["xte_steady_m"] < 10.0
+    names = [n for _, n in m["track_alarms"]]
+    assert names.count("END OF TRACK") == 1 and "CROSS TRACK" not in names

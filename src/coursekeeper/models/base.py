@@ -295,14 +295,21 @@ class ShipModel(ABC):
     def steady_turn_rate(self, delta: float, duration: float | None = None) -> float:
         """Steady yaw rate (rad/s) under a constant rudder angle ``delta`` (rad), calm water.
 
-        Found by integrating the model (RK4, 0.5 s) from a straight course until steady, so it
-        holds for every model, linear or not; a course-unstable ship gives the branch reached
-        from r = 0 with this rudder.
+        Found by integrating the model (RK4, 0.5 s) from a straight course for
+        :meth:`settle_time`, so it holds for every model, linear or not; a course-unstable ship
+        gives the branch reached from r = 0 with this rudder.
         """
-        K, T1, T2, T3 = self.nomoto2()
         if duration is None:
-            duration = 10.0 * (abs(T1) + abs(T2)) + 200.0
+            duration = self.settle_time()
         return float(self.coast(delta, duration)[self.i_r])
+
+    def settle_time(self) -> float:
+        """How long (s) to run the ship from a straight course into its steady turn:
+        ``10 (|T1| + |T2|) + 200`` s of its Nomoto model (:meth:`steady_turn_rate`, the track
+        guidance's turn model).  A nonlinear ship whose linear ``T1`` says little about its
+        turn (a near-neutral hull: ``|T1|`` of hours) overrides it."""
+        K, T1, T2, T3 = (float(np.mean(v)) for v in self.nomoto2())
+        return 10.0 * (abs(T1) + abs(T2)) + 200.0
 
     def coast(self, delta: float, duration: float, h: float = 0.5,
               x0: Sequence[float] | None = None) -> list:

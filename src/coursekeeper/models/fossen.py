@@ -21,7 +21,6 @@ parameter (the engine has one input, the rudder).
 from __future__ import annotations
 
 import math
-from typing import Any
 
 from ..errors import ConfigError
 from ..units import DEG
@@ -32,17 +31,16 @@ from .linear import sway_yaw_nomoto2
 RHO = 1025.0  #: kg/m^3 (MSS)
 
 
-class _SteadyTurn:
-    """Steady turn rates integrated over ``30 L/U0`` by default (the linear ``T1`` of these
-    hulls says little about how long the nonlinear turn takes to settle)."""
+class _SettleInLengths:
+    """Ships that settle in their turn within ``30 L/U0`` (:meth:`ShipModel.settle_time`):
+    the linear ``T1`` of these hulls (course-unstable or near-neutral: hundreds of seconds)
+    says little about how long the nonlinear turn takes."""
 
     L_m: float
     U0: float
 
-    def steady_turn_rate(self, delta: float, duration: float | None = None) -> float:
-        base: Any = super()
-        return base.steady_turn_rate(delta, 30.0 * self.L_m / self.U0 if duration is None
-                                     else duration)
+    def settle_time(self) -> float:
+        return 30.0 * self.L_m / self.U0
 
 
 # ---- the container ship ---------------------------------------------------------------------
@@ -68,7 +66,7 @@ L_CONTAINER = 175.0
 N_MAX_CONTAINER = 160.0  #: rpm
 
 
-class ContainerShip(_SteadyTurn, ShipModel):
+class ContainerShip(_SettleInLengths, ShipModel):
     """Son & Nomoto (1981) container ship, L = 175 m, nonlinear 4-DOF (surge, sway, roll, yaw)
     with shaft dynamics.
 
@@ -226,7 +224,7 @@ N_MAX_TANKER = 80.0  #: rpm
 G_TANKER = 9.8  #: m/s^2 (MSS)
 
 
-class EssoOsaka(_SteadyTurn, ShipModel):
+class EssoOsaka(_SettleInLengths, ShipModel):
     """The Esso Osaka 190 000 dwt tanker, L = 304.8 m, draught 18.46 m, nonlinear 3-DOF with
     shaft dynamics and water depth (van Berlekom & Goddard 1972).
 

@@ -235,12 +235,10 @@ class MMG3(ShipModel):
         """Speed through the water ``U = sqrt(u^2 + v^2)`` (m/s)."""
         return ops.sqrt(x[0] * x[0] + x[1] * x[1])
 
-    def steady_turn_rate(self, delta: float, duration: float | None = None) -> float:
-        """As :meth:`ShipModel.steady_turn_rate`, integrated for ``30 L/U0`` by default (a
-        full-form ship settles in its turn within a few ship lengths; the linear ``T1`` of a
-        near-neutral hull, thousands of seconds, says nothing about the nonlinear turn)."""
-        return super().steady_turn_rate(delta, 30.0 * self.L_m / self.U0 if duration is None
-                                        else duration)
+    def settle_time(self) -> float:
+        """``30 L/U0``: a full-form ship settles in its turn within a few ship lengths; the
+        linear ``T1`` of a near-neutral hull (thousands of seconds) says nothing about it."""
+        return 30.0 * self.L_m / self.U0
 
     def nomoto2(self):
         """The sway-yaw linearisation at ``U0`` (:mod:`coursekeeper.models.linear`): computed

@@ -181,8 +181,7 @@ def steady_radius(ship: Any, delta: float, U: float | None = None) -> float:
     its own model (:meth:`~coursekeeper.models.base.ShipModel.coast`): ``U_ss / r_ss``."""
     key = ("radius", _ship_key(ship, None), round(float(delta), 9), U)
     if key not in _LEAD_CACHE:
-        K, T1, T2, T3 = (float(np.mean(v)) for v in ship.nomoto2())
-        x = ship.coast(delta, 10.0 * (abs(T1) + abs(T2)) + 200.0,
+        x = ship.coast(delta, ship.settle_time(),
                        x0=ship.initial_state(u=U) if U is not None else None)
         from ..ops import SCALAR
         r = abs(float(x[ship.i_r]))
@@ -226,7 +225,8 @@ def turn_model(ship: Any, gear: Any, radius: float, U: float | None = None,
 
     def run(delta: float) -> tuple:
         plant = Plant(ship, gear, ship.initial_state(u=U) + [0.0], h)
-        n = int(round((3.0 * math.pi / 2.0 / (U / radius) + 10.0 * abs(_T(ship))) / h))
+        settle = min(10.0 * abs(_T(ship)), ship.settle_time())
+        n = int(round((3.0 * math.pi / 2.0 / (U / radius) + settle) / h))
         order = gear.order(delta, SCALAR)
         for _ in range(n):
             plant.step(order)
