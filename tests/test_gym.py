@@ -157,3 +157,17 @@ def test_bad_tasks_are_refused():
             CourseTask(**kw)
     with pytest.raises(ValueError, match="num_envs"):
         CourseVectorEnv(0)
+
+
+def test_drawn_initial_headings_and_alterations_stay_in_their_ranges():
+    cfg = CourseTask(ship="fuji", task="change", duration=30.0, change_at=10.0, seaway=None,
+                     psi0_max=4 * DEG, alteration=(25 * DEG, 35 * DEG))
+    venv = CourseVectorEnv(64, cfg)
+    _, info = venv.reset(seed=3)
+    psi0 = np.array([venv.ep.plant.s[0][i] for i in range(64)])
+    assert np.all(np.abs(psi0) <= 4 * DEG) and np.ptp(psi0) > 4 * DEG
+    for _ in range(10):
+        _, _, _, _, info = venv.step(np.zeros((64, 1)))
+    alt = info["psi_set"]
+    assert np.all((np.abs(alt) >= 25 * DEG) & (np.abs(alt) <= 35 * DEG))
+    assert np.ptp(np.abs(alt)) > 5 * DEG and (alt > 0).any() and (alt < 0).any()

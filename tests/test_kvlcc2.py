@@ -188,3 +188,48 @@ def test_nomoto_design_model_is_the_linearisation():
     assert r_lin == pytest.approx(r_nl, rel=0.1)
     assert abs(r_lin - r_nl) > 0.02 * r_nl  # the kink is there (a mutant without it fails)
     assert isinstance(ship, MMG3)
+
+
+def test_equations_of_motion_are_eq4_with_the_centre_of_gravity():
+    """Our accelerations against the paper's eq 4 written as the linear system
+    M [u', v', r'] = F and solved by numpy, x_G = 11.2 m (the shipmmg check runs at x_G = 0)."""
+    ship = get_ship("kvlcc2")
+    p, c = ship.p, ship.c
+    m, L = RHO * p.nabla, p.L
+    q = 0.5 * RHO * L * L * p.d
+    mx, my, Jz, IzG, xG = c["m_x"] * q, c["m_y"] * q, c["J_z"] * q * L * L, \
+        m * (0.25 * L) ** 2, p.x_G
+    assert xG == pytest.approx(0.25 * KVLCC2_SCALE)
+    M = np.array([[m + mx, 0, 0], [0, m + my, xG * m], [0, xG * m, IzG + xG * xG * m + Jz]])
+    rng = np.random.default_rng(11)
+    for _ in range(20):
+        u = ship.U0 * rng.uniform(0.5, 1.0)
+        v, r = ship.U0 * rng.uniform(-0.2, 0.2), ship.U0 / L * rng.uniform(-0.6, 0.6)
+        d = rng.uniform(-0.5, 0.5)
+        X_H, Y_H, N_H = ship.hull(u, v, r, SCALAR)
+        X_P, X_R, Y_R, N_R = ship.propeller_rudder(u, v, r, d, SCALAR)
+        F = np.array([X_H + X_P + X_R + (m + my) * v * r + xG * m * r * r,
+                      Y_H + Y_R - (m + mx) * u * r, N_H + N_R - xG * m * u * r])
+        want = np.linalg.solve(M, F)
+        got = ship.rhs([u, v, r, 0.0, 0.0, 0.3], d, CALM, SCALAR)[:3]
+        assert np.allclose(got, want, rtol=1e-10, atol=0)
+
+
+def test_current_drifts_the_track_and_leaves_the_hydrodynamics():
+    ship = get_ship("kvlcc2")
+    ap = OpenLoop.constant(20 * DEG, dt=0.2)
+    calm = simulate(ship, ap, Scenario(duration=300.0, dt=0.2))
+    cx, cy = 0.5, -0.8
+    cur = simulate(ship, ap, Scenario(duration=300.0, dt=0.2, env=Env(0.0, cx, cy)))
+    assert np.allclose(cur["psi"], calm["psi"], atol=1e-12)
+    assert np.allclose(cur["x"], calm["x"] + cx * calm.t, atol=1e-7)
+    assert np.allclose(cur["y"], calm["y"] + cy * calm.t, atol=1e-7)
+
+
+def test_ops_exp_and_atan2_give_the_same_bits_on_floats_and_arrays():
+    """The float path uses numpy's exp and arctan2 (the C library's round some arguments
+    differently), so that a batch member equals its single run bit for bit."""
+    rng = np.random.default_rng(5)
+    x, y = rng.normal(0, 3, 4000), rng.normal(0, 3, 4000)
+    assert [SCALAR.exp(float(a)) for a in x] == ARRAY.exp(x).tolist()
+    assert [SCALAR.atan2(float(a), float(b)) for a, b in zip(y, x)] == ARRAY.atan2(y, x).tolist()

@@ -123,3 +123,34 @@ def test_container_rolls_out_of_the_turn():
     phi = res["state.phi"]
     assert 0 < phi[:150].max() < 1 * DEG
     assert -10 * DEG < phi[-1] < -2 * DEG
+
+
+@pytest.mark.parametrize("name,ship,u0,n0,sign", [
+    ("container_shaft40", ContainerShip(n_c=70.0), 7.0, 40.0, 1.0),
+    ("tanker_shaft50", EssoOsaka(depth=200.0, n_c=80.0), 8.23, 50.0, -1.0)])
+def test_shaft_dynamics_equal_mss(name, ship, u0, n0, sign):
+    """The shaft speed from below its commanded value (MSS's shaft time constants) in a 10 deg
+    turn: the engine's plant from that state (initial states other than the nominal) against
+    MSS, every 10 s for 300 s."""
+    from coursekeeper.engine import Plant
+    from coursekeeper.steering import SteeringGear
+    ref = mss_rows(name)
+    s0 = ship.initial_state(u=u0) + [0.0]
+    s0[ship.i_n] = n0
+    gear = SteeringGear.of(ship)
+    plant = Plant(ship, gear, s0, 0.1)
+    order = gear.order(D10, SCALAR)
+    rows = [list(plant.s)]
+    for k in range(3000):
+        plant.step(order)
+        if (k + 1) % 100 == 0:
+            rows.append(list(plant.s))
+    got = np.array(rows)
+    assert ref["n"][0] == n0 and ref["n"][-1] > n0 + 20   # the shaft spun up
+    L = ship.L_m
+    for k, scale in {"u": u0, "v": u0, "r": u0 / L, "x": L, "y": L, "psi": 1.0, "p": u0 / L,
+                     "phi": 1.0, "n": ship.n_c}.items():
+        if k in ref:
+            i = ship.state_names.index(k)
+            assert np.max(np.abs(got[:, i] - ref[k])) <= 1e-9 * scale, k
+    assert np.max(np.abs(got[:, -1] - sign * ref["delta"])) <= 1e-9

@@ -11,7 +11,8 @@
 % Manoeuvres, as coursekeeper runs them (tests/test_mss_ships.py): RK4 at h = 0.1 s from a
 % straight course; a constant rudder order from t = 0 (turning circle), or the zig-zag rule of
 % coursekeeper's ZigZagPilot decided at every step (first order to starboard, reversed when the
-% heading deviation passes +-heading).  The package's rudder sign is "positive turns to
+% heading deviation passes +-heading); two turns start with the shaft below its commanded speed
+% (container 40 -> 70 rpm, tanker 50 -> 80 rpm) to exercise the shaft dynamics.  The package's rudder sign is "positive turns to
 % starboard": the container's MSS sign is the same, the tanker's is the opposite (its
 % N_delta < 0), so the tanker gets delta_c = -order.  Rows every 10 s.
 1;
@@ -74,6 +75,11 @@ write_case('container_turn10', cont, 1, x0c, 70, [], 600, ...
 write_case('container_zigzag10', cont, 1, x0c, 70, [], 600, ...
            @(x, s) zigzag(x, s, d10, d10, 1, 6, 3), cc);
 
+% the shaft dynamics: the container from 40 rpm towards 70 rpm in a 10 deg turn
+x0s = [7 0 0 0 0 0 0 0 0 40];
+write_case('container_shaft40', cont, 1, x0s, 70, [], 300, ...
+           @(x, s) constant(x, s, d10), cc);
+
 % tanker: x = [u v r x y psi delta n], ui = [delta_c n_c h]
 ct = 't,u,v,r,x,y,psi,delta,n';
 x0t = [8.23 0 0 0 0 0 0 80];
@@ -82,4 +88,7 @@ write_case('tanker_turn10_deep', @tanker, -1, x0t, 80, 200, 1000, ...
 write_case('tanker_zigzag10_deep', @tanker, -1, x0t, 80, 200, 1200, ...
            @(x, s) zigzag(x, s, d10, d10, -1, 6, 3), ct);
 write_case('tanker_turn10_shallow', @tanker, -1, x0t, 80, 25, 1000, ...
+           @(x, s) constant(x, s, d10), ct);
+% the shaft dynamics: the tanker from 50 rpm towards 80 rpm in a 10 deg turn
+write_case('tanker_shaft50', @tanker, -1, [8.23 0 0 0 0 0 0 50], 80, 200, 300, ...
            @(x, s) constant(x, s, d10), ct);
