@@ -215,17 +215,6 @@ def test_equations_of_motion_are_eq4_with_the_centre_of_gravity():
         assert np.allclose(got, want, rtol=1e-10, atol=0)
 
 
-def test_current_drifts_the_track_and_leaves_the_hydrodynamics():
-    ship = get_ship("kvlcc2")
-    ap = OpenLoop.constant(20 * DEG, dt=0.2)
-    calm = simulate(ship, ap, Scenario(duration=300.0, dt=0.2))
-    cx, cy = 0.5, -0.8
-    cur = simulate(ship, ap, Scenario(duration=300.0, dt=0.2, env=Env(0.0, cx, cy)))
-    assert np.allclose(cur["psi"], calm["psi"], atol=1e-12)
-    assert np.allclose(cur["x"], calm["x"] + cx * calm.t, atol=1e-7)
-    assert np.allclose(cur["y"], calm["y"] + cy * calm.t, atol=1e-7)
-
-
 def test_ops_exp_and_atan2_give_the_same_bits_on_floats_and_arrays():
     """The float path uses numpy's exp and arctan2 (the C library's round some arguments
     differently), so that a batch member equals its single run bit for bit."""

@@ -106,8 +106,11 @@ def test_batch_equals_single_runs(ship):
             assert np.allclose(batch.run(i)[k], one[k], rtol=1e-11, atol=1e-12), k
 
 
-def test_current_drifts_the_track_and_leaves_the_hydrodynamics(ship):
-    """Hydrodynamics on relative velocity: a uniform current only adds c t to the track."""
+@pytest.mark.parametrize("name", ["mariner", "kvlcc2", "container", "esso-osaka"])
+def test_current_drifts_the_track_and_leaves_the_hydrodynamics(name):
+    """Hydrodynamics on relative velocity: a uniform current only adds c t to the track (the
+    Mariner, and the benchmark ships of docs/ships.md)."""
+    ship = get_ship(name)
     ap = OpenLoop.constant(20 * DEG, dt=0.2)
     calm = simulate(ship, ap, Scenario(duration=300.0, dt=0.2))
     cx, cy = 0.5, -0.8
