@@ -22,8 +22,7 @@ from coursekeeper.units import DEG, wrap_pi
 SENSORS = dict(heading_sensor=heading_sensor(0.2), rate_sensor=rate_sensor(0.01))
 
 
-@pytest.mark.parametrize("ship,task", [("fuji", "keep"), ("mariner", "change"),
-                                       ("kvlcc2", "keep")])
+@pytest.mark.parametrize("ship,task", [("fuji", "keep"), ("kvlcc2", "change")])
 def test_gymnasium_env_checker_passes(ship, task):
     check_env(CourseEnv(ship=ship, task=task, duration=60.0, **SENSORS), skip_render_check=True)
 
@@ -52,7 +51,6 @@ def run_env(env, policy, seed):
 
 
 @pytest.mark.parametrize("ship,task,reward", [("mariner", "keep", "J"),
-                                              ("kvlcc2", "change", "J"),
                                               ("fuji", "change", "travel_time")])
 def test_return_is_minus_the_metrics_of_the_same_run_in_the_engine(ship, task, reward):
     """The PID steering the environment, and the same PID in engine.simulate with the

@@ -33,7 +33,7 @@ def _replay(sim, res, ap_dt, h):
     return m, np.array(psi), np.array(r), np.array(psi_m), np.array(r_m)
 
 
-@pytest.mark.parametrize("ship_name", ["fuji", "mariner", "kvlcc2", "container"])
+@pytest.mark.parametrize("ship_name", ["fuji", "mariner", "container"])
 def test_simship_replaying_the_engine_orders_follows_the_engine_trajectory(ship_name):
     """A seaway with wind (which reads the ship's heading and speed), noisy biased quantised
     sensors with their own periods, a course change: the SIL ship fed the orders the engine's

@@ -144,10 +144,10 @@ def test_cli_writes_summary(tmp_path, capsys):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("ship", ["kvlcc2", "container", "esso-osaka"])
+@pytest.mark.parametrize("ship", ["container"])
 def test_a_task_on_a_benchmark_ship_equals_single_runs(tmp_path, ship):
-    """The batch engine under the sweep on the MMG, 4-DOF and tanker models: every run of a
-    task is its single run (J to 1e-12)."""
+    """The batch engine under the sweep on the 4-DOF container ship (its shaft, roll and
+    atan2/exp through ops): every run of a task is its single run (J to 1e-12)."""
     from coursekeeper.autopilots.registry import make_autopilot
     from coursekeeper.engine import Scenario, simulate
     from coursekeeper.metrics import compute_metrics

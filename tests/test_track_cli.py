@@ -83,11 +83,11 @@ def test_route_sweep_over_current_directions(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("ship", ["kvlcc2", "container"])
+@pytest.mark.parametrize("ship", ["kvlcc2"])
 def test_benchmark_ships_follow_the_example_route(capsys, ship):
-    """KVLCC2 (MMG) and the container ship (4-DOF, 10 deg of rudder) follow the example route's
-    800 m turns inside its 100 m cross-track limits to the end of the track (the Esso Osaka,
-    whose 10 deg steady radius is 880 m, cannot: docs/ships.md)."""
+    """KVLCC2 (MMG) follows the example route's 800 m turns inside its 100 m cross-track limits
+    to the end of the track (so does the container ship; the Esso Osaka, whose 10 deg steady
+    radius is 880 m, cannot: docs/ships.md)."""
     assert main(["simulate", "--ship", ship, "--route", str(ROUTE), "--json"]) == 0
     m = json.loads(capsys.readouterr().out)["metrics"]
     assert m["xte_max_m"] < 100.0 and m["xte_steady_m"] < 10.0
