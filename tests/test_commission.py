@@ -61,7 +61,7 @@ def commission(tmp: Path, ship: str, flags: Sequence[str] = (), faults: Sequence
     log = tmp / "sim.csv"
     parties = {"ship": lambda: serve(sim, ship_tr, rate, 1.0, 1e9, log,
                                      clock=lambda: 1e12 if done[0] else ls.clock(),
-                                     waiter=ls.wait),
+                                     waiter=ls.wait, end_sample=False),
                "pilot": pilot}
     try:
         res = ls.run(parties)

@@ -316,7 +316,7 @@ def test_sim_server_in_a_seaway_runs_and_stops_by_itself(tmp_path):
     # judged in ship time: a loaded machine may skip emissions, never the ship's clock
     t = [float(r.split(",")[0]) for r in rows[1:]]
     assert len(t) >= 10 and all(b > a for a, b in zip(t, t[1:]))
-    assert 49.0 <= t[-1] <= 50.0 + 1e-6  # it ran to its duration and stopped by itself
+    assert t[-1] == pytest.approx(50.0, abs=1e-3)  # it ran to its duration, logged its end
 
 
 def test_a_failing_autopilot_raises_a_fault_and_the_order_is_held():

@@ -370,9 +370,13 @@ def wait_for_client(transport: Transport, timeout_s: float,
 def serve(sim: SimShip, transport: Transport, rate_hz: float = 10.0, time_factor: float = 1.0,
           duration: float | None = None, log_path: Any = None, status_every: float = 0.0,
           out: TextIO = sys.stderr, clock: Callable[[], float] = time.monotonic,
-          waiter: Callable[[Sequence[Transport], float], bool] = wait) -> dict:
+          waiter: Callable[[Sequence[Transport], float], bool] = wait,
+          end_sample: bool = True) -> dict:
     """Run ``sim`` on ``transport``: sentences at ``rate_hz`` (ship time), orders obeyed on
     receipt, until ``duration`` (s, ship time) or KeyboardInterrupt.  Returns counts.
+    With ``end_sample`` the ship is advanced to ``duration`` at the end and one last sample
+    is sent and logged, whatever emissions a stalled process skipped on the way (a test that
+    stops the server by jumping its clock far past ``duration`` turns it off).
     The ship's clock starts at the call (see :func:`wait_for_client`); ``clock`` and
     ``waiter`` (:func:`~coursekeeper.helm.transports.wait`) are injectable, so that a test can
     run the ship and the pilot on one fake clock."""
@@ -409,7 +413,7 @@ def serve(sim: SimShip, transport: Transport, rate_hz: float = 10.0, time_factor
             if duration is not None and now >= duration:
                 # the last sample at the end of the run, whatever emissions a stalled
                 # process skipped on the way (the log ends at the duration it was given)
-                if sim.t < duration:
+                if end_sample and sim.t < duration:
                     emit(duration)
                 break
             lines = transport.poll()
