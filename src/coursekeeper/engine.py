@@ -253,7 +253,8 @@ class Plant:
 # ---- public entry points -------------------------------------------------------------------
 def simulate(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenario(),
              seed: int = 0, metrics_only: bool = False, band: float = DEG,
-             rho: float | None = None, progress: Callable[[float], None] | None = None) -> Any:
+             rho: float | None = None, progress: Callable[[float], None] | None = None,
+             kernel: str = "auto") -> Any:
     """Simulate one run.
 
     Returns a :class:`SimResult` with signals of shape ``(n_t,)``; with ``metrics_only`` the
@@ -261,6 +262,11 @@ def simulate(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenari
     rudder weight ``rho``) computed while simulating, plus ``"final"``: the last sample of
     ``t, psi, psi_set, delta, u, r, x, y`` (SI) -- no log is kept, so any length fits in
     memory.  ``progress(fraction)`` is called every :data:`PROGRESS_STEPS` plant steps.
+
+    ``kernel``: ``"auto"`` runs the compiled kernel (:mod:`coursekeeper.kernel`) when every
+    block of the run has one, else the numpy path; ``"numpy"`` always the numpy path (the
+    reference); ``"numba"`` the kernel or a :class:`ConfigError` saying why not.  Which one
+    ran, and why, is in ``meta["kernel"]`` of the result (``"kernel"`` of a metrics dict).
 
     Examples
     --------
@@ -272,19 +278,24 @@ def simulate(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenari
     >>> bool(abs(res["psi"][-1] - 0.35) < 0.01)
     True
     """
+    kp = _kernel_plan(ship, autopilot, scenario, kernel)
+    if not metrics_only:
+        check_log_size(ship, autopilot, scenario)
+    if not isinstance(kp, str):
+        return _run_kernel(kp, ship, autopilot, scenario, [seed], False, metrics_only, band, rho,
+                           progress)
     sink = None
     if metrics_only:
-        sink = _FinalSink(accumulator_for({"scenario": {"course_changes": scenario.course_changes},
-                                           "rho": rho_of(ship), "U0": ship.U0}, band, rho))
-    else:
-        check_log_size(ship, autopilot, scenario)
-    return _run(ship, autopilot, scenario, seed, batch=False, sink=sink, progress=progress)
+        sink = _FinalSink(_accumulator(ship, scenario, band, rho))
+    out = _run(ship, autopilot, scenario, seed, batch=False, sink=sink, progress=progress)
+    return _tag(out, f"numpy ({kp})")
 
 
 def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = Scenario(),
                    seeds: Iterable[int] = range(8), metrics_only: bool = False,
-                   band: float = DEG, rho: float | None = None, max_bytes: float = 2.0e9,
-                   progress: Callable[[float], None] | None = None) -> Any:
+                   band: float = DEG, rho: float | None = None, max_bytes: float = 2.5e8,
+                   progress: Callable[[float], None] | None = None,
+                   kernel: str = "auto") -> Any:
     """Simulate many runs at once, vectorised over runs.
 
     Run ``i`` has seed ``seeds[i]`` and is bit-for-bit the single run with that seed.  Ship
@@ -301,7 +312,11 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
     rho : 1/rad^2 or None
         Rudder weight of J (None: the ship's, :func:`~coursekeeper.metrics.rho_of`).
     max_bytes : float
-        Memory budget (noise and logs) of one chunk of runs; larger batches are split.
+        Memory budget of one chunk of runs: everything that grows with its number of runs
+        (state, noise blocks and generators, metrics, logs: :func:`chunk_runs`); larger
+        batches are split into chunks (at most :data:`MAX_CHUNK_RUNS` runs each).
+    kernel : {"auto", "numpy", "numba"}
+        As :func:`simulate`.
     progress : callable or None
         ``progress(fraction)`` over the whole batch, every :data:`PROGRESS_STEPS` steps.
 
@@ -328,30 +343,26 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
     if not autopilot.vectorized:
         raise ConfigError(f"autopilot {autopilot.name!r} does not run vectorised over runs; "
                           "simulate its runs one by one")
-    n_t, n_sig = _log_shape(ship, autopilot, scenario)
-    if metrics_only:
-        n_sig = 0
-    else:
+    if not metrics_only:
         check_log_size(ship, autopilot, scenario, len(seeds))
-    # per run: the logs (a list of values, then the result array) and the noise buffers of
-    # two sensors (run- and time-major blocks, rng.NormalBlocks)
-    per_run = 8.0 * (2 * n_t * n_sig + 2 * 2 * NormalBlocks.BLOCK)
-    chunk = max(1, int(max_bytes // per_run))
+    kp = _kernel_plan(ship, autopilot, scenario, kernel)
+    chunk = chunk_runs(ship, autopilot, scenario, metrics_only, max_bytes)
     if chunk < len(seeds) and _has_array_params(ship, scenario):
         raise ConfigError("simulate_batch: parameter arrays over runs cannot be chunked; "
                           "raise max_bytes or split the batch")
     parts = []
     for i in range(0, len(seeds), chunk):
         sub = seeds[i:i + chunk]
-        sink = None
-        if metrics_only:
-            sink = accumulator_for({"scenario": {"course_changes": scenario.course_changes},
-                                    "rho": rho_of(ship), "U0": ship.U0}, band, rho)
         part_progress = None
         if progress is not None:
             part_progress = (lambda f, a=i, b=len(sub): progress((a + f * b) / len(seeds)))
-        parts.append(_run(ship, autopilot, scenario, sub, batch=True, sink=sink,
-                          progress=part_progress))
+        if not isinstance(kp, str):
+            parts.append(_run_kernel(kp, ship, autopilot, scenario, sub, True, metrics_only,
+                                     band, rho, part_progress))
+            continue
+        sink = _accumulator(ship, scenario, band, rho) if metrics_only else None
+        parts.append(_tag(_run(ship, autopilot, scenario, sub, batch=True, sink=sink,
+                               progress=part_progress), f"numpy ({kp})"))
     if not metrics_only:
         if len(parts) == 1:
             return parts[0]
@@ -360,6 +371,91 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
         meta = dict(first.meta, seeds=seeds)
         return SimResult(first.t, sig, first.units, meta)
     return _merge_metrics(parts)
+
+
+#: the most runs of one chunk of a batch (beyond it the kernel gains nothing: its arrays over
+#: runs leave the caches, and the memory of a chunk only grows)
+MAX_CHUNK_RUNS = 8192
+
+#: the bytes a generator of one run's noise stream takes (numpy Generator + PCG64 +
+#: SeedSequence, measured with tracemalloc: ~1.2 kB)
+GENERATOR_BYTES = 1300.0
+
+
+def bytes_per_run(ship: ShipModel, ap: Autopilot, sc: Scenario, metrics_only: bool) -> float:
+    """What one run of a chunk holds (bytes), on either path: the log (8 bytes per value,
+    twice: the samples and the result array), the noise blocks of both sensors (run- and
+    time-major, :class:`~coursekeeper.rng.NormalBlocks`) and their generators, the state,
+    the autopilot's and the metrics' values and the numpy path's temporaries (~300 arrays
+    over runs)."""
+    n_t, n_sig = _log_shape(ship, ap, sc)
+    log = 0.0 if metrics_only else 8.0 * 2 * n_t * n_sig
+    noise = 2 * (2 * 8.0 * NormalBlocks.BLOCK + GENERATOR_BYTES)
+    work = 8.0 * 300 + (8.0 * 32 * 8 if metrics_only else 0.0)
+    return log + noise + work
+
+
+def chunk_runs(ship: ShipModel, ap: Autopilot, sc: Scenario, metrics_only: bool,
+               max_bytes: float) -> int:
+    """Runs per chunk of a batch within ``max_bytes`` (:func:`bytes_per_run`), at most
+    :data:`MAX_CHUNK_RUNS`, at least 1."""
+    per_run = bytes_per_run(ship, ap, sc, metrics_only)
+    return int(max(1, min(MAX_CHUNK_RUNS, max_bytes // per_run)))
+
+
+def _kernel_plan(ship: ShipModel, ap: Autopilot, sc: Scenario, kernel: str) -> Any:
+    """The kernel's plan of the run, or the reason (str) why it takes the numpy path."""
+    if kernel not in ("auto", "numpy", "numba"):
+        raise ConfigError(f"kernel = {kernel!r}: accepted 'auto', 'numpy' or 'numba'")
+    if kernel == "numpy":
+        return "asked for (kernel='numpy')"
+    from . import kernel as K
+    kp = K.plan(ship, ap, sc)
+    if isinstance(kp, str) and kernel == "numba":
+        raise ConfigError(f"kernel = 'numba': this run has no compiled form: {kp}")
+    return kp
+
+
+def _accumulator(ship: ShipModel, sc: Scenario, band: float, rho: float | None) -> Any:
+    return accumulator_for({"scenario": {"course_changes": sc.course_changes},
+                            "rho": rho_of(ship), "U0": ship.U0}, band, rho)
+
+
+def _tag(out: Any, how: str) -> Any:
+    """Say which path ran: ``meta["kernel"]`` of a result, ``"kernel"`` of a metrics dict."""
+    if isinstance(out, SimResult):
+        out.meta["kernel"] = how
+    else:
+        out["kernel"] = how
+    return out
+
+
+def _run_kernel(kp: Any, ship: ShipModel, ap: Autopilot, sc: Scenario, seeds: list,
+                batch: bool, metrics_only: bool, band: float, rho: float | None,
+                progress: Callable[[float], None] | None) -> Any:
+    """The runs ``seeds`` on the compiled kernel: the metrics dict, or the SimResult."""
+    from . import kernel as K
+    _multiple(ap.dt, sc.dt, f"autopilot {ap.name!r} dt")   # the engine's errors, unchanged
+    if metrics_only:
+        acc = _accumulator(ship, sc, band, rho)
+        last = K.run_metrics(kp, seeds, acc, single=not batch, progress=progress,
+                             chunk=PROGRESS_STEPS)
+        out = acc.result()
+        if not batch:
+            out["final"] = dict(zip(("t",) + _FinalSink.SIGNALS, last))
+        return _tag(out, "numba")
+    names = [k for k, _ in PLANT_SIGNALS] + ["ap." + x for x in ap.internal_names]
+    units = [u for _, u in PLANT_SIGNALS] + list(ap.internal_units
+                                                 or ("-",) * len(ap.internal_names))
+    LOG = K.run_log(kp, seeds, len(names), progress=progress, chunk=PROGRESS_STEPS)
+    t_log = np.arange(0, sc.n_steps + 1, sc.log_every) * sc.dt
+    if batch:
+        sig = {nm: _tiled_transpose(LOG[j]) for j, nm in enumerate(names)}
+    else:
+        sig = {nm: LOG[j, :, 0] for j, nm in enumerate(names)}
+    gear = sc.steering or SteeringGear.of(ship)
+    meta = _meta(ship, ap, sc, gear, seeds if batch else seeds[0], batch)
+    return _tag(SimResult(t_log, sig, dict(zip(names, units)), meta), "numba")
 
 
 def _log_shape(ship: ShipModel, ap: Autopilot, sc: Scenario) -> tuple[int, int]:
@@ -402,7 +498,7 @@ def _merge_metrics(parts: list[dict]) -> dict:
         if k == "legs":
             out[k] = [{f: (lg[0][f] if f == "t0_s" else cat([x[f] for x in lg]))
                        for f in lg[0]} for lg in zip(*(p["legs"] for p in parts))]
-        elif k == "band_deg":
+        elif k in ("band_deg", "kernel"):
             out[k] = parts[0][k]
         else:
             out[k] = cat([p[k] for p in parts])
@@ -513,12 +609,17 @@ def _run(ship: ShipModel, ap: Autopilot, sc: Scenario, seeds: Any, batch: bool,
             progress(min(1.0, (k0 + chunk) / (n_steps + 1)))
     if sink is not None:
         return sink.result()
+    return log.result(h, _meta(ship, ap, sc, gear, seeds, batch))
+
+
+def _meta(ship: ShipModel, ap: Autopilot, sc: Scenario, gear: SteeringGear, seeds: Any,
+          batch: bool) -> dict:
     meta = {"ship": ship.name, "ship_model": ship.model, "autopilot": ap.name,
             "scenario": sc.describe(), "version": __version__,
             "gear": asdict(gear), "U0": ship.U0, "rho": rho_of(ship),
             "rho_source": rho_source(ship)}
     meta["seeds" if batch else "seed"] = list(seeds) if batch else int(seeds)
-    return log.result(h, meta)
+    return meta
 
 
 class _Log:
@@ -556,6 +657,7 @@ class _Log:
         one_dof = type(ship).speed is ShipModel.speed  # speed is the surge state
         speed, states = ship.speed, self.states
         cols, sink, block, n_steps = self.cols, self.sink, self.block, self.n_steps
+        every = self.every
         pick = None if sink is None else self.logged
 
         def record(k: int, psi_set: Any, dc: Any, psi_m: Any, r_m: Any, ivals: tuple) -> None:
@@ -576,7 +678,7 @@ class _Log:
             else:
                 for c, j in zip(cols, pick):
                     c.append(vals[j])
-                if len(cols[0]) == block or k == n_steps:
+                if len(cols[0]) == block or k + every > n_steps:
                     self._flush(k)
         return record
 
@@ -616,6 +718,8 @@ class _FinalSink:
 
     #: plant signals kept for the final state beyond those the metrics read
     EXTRA = ("r", "x", "y")
+    #: the signals of the final state (the metrics' first: MetricsAccumulator.signals)
+    SIGNALS = ("psi", "psi_set", "delta", "u", "r", "x", "y")
 
     def __init__(self, acc: Any):
         self.acc = acc

@@ -1,0 +1,344 @@
+"""The compiled kernel of the engine: which runs it takes, and its driver.
+
+:func:`plan` says whether every block of a run has a compiled form -- the ship (Nomoto 1st
+and 2nd order, Norrbin with constant coefficients, the Mariner), its steering gear, the
+sensors, the autopilot (PID with or without its reference model and rate filter, state
+feedback, the full-state LQR with or without integral action) and the metrics -- and
+returns a :class:`Plan`, or the reason why not (the engine then runs its numpy path, which
+stays the reference, and says so in the result's ``kernel`` field).  :func:`run_log` and
+:func:`run_metrics` run the plan for a list of seeds (one run is a batch of one), drawing the
+sensor noise from the same per-run streams as the numpy path (:mod:`coursekeeper.rng`), in
+blocks, so that the numbers do not depend on the path or on the batch.
+
+The loop itself is :mod:`coursekeeper.kernel._loop` (numba, ``cache=True``: compiled once
+per machine and kept in numba's cache, ``NUMBA_CACHE_DIR`` or ``__pycache__`` next to the
+module).
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from ..autopilots.base import Autopilot
+from ..autopilots.lqr import LQRFullState
+from ..autopilots.pid import PID
+from ..autopilots.statefeedback import StateFeedback
+from ..guidance import SCHEDULE_EPS, ReferenceModel3, index_at
+from ..metrics import REVERSAL_DEG, MetricsAccumulator
+from ..models.base import ShipModel
+from ..models.mariner import Mariner
+from ..models.nomoto import Nomoto1, Nomoto2
+from ..models.norrbin import Norrbin
+from ..rng import NormalBlocks, stream
+from ..steering import SteeringGear
+from ..units import DEG
+
+#: noise draws per run and refill (the numpy path's block: rng.NormalBlocks.BLOCK)
+NOISE_BLOCK = NormalBlocks.BLOCK
+#: samples per metrics block (the numpy batch path's: engine._Log)
+METRICS_BLOCK = 32
+#: plant steps per call of the loop between progress reports
+CALL_STEPS = 100_000
+
+#: environment variable that switches the kernel off (``0``): every run takes the numpy path
+ENV_SWITCH = "COURSEKEEPER_KERNEL"
+
+_MARINER_KEYS = ("Xu Xuu Xuuu Xvv Xrr Xrv Xdd Xudd Xvd Xuvd "
+                 "Yv Yr Yvvv Yvvr Yvu Yru Yd Yddd Yud Yuud Yvdd Yvvd Y0 Y0u Y0uu "
+                 "Nv Nr Nvvv Nvvr Nvu Nru Nd Nddd Nud Nuud Nvdd Nvvd N0 N0u N0uu").split()
+
+
+@dataclass
+class Plan:
+    """What the loop needs of one scenario (plain arrays); made by :func:`plan`."""
+
+    ship: int
+    ap: int
+    s0: list
+    SP: np.ndarray
+    MK: np.ndarray
+    GP: np.ndarray
+    PS: np.ndarray
+    AP: np.ndarray
+    APW: np.ndarray
+    APX: np.ndarray
+    IVX: np.ndarray
+    n_ap_rows: int
+    ix: tuple
+    m_ctrl: int
+    p_h: int
+    p_r: int
+    every: int
+    n_steps: int
+    h: float
+    ts: np.ndarray
+    courses: np.ndarray
+    noisy_h: bool
+    noisy_r: bool
+    dmax: float
+
+
+def enabled() -> bool:
+    """False if the environment variable ``COURSEKEEPER_KERNEL=0`` switches the kernel off."""
+    return os.environ.get(ENV_SWITCH, "1") not in ("0", "no", "off", "false")
+
+
+def _floats(*vals: Any) -> bool:
+    return all(np.ndim(v) == 0 for v in vals)
+
+
+def _ship(ship: Any, sc: Any) -> tuple[int, np.ndarray, np.ndarray] | str:
+    """``(code, SP, MK)`` of a built-in ship model, or why it has none."""
+    env = sc.env
+    dw, cx, cy = env.delta_w, env.cx, env.cy
+    if not _floats(*env):
+        return "environment values are arrays over runs"
+    if env.psi_w != 0.0 or env.r_w != 0.0:
+        return "a constant first-order wave motion in Scenario.env"
+    flag = lambda v: 0.0 if (v.__class__ is float and v == 0.0) else 1.0
+    SP = np.zeros(60)
+    SP[6:12] = (flag(dw), float(dw), flag(cx), float(cx), flag(cy), float(cy))
+    kind = type(ship)
+    if kind in (Nomoto1, Nomoto2, Norrbin):
+        if kind is Norrbin and ship.follow_speed:
+            return "a Norrbin ship whose coefficients follow its speed"
+        if env.X_w != 0.0 or env.Y_w != 0.0 or env.N_w != 0.0:
+            return "body-frame environmental forces on a 1-DOF ship"
+        vals = [ship._c_u0, ship._c_it0, ship._c_k1, ship._c_k2, float(ship._has_k1),
+                float(ship._has_k2)]
+        if kind is Nomoto1:
+            model, code = [ship.K, ship.T], 1
+        elif kind is Nomoto2:
+            model, code = [ship._a22, ship._b2, ship._a32, ship._b3], 2
+        else:
+            model, code = [ship.K, ship.T, ship.n1, ship.n3], 3
+        if not _floats(*vals, *model):
+            return "ship parameters vary over runs"
+        SP[0:6] = vals
+        SP[12:12 + len(model)] = model
+        return code, SP, np.zeros(1)
+    if kind is Mariner:
+        if env.X_w != 0.0 or env.Y_w != 0.0 or env.N_w != 0.0:
+            return "body-frame environmental forces (wind) on the Mariner"
+        SP[12:19] = (ship.L_m, ship.U0, ship.m11, ship._i22, ship._i23, ship._i32, ship._i33)
+        return 4, SP, np.array([ship.coef[k] for k in _MARINER_KEYS], dtype=float)
+    return f"ship model {kind.__name__} has no compiled form"
+
+
+def _autopilot(ap: Any, ship: ShipModel) -> tuple | str:
+    """``(code, AP, APW, APX, IVX, rows)`` of a built-in autopilot, or why it has none."""
+    kind = type(ap)
+    if kind is PID:
+        if ap.schedule is not None:
+            return "a speed-scheduled PID"
+        ref: Any = ap.ref
+        if ref is not None and type(ref) is not ReferenceModel3:
+            return f"a PID with the reference {type(ref).__name__}"
+        has = ref is not None
+        w = z2 = r_mx = a_mx = T = 0.0
+        K = 1.0
+        if ref is not None:
+            w, z2, r_mx, a_mx = ref.omega, 2.0 * ref.zeta + 1.0, ref.r_max, ref.a_max
+            K, T = ap.K, ap.T
+        vals = [ap.Kp, ap.Kd, ap.Ki, ap.delta_max, float(has), w, z2, r_mx, a_mx, K, T,
+                ap._a_f, ap.dt, float(ap.Ki > 0.0)]
+        if not _floats(*vals):
+            return "PID parameters vary over runs"
+        return (1, np.array(vals, float), np.zeros(1), np.zeros(1, np.int64),
+                np.array([1, 0, 5, 6], np.int64), 8)
+    if kind is StateFeedback:
+        return (2, np.zeros(1), np.asarray(ap.W, float), np.array(ap.extra or (0,), np.int64),
+                np.array([0], np.int64), 1)
+    if kind is LQRFullState:
+        if ap.schedule is not None or ap.ref is not None:
+            return "a scheduled LQR or one with a preset rate of turn"
+        W = np.asarray(ap.W, float)
+        if len(ap.x_index) != len(W) - 2 or not _floats(*W):
+            return "LQR gains that are not (e, r, true states)"
+        has = ap.W_I is not None
+        W_I = float(ap.W_I) if has else 0.0
+        lim = ap.delta_max / abs(ap.W_I) if has else 0.0
+        return (3, np.array([float(has), W_I, lim, ap.dt]), W,
+                np.array(ap.x_index or (0,), np.int64), np.array([0, 1], np.int64), 2)
+    return f"autopilot {kind.__name__} has no compiled form"
+
+
+def _multiple(a: float, b: float) -> int | None:
+    m = int(round(a / b))
+    return m if m >= 1 and abs(m * b - a) <= 1e-9 * max(1.0, a) else None
+
+
+def plan(ship: ShipModel, ap: Autopilot, sc: Any) -> Plan | str:
+    """The kernel's plan of a run of ``ship`` with ``ap`` in scenario ``sc``, or the reason
+    (a short sentence) why the run takes the numpy path."""
+    if not enabled():
+        return f"switched off ({ENV_SWITCH}=0)"
+    if sc.disturbance is not None:
+        return "a time-varying disturbance (seaway, wind)"
+    if sc.course_source is not None:
+        return "a course source (track guidance)"
+    if sc.log_states:
+        return "log_states"
+    if not _floats(sc.psi0, sc.r0, sc.u0 if sc.u0 is not None else 0.0, sc.delta0):
+        return "initial conditions vary over runs"
+    if sc.n_steps // sc.log_every < 2:
+        return "fewer than three logged samples"
+    s = _ship(ship, sc)
+    if isinstance(s, str):
+        return s
+    a = _autopilot(ap, ship)
+    if isinstance(a, str):
+        return a
+    gear = sc.steering or SteeringGear.of(ship)
+    m_ctrl = _multiple(ap.dt, sc.dt)
+    hs, rs = sc.heading_sensor, sc.rate_sensor
+    p_h = _multiple(hs.period, ap.dt) if hs.period > 0 else 1
+    p_r = _multiple(rs.period, ap.dt) if rs.period > 0 else 1
+    if m_ctrl is None or p_h is None or p_r is None:
+        return "sample periods that are not whole multiples (the engine names them)"
+    ship_code, SP, MK = s
+    ap_code, AP, APW, APX, IVX, rows = a
+    n = ship.n_states
+    one_dof = type(ship).speed is ShipModel.speed
+    ix = (ship.i_psi, ship.i_r, ship.i_u, ship.i_x, ship.i_y, n, int(one_dof))
+    s0 = [float(v) for v in ship.initial_state(sc.psi0, sc.r0, sc.u0)] + [float(sc.delta0)]
+    return Plan(ship_code, ap_code, s0, SP, MK,
+                np.array([gear.delta_max, gear.delta_rate_max, gear.T_delta, gear.dead_band]),
+                np.array([hs.sigma, hs.bias, hs.quantum, rs.sigma, rs.bias, rs.quantum], float),
+                AP, APW, APX, IVX, rows, ix, m_ctrl, p_h, p_r, sc.log_every, sc.n_steps,
+                float(sc.dt), np.array([float(t) for t, _ in sc.course_changes]),
+                np.array([float(p) for _, p in sc.course_changes]), hs.noisy, rs.noisy,
+                float(gear.delta_max))
+
+
+class _Noise:
+    """A sensor's noise of every run in time-major blocks ``(NOISE_BLOCK, n_runs)``, from the
+    per-run streams of :mod:`coursekeeper.rng` (the numbers of the numpy path)."""
+
+    def __init__(self, seeds: Sequence[int], name: str, on: bool):
+        self.on = on
+        n = len(seeds) if on else 0
+        self.gens = [stream(int(s), name) for s in seeds] if on else []
+        self.rm = np.empty((n, NOISE_BLOCK))
+        self.tm = np.empty((NOISE_BLOCK if on else 1, max(n, 1)))
+
+    def refill(self) -> None:
+        rm, tm = self.rm, self.tm
+        for j, g in enumerate(self.gens):
+            g.standard_normal(out=rm[j])
+        for a in range(0, rm.shape[0], 64):
+            tm[:, a:a + 64] = rm[a:a + 64].T
+
+
+def bytes_per_run(p: Plan | None = None, log_samples: int = 0, n_sig: int = 0) -> float:
+    """Memory (bytes) of one run in a chunk: state, autopilot, metrics, legs, noise blocks
+    (run- and time-major) of both sensors, their two generators (~1.3 kB each), and a log."""
+    n_legs = 4 if p is None else len(p.ts)
+    state = 8.0 * (10 + 8 + 6 + 32 + 6 * n_legs + 8 + 8)
+    noise = 2 * (2 * 8.0 * NOISE_BLOCK + 1300.0)
+    return state + noise + 8.0 * log_samples * n_sig
+
+
+def _setup(p: Plan, seeds: Sequence[int]) -> dict:
+    from . import _loop as L
+    N = len(seeds)
+    S = np.empty((len(p.s0), N))
+    for j, v in enumerate(p.s0):
+        S[j] = v
+    I = np.zeros(9, np.int64)
+    ic = index_at(list(p.ts), 0.0)
+    F = np.array([p.courses[ic], p.ts[ic + 1] - SCHEDULE_EPS if ic + 1 < len(p.ts) else np.inf])
+    I[L.I_IC] = ic
+    I[L.I_FIRSTBLK] = 1
+    return dict(N=N, S=S, I=I, F=F, A=np.zeros((p.n_ap_rows, N)), PSIM=np.zeros(N),
+                RM=np.zeros(N), DC=np.zeros(N), DCS=np.zeros(N),
+                nh=_Noise(seeds, "heading", p.noisy_h), nr=_Noise(seeds, "rate", p.noisy_r))
+
+
+def _drive(p: Plan, st: dict, mode: int, LOG: np.ndarray, M: np.ndarray, LEGS: np.ndarray,
+           FIN: np.ndarray, blk: int, FP: np.ndarray,
+           progress: Callable[[float], None] | None, chunk: int) -> None:
+    from . import _loop as L
+    ix = p.ix
+    CFG = np.array([p.m_ctrl, p.p_h, p.p_r, p.every, int(p.noisy_h), int(p.noisy_r), mode, blk,
+                    p.n_steps, ix[0], ix[1], ix[2], ix[3], ix[4], ix[5], ix[6]], np.int64)
+    I, nh, nr = st["I"], st["nh"], st["nr"]
+    for nz in (nh, nr):
+        if nz.on:
+            nz.refill()
+    k, end = 0, p.n_steps + 1
+    while k < end:
+        k_stop = min(end, (k // chunk + 1) * chunk)
+        k = L.advance(k, k_stop, p.ship, p.ap, CFG, FP, I, st["F"], st["S"], st["A"],
+                      st["PSIM"], st["RM"], st["DC"], st["DCS"], p.SP, p.MK, p.GP, p.PS, p.AP,
+                      p.APW, p.APX, p.IVX, p.ts, p.courses, nh.tm, nr.tm, LOG, M, LEGS, FIN,
+                      np.asarray(st.get("tch", p.ts)))
+        if k < k_stop or I[L.I_INIT] == 0:
+            refilled = False
+            for nz, slot in ((nh, L.I_IH), (nr, L.I_IR)):
+                if nz.on and I[slot] >= NOISE_BLOCK:
+                    nz.refill()
+                    I[slot] = 0
+                    refilled = True
+            if not refilled:
+                raise RuntimeError(f"kernel stopped at step {k} without a reason")
+        elif progress is not None:
+            progress(min(1.0, k_stop / end))
+
+
+def run_log(p: Plan, seeds: Sequence[int], n_sig: int,
+            progress: Callable[[float], None] | None = None,
+            chunk: int = CALL_STEPS) -> np.ndarray:
+    """The log of the runs: ``(n_sig, n_t, n_runs)`` (signals in the engine's order:
+    PLANT_SIGNALS, then the autopilot's internals)."""
+    st = _setup(p, seeds)
+    n_t = p.n_steps // p.every + 1
+    LOG = np.empty((n_sig, n_t, st["N"]))
+    FP = np.array([p.h, p.every * p.h, 0.0, 0.0, 1.0, p.dmax])
+    z = np.zeros((1, 1))
+    _drive(p, st, 0, LOG, z, np.zeros((1, 1, 1)), z, METRICS_BLOCK, FP, progress, chunk)
+    return LOG
+
+
+def run_metrics(p: Plan, seeds: Sequence[int], acc: MetricsAccumulator, single: bool,
+                progress: Callable[[float], None] | None = None,
+                chunk: int = CALL_STEPS) -> tuple:
+    """Fill the metrics accumulator ``acc`` (set up for the run's schedule, band, rho, U0) as
+    if it had been fed the logged samples; returns the last logged sample ``(t, psi, psi_set,
+    delta, u, r, x, y)`` of the first run."""
+    from . import _loop as L
+    st = _setup(p, seeds)
+    N = st["N"]
+    tch = np.array(acc.t_changes, float)
+    st["tch"] = tch
+    M = np.zeros((L.N_METRIC_ROWS, N))
+    LEGS = np.zeros((len(tch), L.N_LEG_ROWS, N))
+    FIN = np.zeros((L.N_FINAL_ROWS, N))
+    h_log = (p.every * p.h) - 0.0
+    FP = np.array([p.h, h_log, acc.band, REVERSAL_DEG * DEG, acc.U0, p.dmax])
+    _drive(p, st, 1, np.zeros((1, 1, 1)), M, LEGS, FIN, METRICS_BLOCK, FP, progress, chunk)
+    one = (lambda a: float(a[0])) if single else (lambda a: a.copy())
+    acc.t_first, acc.h = 0.0, h_log
+    k_last = (p.n_steps // p.every) * p.every
+    acc.t_last = k_last * p.h
+    acc.n = p.n_steps // p.every + 1
+    acc.i_e2, acc.i_d2 = one(M[L.M_E2]), one(M[L.M_D2])
+    acc.i_sig, acc.i_extra = one(M[L.M_SIG]), one(M[L.M_EX])
+    acc.mu, acc.mu_max = one(M[L.M_MU]), one(M[L.M_MUMAX])
+    acc.e_max, acc.d_max, acc.travel = one(M[L.M_EMAX]), one(M[L.M_DMAX]), one(M[L.M_TRAVEL])
+    n_rev: Any = int(M[L.M_RN, 0]) if single else M[L.M_RN].copy()
+    acc.rev = (one(M[L.M_RD]), one(M[L.M_REXT]), one(M[L.M_RLO]), one(M[L.M_RHI]), n_rev)
+    legs: list = []
+    for li in range(len(tch)):
+        if LEGS[li, L.L_SEEN, 0] == 0.0:
+            legs.append(None)
+            continue
+        end_out = LEGS[li, L.L_ENDOUT] != 0.0
+        legs.append({"t0": float(LEGS[li, L.L_T0, 0]), "turn": one(LEGS[li, L.L_TURN]),
+                     "over": one(LEGS[li, L.L_OVER]), "last_out": one(LEGS[li, L.L_LASTOUT]),
+                     "end_out": bool(end_out[0]) if single else end_out})
+    acc.legs = legs
+    return (acc.t_last,) + tuple(float(v) for v in FIN[:7, 0])
