@@ -150,20 +150,27 @@ def _autopilot(ap: Any, ship: ShipModel) -> tuple | str:
         return (1, np.array(vals, float), np.zeros(1), np.zeros(1, np.int64),
                 np.array([1, 0, 5, 6], np.int64), 8)
     if kind is StateFeedback:
-        return (2, np.zeros(1), np.asarray(ap.W, float), np.array(ap.extra or (0,), np.int64),
+        if len(ap.W) > 4:
+            return "state feedback on more than two true states"
+        return (2, np.zeros(1), np.asarray(ap.W, float), _index2(ap.extra),
                 np.array([0], np.int64), 1)
     if kind is LQRFullState:
         if ap.schedule is not None or ap.ref is not None:
             return "a scheduled LQR or one with a preset rate of turn"
         W = np.asarray(ap.W, float)
-        if len(ap.x_index) != len(W) - 2 or not _floats(*W):
+        if len(ap.x_index) != len(W) - 2 or len(W) > 4:
             return "LQR gains that are not (e, r, true states)"
         has = ap.W_I is not None
         W_I = float(ap.W_I) if has else 0.0
         lim = ap.delta_max / abs(ap.W_I) if has else 0.0
-        return (3, np.array([float(has), W_I, lim, ap.dt]), W,
-                np.array(ap.x_index or (0,), np.int64), np.array([0, 1], np.int64), 2)
+        return (3, np.array([float(has), W_I, lim, ap.dt]), W, _index2(ap.x_index),
+                np.array([0, 1], np.int64), 2)
     return f"autopilot {kind.__name__} has no compiled form"
+
+
+def _index2(ix: Sequence[int]) -> np.ndarray:
+    """Up to two state indices, padded (the loop reads two)."""
+    return np.array((list(ix) + [0, 0])[:2], np.int64)
 
 
 def _multiple(a: float, b: float) -> int | None:

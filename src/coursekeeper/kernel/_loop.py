@@ -158,7 +158,8 @@ def rhs_mariner(u, v, r, x, y, psi, delta, SP, k):
 
 @njit(cache=True)
 def plant_step(ship, S, DCS, h, SP, MK, GP):
-    """One RK4 step (integrate.rk4_step) of every run, the order ``DCS`` held."""
+    """One RK4 step (integrate.rk4_step) of every run, the order ``DCS`` held (``SP``, ``MK``,
+    ``GP``: tuples of the ship's, the Mariner's and the gear's parameters)."""
     N = S.shape[1]
     hh = 0.5 * h
     h6 = h / 6.0
@@ -327,24 +328,36 @@ def autopilot_step(ap, A, S, PSIM, RM, psi_set, DC, DCS, dmax_gear, AP, APW, APX
             A[1, i], A[5, i], A[6, i] = e, psi_d, r_d
             DC[i] = us
             DCS[i] = sat(us, dmax_gear)
-    elif ap == STATE_FEEDBACK:
+    elif ap == STATE_FEEDBACK:   # at most two true states (the driver checks)
         nw = APW.shape[0]
+        w0, w1 = APW[0], APW[1]
+        w2 = APW[2] if nw > 2 else 0.0
+        w3 = APW[3] if nw > 3 else 0.0
+        j2, j3 = APX[0], APX[1]
         for i in range(N):
             e = wrap_pi(PSIM[i] - psi_set)
-            u = APW[0] * e + APW[1] * RM[i]
-            for j in range(2, nw):
-                u = u + APW[j] * S[APX[j - 2], i]
+            u = w0 * e + w1 * RM[i]
+            if nw > 2:
+                u = u + w2 * S[j2, i]
+            if nw > 3:
+                u = u + w3 * S[j3, i]
             A[0, i] = e
             DC[i] = -u
             DCS[i] = sat(-u, dmax_gear)
     else:  # LQR full state; AP: has_WI W_I lim dt
         nw = APW.shape[0]
         has_wi, W_I, lim, dt = AP[0], AP[1], AP[2], AP[3]
+        w0, w1 = APW[0], APW[1]
+        w2 = APW[2] if nw > 2 else 0.0
+        w3 = APW[3] if nw > 3 else 0.0
+        j2, j3 = APX[0], APX[1]
         for i in range(N):
             e = wrap_pi(PSIM[i] - psi_set)
-            u = -(APW[0] * e + APW[1] * RM[i])
-            for j in range(2, nw):
-                u = u - APW[j] * S[APX[j - 2], i]
+            u = -(w0 * e + w1 * RM[i])
+            if nw > 2:
+                u = u - w2 * S[j2, i]
+            if nw > 3:
+                u = u - w3 * S[j3, i]
             if has_wi != 0.0:
                 xi = A[1, i]
                 u = u - W_I * xi
@@ -482,9 +495,10 @@ P_H, P_HLOG, P_BAND, P_TH, P_U0, P_DMAX = range(6)
 @njit(cache=True)
 def _read(S, row, NZ, j, noisy, PS, o, OUT, heading):
     N = S.shape[1]
+    p0, p1, p2 = PS[o], PS[o + 1], PS[o + 2]
     for i in range(N):
         n = NZ[j, i] if noisy else 0.0
-        y = sensor(S[row, i], n, PS[o], PS[o + 1], PS[o + 2])
+        y = sensor(S[row, i], n, p0, p1, p2)
         OUT[i] = wrap_2pi(y) if heading else y
 
 
@@ -525,6 +539,15 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
     mix[4], mix[5], mix[6] = ix[1], ix[3], ix[4]
     h = FP[P_H]
     nb_h, nb_r = NH.shape[0], NR.shape[0]
+    # parameters as tuples of values: arrays could alias the state, and would be re-read
+    # after every store (no vectorisation)
+    SPt = (SP[0], SP[1], SP[2], SP[3], SP[4], SP[5], SP[6], SP[7], SP[8], SP[9], SP[10],
+           SP[11], SP[12], SP[13], SP[14], SP[15], SP[16], SP[17], SP[18])
+    GPt = (GP[0], GP[1], GP[2], GP[3])
+    MKt = (MK[0], MK[1], MK[2], MK[3], MK[4], MK[5], MK[6], MK[7], MK[8], MK[9], MK[10],
+           MK[11], MK[12], MK[13], MK[14], MK[15], MK[16], MK[17], MK[18], MK[19], MK[20],
+           MK[21], MK[22], MK[23], MK[24], MK[25], MK[26], MK[27], MK[28], MK[29], MK[30],
+           MK[31], MK[32], MK[33], MK[34], MK[35], MK[36], MK[37], MK[38], MK[39])
     if I[I_INIT] == 0:   # the sensors' first samples, the values of tick 0; autopilot reset
         if (noisy_h and I[I_IH] >= nb_h) or (noisy_r and I[I_IR] >= nb_r):
             return k
@@ -571,6 +594,6 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
                 metrics_sample(M, LEGS, FIN, I, k * h, F[F_PSI_SET], S, mix, FP[P_HLOG],
                                FP[P_BAND], FP[P_TH], FP[P_U0], tch, blk, last)
         if k < n_steps:
-            plant_step(ship, S, DCS, h, SP, MK, GP)
+            plant_step(ship, S, DCS, h, SPt, MKt, GPt)
         k += 1
     return k

@@ -1,0 +1,349 @@
+"""Benchmark `kernel`: the compiled kernel against a plain numpy and a plain numba reference.
+
+Run: ``python bench/kernel.py [N_RUNS] [ROUNDS]`` (default 10 000 runs, 3 rounds).
+
+Workload: FUJI (Lee's Nomoto-2 with surge and kinematics, 8 states + rudder), its steering gear,
+gyro noise 0.5 deg and rate noise 0.05 deg/s, the PID of ``make_autopilot("pid")`` (Fossen's
+gains, 3rd-order reference model), RK4 at 0.1 s, 3 600 steps, a 20 deg course change at 10 s,
+metrics only.  Measured with CPU time (``time.process_time``), the implementations interleaved
+in every round, medians and ranges printed:
+
+* **numpy reference** -- a plain numpy batch of the same work written for it (arrays over runs,
+  component form), noise from the same per-run streams in blocks of 512; metrics ∫e², ∫δ².
+* **numba reference** -- the same loop in numba, steps outer and runs inner, the same noise.
+* **engine, kernel** -- ``simulate_batch(..., metrics_only=True)``: the compiled kernel with the
+  engine's full metrics (heading/rudder RMS and max, travel, reversals, ΔT, J, track offset,
+  extra distance, settling and overshoot per leg).
+* **engine, numpy path** -- the same call with ``kernel="numpy"`` (timed on a tenth of the runs).
+
+Then the Mariner (nonlinear 3-DOF) with the same PID and scenario, the engine's two paths;
+the 1 -> 2 core scaling of the kernel (wall time of two processes of N/2 runs at once against
+one of N: meaningful only on an otherwise idle machine, the load average is printed); and the
+compile time of the kernel in a fresh process with an empty cache, then with the cache.
+"""
+from __future__ import annotations
+
+import math
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+from numba import njit  # noqa: E402
+
+from coursekeeper.autopilots.registry import make_autopilot  # noqa: E402
+from coursekeeper.engine import Scenario, simulate_batch  # noqa: E402
+from coursekeeper.models import get_ship  # noqa: E402
+from coursekeeper.rng import stream  # noqa: E402
+from coursekeeper.sensors import heading_sensor, rate_sensor  # noqa: E402
+from coursekeeper.units import DEG  # noqa: E402
+
+N_STEPS = 3_600
+BLOCK = 512
+TWO_PI = 2.0 * math.pi
+
+
+def scenario() -> Scenario:
+    return Scenario(duration=N_STEPS * 0.1, dt=0.1, course_changes=((0.0, 0.0), (10.0, 20 * DEG)),
+                    heading_sensor=heading_sensor(0.5), rate_sensor=rate_sensor(0.05))
+
+
+def _params(ship, ap):
+    ref = ap.ref
+    return dict(a22=ship._a22, a32=ship._a32, b2=ship._b2, b3=ship._b3, cu0=ship._c_u0,
+                cit0=ship._c_it0, ck2=ship._c_k2, dmax=ship.steering.delta_max,
+                rmax=ship.steering.delta_rate_max, Td=ship.steering.T_delta, Kp=ap.Kp, Kd=ap.Kd,
+                Ki=ap.Ki, K=ap.K, T=ap.T, w=ref.omega, z2=2 * ref.zeta + 1, r_lim=ref.r_max,
+                a_lim=ref.a_max, sh=0.5 * DEG, sr=0.05 * DEG, h=0.1)
+
+
+class Noise:
+    """Per-run streams of the engine (coursekeeper.rng), time-major blocks."""
+
+    def __init__(self, n, name):
+        self.g = [stream(s, name) for s in range(n)]
+        self.rm = np.empty((n, BLOCK))
+
+    def block(self):
+        for j, g in enumerate(self.g):
+            g.standard_normal(out=self.rm[j])
+        return np.ascontiguousarray(self.rm.T)
+
+
+def numpy_reference(n, P):
+    """Plain numpy: arrays over runs, component form; returns (∫e², ∫δ²) per run."""
+    h, hh, h6 = P["h"], 0.5 * P["h"], P["h"] / 6.0
+    z = np.zeros(n)
+    psi, r, x3, x, y, d = z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy()
+    u, c, s = z + get_ship("fuji").U0, z + 1.0, z.copy()
+    nh, nr = Noise(n, "heading"), Noise(n, "rate")
+    H, R, j = nh.block(), nr.block(), 0
+
+    def f(psi, r, x3, u, x, y, c, s, d, o):
+        du = P["cu0"] - P["cit0"] * u - P["ck2"] * d * d
+        dd = np.clip((o - d) / P["Td"], -P["rmax"], P["rmax"])
+        return (r, P["a22"] * r + x3 + P["b2"] * d, P["a32"] * r + P["b3"] * d, du, u * c, u * s,
+                -(s * r), c * r, dd)
+
+    def wrap(a):
+        return a - TWO_PI * np.floor((a + math.pi) / TWO_PI)
+
+    psi_m = (psi + P["sh"] * H[0]) % TWO_PI
+    r_m = r + P["sr"] * R[0]
+    j = 1
+    pd, rd, ad, zi = psi_m.copy(), r_m.copy(), z.copy(), z.copy()
+    ie2, id2, pe2, pd2 = z.copy(), z.copy(), None, None
+    for k in range(N_STEPS + 1):
+        t = k * h
+        psi_set = 20 * DEG if t >= 10.0 - 1e-9 else 0.0
+        if k:
+            if j == BLOCK:
+                H, R, j = nh.block(), nr.block(), 0
+            psi_m = (psi + P["sh"] * H[j]) % TWO_PI
+            r_m = r + P["sr"] * R[j]
+            j += 1
+        w = P["w"]
+        jerk = w * w * w * wrap(psi_set - pd) - P["z2"] * w * w * rd - P["z2"] * w * ad
+        pd = pd + h * rd
+        rd = np.clip(rd + h * ad, -P["r_lim"], P["r_lim"])
+        ad = np.clip(ad + h * jerk, -P["a_lim"], P["a_lim"])
+        e = wrap(psi_m - pd)
+        uu = (P["T"] * ad + rd) / P["K"] - (P["Kp"] * e + P["Kd"] * (r_m - rd) + P["Ki"] * zi)
+        us = np.clip(uu, -P["dmax"], P["dmax"])
+        zi = zi + h * e * ((us == uu) | ((uu > 0) == (e > 0)))
+        o = np.clip(us, -P["dmax"], P["dmax"])
+        et = wrap(psi - psi_set)
+        e2, d2 = et * et, d * d
+        if pe2 is not None:
+            ie2 = ie2 + hh * (e2 + pe2)
+            id2 = id2 + hh * (d2 + pd2)
+        pe2, pd2 = e2, d2
+        if k == N_STEPS:
+            break
+        X = (psi, r, x3, u, x, y, c, s, d)
+        k1 = f(*X, o)
+        k2 = f(*[a + hh * b for a, b in zip(X, k1)], o)
+        k3 = f(*[a + hh * b for a, b in zip(X, k2)], o)
+        k4 = f(*[a + h * b for a, b in zip(X, k3)], o)
+        psi, r, x3, u, x, y, c, s, d = [a + h6 * (b1 + 2.0 * (b2 + b3) + b4)
+                                        for a, b1, b2, b3, b4 in zip(X, k1, k2, k3, k4)]
+    return ie2, id2
+
+
+@njit(cache=True, inline="always")
+def _f(psi, r, x3, u, x, y, c, s, d, o, p):
+    a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td = p[:10]
+    dv = min(max((o - d) / Td, -rmax), rmax)
+    return (r, a22 * r + x3 + b2 * d, a32 * r + b3 * d, cu0 - cit0 * u - ck2 * d * d, u * c,
+            u * s, -(s * r), c * r, dv)
+
+
+@njit(cache=True)
+def _numba_steps(k0, k1, S, A, M, H, R, j0, p):
+    """The numba reference: steps k0..k1-1, runs inner; noise rows from j0."""
+    (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
+     sh, sr, h) = p
+    hh, h6 = 0.5 * h, h / 6.0
+    n = S.shape[1]
+    j = j0
+    for k in range(k0, k1):
+        t = k * h
+        psi_set = 20.0 * math.pi / 180.0 if t >= 10.0 - 1e-9 else 0.0
+        for i in range(n):
+            psi, r, x3, u, x, y, c, s, d = (S[0, i], S[1, i], S[2, i], S[3, i], S[4, i],
+                                            S[5, i], S[6, i], S[7, i], S[8, i])
+            psi_m = psi + sh * H[j, i]
+            psi_m = psi_m - TWO_PI * math.floor(psi_m / TWO_PI)
+            r_m = r + sr * R[j, i]
+            if k == 0:
+                A[0, i], A[1, i], A[2, i], A[3, i] = psi_m, r_m, 0.0, 0.0
+            pd, rd, ad, zi = A[0, i], A[1, i], A[2, i], A[3, i]
+            a = psi_set - pd
+            jerk = w * w * w * (a - TWO_PI * math.floor((a + math.pi) / TWO_PI)) \
+                - z2 * w * w * rd - z2 * w * ad
+            pd = pd + h * rd
+            rd = min(max(rd + h * ad, -r_lim), r_lim)
+            ad = min(max(ad + h * jerk, -a_lim), a_lim)
+            a = psi_m - pd
+            e = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            uu = (T * ad + rd) / K - (Kp * e + Kd * (r_m - rd) + Ki * zi)
+            us = min(max(uu, -dmax), dmax)
+            free = 1.0 if (us == uu) or ((uu > 0) == (e > 0)) else 0.0
+            A[0, i], A[1, i], A[2, i], A[3, i] = pd, rd, ad, zi + h * e * free
+            a = psi - psi_set
+            et = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            e2, d2 = et * et, d * d
+            if k > 0:
+                M[0, i] += hh * (e2 + M[2, i])
+                M[1, i] += hh * (d2 + M[3, i])
+            M[2, i], M[3, i] = e2, d2
+            if k == N_STEPS:
+                continue
+            k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
+            k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
+                     x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
+                     d + hh * k1_[8], us, p)
+            k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
+                     x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
+                     d + hh * k2_[8], us, p)
+            k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
+                     x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
+                     d + h * k3_[8], us, p)
+            X = (psi, r, x3, u, x, y, c, s, d)
+            for q in range(9):
+                S[q, i] = X[q] + h6 * (k1_[q] + 2.0 * (k2_[q] + k3_[q]) + k4_[q])
+        j += 1
+    return j
+
+
+def numba_reference(n, P):
+    ship = get_ship("fuji")
+    S = np.zeros((9, n))
+    S[3] = ship.U0
+    S[6] = 1.0
+    A, M = np.zeros((4, n)), np.zeros((4, n))
+    nh, nr = Noise(n, "heading"), Noise(n, "rate")
+    p = tuple(float(v) for v in P.values())
+    k = 0
+    while k <= N_STEPS:
+        k1 = min(N_STEPS + 1, k + BLOCK)
+        _numba_steps(k, k1, S, A, M, nh.block(), nr.block(), 0, p)
+        k = k1
+    return M[0], M[1]
+
+
+def cpu(fn):
+    t0 = time.process_time()
+    out = fn()
+    return time.process_time() - t0, out
+
+
+def fmt(label, n, ts):
+    rates = sorted(n * N_STEPS / t / 1e6 for t in ts)
+    return (f"  {label:<22} {statistics.median(rates):6.2f} M run-steps/s per core "
+            f"(range {rates[0]:.2f}-{rates[-1]:.2f}; CPU s {', '.join(f'{t:.2f}' for t in ts)})")
+
+
+def scaling(n):
+    """Wall time of one process of n runs vs two processes of n/2 at once (kernel)."""
+    code = ("import sys; sys.path.insert(0, 'src');"
+            "from coursekeeper.engine import simulate_batch;"
+            "from coursekeeper.models import get_ship;"
+            "from coursekeeper.autopilots.registry import make_autopilot;"
+            "import bench_kernel_sc as b; s=get_ship('fuji'); a=make_autopilot("
+            "'pid', s); simulate_batch(s, a, b.scenario(), seeds=range(int(sys.argv[1]), "
+            "int(sys.argv[2])), metrics_only=True)")
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root / "bench"))
+    (root / "bench" / "bench_kernel_sc.py").write_text(
+        "from kernel import scenario  # noqa: F401\n")
+    try:
+        subprocess.run([sys.executable, "-c", code, "0", "8"], cwd=root, env=env, check=True)
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code, "0", str(n)], cwd=root, env=env, check=True)
+        one = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        ps = [subprocess.Popen([sys.executable, "-c", code, str(a), str(b)], cwd=root, env=env)
+              for a, b in ((0, n // 2), (n // 2, n))]
+        for q in ps:
+            q.wait()
+        two = time.perf_counter() - t0
+    finally:
+        (root / "bench" / "bench_kernel_sc.py").unlink()
+    return one, two
+
+
+def compile_times():
+    """CPU seconds of a first kernel run in a fresh process: empty cache, then warm cache."""
+    root = Path(__file__).resolve().parents[1]
+    code = ("import time; t0 = time.process_time(); import sys; sys.path.insert(0, 'src');"
+            "from coursekeeper.engine import simulate, Scenario;"
+            "from coursekeeper.models import get_ship;"
+            "from coursekeeper.autopilots.registry import make_autopilot;"
+            "s = get_ship('fuji'); simulate(s, make_autopilot('pid', s), Scenario(duration=10.0),"
+            " metrics_only=True, kernel='numba'); print(time.process_time() - t0)")
+    out = []
+    with tempfile.TemporaryDirectory() as d:
+        env = dict(os.environ, NUMBA_CACHE_DIR=d)
+        for _ in range(2):
+            r = subprocess.run([sys.executable, "-c", code], cwd=root, env=env, check=True,
+                               capture_output=True, text=True)
+            out.append(float(r.stdout.split()[-1]))
+    return out
+
+
+def main():
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10_000
+    rounds = int(sys.argv[2]) if len(sys.argv) > 2 else 3
+    sc = scenario()
+    ship = get_ship("fuji")
+    ap = make_autopilot("pid", ship)
+    P = _params(ship, ap)
+    simulate_batch(ship, ap, sc, seeds=range(4), metrics_only=True)   # compile / load
+    numba_reference(4, P)
+    n_np = min(n, max(1000, n // 10))
+    times = {k: [] for k in ("numpy reference", "numba reference", "engine, kernel",
+                             "engine, numpy path")}
+    for _ in range(rounds):
+        t, ref = cpu(lambda: numpy_reference(n, P))
+        times["numpy reference"].append(t)
+        t, nref = cpu(lambda: numba_reference(n, P))
+        times["numba reference"].append(t)
+        t, m = cpu(lambda: simulate_batch(ship, ap, sc, seeds=range(n), metrics_only=True))
+        times["engine, kernel"].append(t)
+        t, m_np = cpu(lambda: simulate_batch(ship, ap, sc, seeds=range(n_np), metrics_only=True,
+                                             kernel="numpy"))
+        times["engine, numpy path"].append(t)
+    assert m["kernel"] == "numba", m["kernel"]
+    # the same numbers: J = (∫e² + rho ∫δ²)/2 of the references and the engine
+    rho = 4.0
+    J_ref = 0.5 * (ref[0] + rho * ref[1])
+    J_nb = 0.5 * (nref[0] + rho * nref[1])
+    rel = lambda a, b: float(np.max(np.abs(a - b) / np.abs(b)))
+    print(f"kernel: FUJI + PID (reference model), noise, RK4 0.1 s, {n} runs x {N_STEPS} steps, "
+          f"metrics only; {rounds} rounds interleaved, CPU time")
+    for k, ts in times.items():
+        print(fmt(k, n_np if k == "engine, numpy path" else n, ts))
+    med = {k: statistics.median(ts) / (n_np if k == "engine, numpy path" else n)
+           for k, ts in times.items()}
+    kern = med["engine, kernel"]
+    print(f"  engine kernel / numpy reference = {med['numpy reference'] / kern:.2f}"
+          f"x   (goal >= 2); / numba reference = "
+          f"{med['numba reference'] / med['engine, kernel']:.2f}x; / engine numpy path = "
+          f"{med['engine, numpy path'] / med['engine, kernel']:.2f}x")
+    print(f"  agreement: J of numpy vs numba reference {rel(J_nb, J_ref):.1e} relative; engine "
+          f"vs numpy reference {rel(np.asarray(m['J']), J_ref):.1e}; engine kernel vs numpy "
+          f"path (first {n_np} runs) {rel(np.asarray(m['J'][:n_np]), np.asarray(m_np['J'])):.1e}")
+    # the Mariner
+    mar = get_ship("mariner")
+    ap_m = make_autopilot("pid", mar)
+    simulate_batch(mar, ap_m, sc, seeds=range(4), metrics_only=True)
+    tk, tn = [], []
+    for _ in range(rounds):
+        tk.append(cpu(lambda: simulate_batch(mar, ap_m, sc, seeds=range(n),
+                                             metrics_only=True))[0])
+        tn.append(cpu(lambda: simulate_batch(mar, ap_m, sc, seeds=range(n_np), metrics_only=True,
+                                             kernel="numpy"))[0])
+    print("mariner (nonlinear 3-DOF) + PID, the same scenario:")
+    print(fmt("engine, kernel", n, tk))
+    print(fmt("engine, numpy path", n_np, tn))
+    ratio = statistics.median(tn) / n_np / (statistics.median(tk) / n)
+    print(f"  kernel / numpy path = {ratio:.2f}x")
+    one, two = scaling(n)
+    print(f"scaling (wall time, kernel, {n} runs): one process {one:.2f} s, two processes of "
+          f"{n // 2} at once {two:.2f} s -> {one / two:.2f}x; load average "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (shared machine: not a clean "
+          "measurement unless the load is ~0)")
+    cold, warm = compile_times()
+    print(f"first call in a fresh process (import + kernel + 100 steps), CPU s: empty cache "
+          f"{cold:.2f}, cache on disk {warm:.2f}")
+
+
+if __name__ == "__main__":
+    main()
