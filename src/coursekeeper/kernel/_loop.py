@@ -47,27 +47,27 @@ N_LEG_ROWS = 6
 N_FINAL_ROWS = 8
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wrap_pi(a):
     return a - TWO_PI * math.floor((a + PI) * INV_2PI)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wrap_2pi(a):
     return a - TWO_PI * math.floor(a * INV_2PI)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sat(x, lim):
     return -lim if x < -lim else (lim if x > lim else x)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sign(x):
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def servo(order, d, GP):
     """SteeringGear.servo: rate for an order within the angle limit."""
     e = order - d
@@ -79,7 +79,7 @@ def servo(order, d, GP):
     return rmax if v > rmax else (-rmax if v < -rmax else v)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def tail(r, d, u, c, s, SP):
     """OneDofTail._tail: surge, kinematics and heading direction of the 1-DOF models."""
     du = SP[0] - SP[1] * u
@@ -96,12 +96,12 @@ def tail(r, d, u, c, s, SP):
     return du, dx, dy, -(s * r), c * r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def with_dw(delta, SP):
     return delta + SP[7] if SP[6] != 0.0 else delta
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rhs_nomoto1(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     r = z1
     d = with_dw(delta, SP)
@@ -109,7 +109,7 @@ def rhs_nomoto1(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     return r, (SP[12] * d - r) / SP[13], du, dx, dy, dc, ds
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rhs_norrbin(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     r = z1
     d = with_dw(delta, SP)
@@ -118,7 +118,7 @@ def rhs_norrbin(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     return r, (SP[12] * d - h) / SP[13], du, dx, dy, dc, ds
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rhs_nomoto2(z0, z1, z2, z3, z4, z5, z6, z7, delta, SP):
     r = z1
     d = with_dw(delta, SP)
@@ -126,7 +126,7 @@ def rhs_nomoto2(z0, z1, z2, z3, z4, z5, z6, z7, delta, SP):
     return (r, SP[12] * r + z2 + SP[13] * d, SP[14] * r + SP[15] * d, du, dx, dy, dc, ds)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def mariner_forces(du, v, r, d, k):
     vv = v * v
     dd = d * d
@@ -142,7 +142,7 @@ def mariner_forces(du, v, r, d, k):
     return X, Y, N
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rhs_mariner(u, v, r, x, y, psi, delta, SP, k):
     # SP: 7 delta_w, 9 cx, 11 cy, 12 L, 13 U0, 14 m11, 15 i22, 16 i23, 17 i32, 18 i33
     L = SP[12]
@@ -262,7 +262,7 @@ def plant_step(ship, S, DCS, h, SP, MK, GP):
             S[6, i] = x6 + h6 * (a6 + 2.0 * (b6 + c6) + d6)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sensor(x, n, p0, p1, p2):
     """Sensor.apply: ``Q(x + sigma n + bias)`` with sigma, bias, quantum ``p0, p1, p2``."""
     y = x + p0 * n if p0 != 0.0 else x
