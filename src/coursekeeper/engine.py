@@ -48,8 +48,10 @@ PLANT_SIGNALS = (("psi", "rad"), ("psi_set", "rad"), ("r", "rad/s"), ("delta", "
 #: The one memory rule of a run: its log (8 bytes per logged value, every signal, every run
 #: of a batch result) may take at most this many bytes; :func:`simulate` and
 #: :func:`simulate_batch` refuse a larger one before running (:func:`check_log_size`).
-#: Metrics-only runs keep no log and have no such limit.
-MAX_LOG_BYTES = 2.0e9
+#: Metrics-only runs keep no log and have no such limit.  1.2 GB: ``simulate --out`` at this
+#: log peaks at ~1.7 GB (the log, ~17 % more for the files, ~0.3 GB of libraries;
+#: tests/test_memory.py measures it), inside the 2 GB every accepted input must fit.
+MAX_LOG_BYTES = 1.2e9
 
 #: the most plant steps a run may take (a bound on its time, not its memory: ~10 min here)
 MAX_STEPS = 5e7
@@ -449,10 +451,7 @@ def _run_kernel(kp: Any, ship: ShipModel, ap: Autopilot, sc: Scenario, seeds: li
                                                  or ("-",) * len(ap.internal_names))
     LOG = K.run_log(kp, seeds, len(names), progress=progress, chunk=PROGRESS_STEPS)
     t_log = np.arange(0, sc.n_steps + 1, sc.log_every) * sc.dt
-    if batch:
-        sig = {nm: _tiled_transpose(LOG[j]) for j, nm in enumerate(names)}
-    else:
-        sig = {nm: LOG[j, :, 0] for j, nm in enumerate(names)}
+    sig = {nm: (LOG[j] if batch else LOG[j, 0]) for j, nm in enumerate(names)}
     gear = sc.steering or SteeringGear.of(ship)
     meta = _meta(ship, ap, sc, gear, seeds if batch else seeds[0], batch)
     return _tag(SimResult(t_log, sig, dict(zip(names, units)), meta), "numba")

@@ -275,8 +275,14 @@ def compute_metrics(res, band: float = 1.0 * DEG, rho: float | None = None,
         Reference speed of sigma; None: the ship's nominal speed.
     """
     acc = accumulator_for(res.meta, band, rho, U0)
-    acc.update(res.t, *(res[k].T for k in MetricsAccumulator.signals))
+    for a in range(0, len(res.t), BLOCK):   # in blocks: the temporaries of a block only
+        sl = slice(a, a + BLOCK)
+        acc.update(res.t[sl], *(res[k][..., sl].T for k in MetricsAccumulator.signals))
     return acc.result()
+
+
+#: samples per accumulator update of :func:`compute_metrics`
+BLOCK = 16_384
 
 
 def _scalar(v):

@@ -30,6 +30,9 @@ _PEOPLE = {"rad": (DEG, "_deg"), "rad/s": (DEG, "_deg_s"), "m/s": (1.0, "_m_s"),
 _HEADINGS = ("psi", "psi_set", "psi_m")
 _HEADING_SUFFIXES = ("psi_d", "psi_ref", "psi_hat")
 
+#: samples converted and written per block by :meth:`SimResult.to_csv`
+CSV_ROWS = 16_384
+
 #: How a missing value (NaN) is written: JSON ``null``; text, Markdown and CSV for people
 #: ``n/a`` (pandas and numpy.genfromtxt read it as NaN; :func:`load_csv` too).
 MISSING = "n/a"
@@ -182,12 +185,14 @@ class SimResult:
         return SimResult(self.t, {k: v[i] for k, v in self.signals.items()}, dict(self.units), meta)
 
     # ---- people: CSV in degrees ------------------------------------------------------------
-    def columns_for_people(self) -> tuple[list[str], list[np.ndarray]]:
-        """Column names (with unit suffixes) and values in degrees/knots-free edge units."""
+    def columns_for_people(self, rows: slice = slice(None)) -> tuple[list[str], list[np.ndarray]]:
+        """Column names (with unit suffixes) and values in degrees/knots-free edge units (of
+        the samples ``rows``)."""
         if self.batch:
             raise ValueError("CSV export is per run: use res.run(i)")
-        names, cols = ["t_s"], [self.t]
+        names, cols = ["t_s"], [self.t[rows]]
         for k, v in self.signals.items():
+            v = v[rows]
             unit = self.units.get(k, "-")
             f, suffix = _PEOPLE.get(unit, (1.0, ""))
             base = k.replace(".", "_")
@@ -205,15 +210,33 @@ class SimResult:
         value as :data:`MISSING`.
         """
         path = Path(path)
-        names, cols = self.columns_for_people()
+        names, _ = self.columns_for_people(slice(0, 0))
         with open(path, "w", newline="") as fh:
             fh.write("# coursekeeper trajectory; meta: "
                      + json.dumps(self.meta, default=str) + "\n")
             w = csv.writer(fh)
             w.writerow(names)
-            for row in zip(*cols):
-                w.writerow([MISSING if x != x else f"{x:.10g}" for x in row])
+            line = ",".join(["%.10g"] * len(names)) + "\r\n"   # csv.writer's line end
+            for a in range(0, len(self.t), CSV_ROWS):   # in blocks: no copy of the whole log
+                _, cols = self.columns_for_people(slice(a, a + CSV_ROWS))
+                block = np.column_stack(cols)
+                if np.isnan(block).any():
+                    for row in block.tolist():
+                        w.writerow([MISSING if x != x else f"{x:.10g}" for x in row])
+                else:
+                    fh.write("".join([line % tuple(r) for r in block.tolist()]))
         return path
+
+    def decimated(self, max_samples: int) -> "SimResult":
+        """This result on every ``k``-th sample (views, no copy), ``k`` the smallest step that
+        leaves at most ``max_samples`` samples; itself if it has no more.  For figures of long
+        runs: a line of 10^7 points costs matplotlib gigabytes and shows no more than 10^5."""
+        n = len(self.t)
+        if n <= max_samples:
+            return self
+        k = -(-n // max_samples)
+        sig = {name: v[..., ::k] for name, v in self.signals.items()}
+        return SimResult(self.t[::k], sig, dict(self.units), dict(self.meta, decimated=k))
 
     def to_npz(self, path) -> Path:
         """Write every signal in SI, with units and metadata, to ``.npz``."""

@@ -200,7 +200,7 @@ def run(args):
         from ..plots import plot_tracks
         label = f"{ap.name} on {ship.name}"
         d = _write_run(args.out, res, m, final, label)
-        plot_tracks({label: res}, d / "track.png", title=label)
+        plot_tracks({label: res.decimated(PLOT_SAMPLES)}, d / "track.png", title=label)
     if args.json:
         emit_json({"metrics": m, "final": final})
     else:
@@ -217,6 +217,10 @@ def run(args):
     return 0
 
 
+#: samples of a run drawn in its figures (a longer run is drawn on every k-th sample: memory)
+PLOT_SAMPLES = 20_000
+
+
 def _write_run(out, res, m: dict, final: dict, label: str):
     """``--out``: trajectory.csv/.npz, metrics.json and simulation.png; the folder."""
     from ..plots import plot_runs
@@ -225,7 +229,7 @@ def _write_run(out, res, m: dict, final: dict, label: str):
     res.to_npz(d / "trajectory.npz")
     write_json(d / "metrics.json", {"metrics": m, "final": final,
                                     "meta": meta_for_people(res.meta)})
-    plot_runs({label: res}, d / "simulation.png", title=label)
+    plot_runs({label: res.decimated(PLOT_SAMPLES)}, d / "simulation.png", title=label)
     return d
 
 

@@ -299,11 +299,12 @@ def _drive(p: Plan, st: dict, mode: int, LOG: np.ndarray, M: np.ndarray, LEGS: n
 def run_log(p: Plan, seeds: Sequence[int], n_sig: int,
             progress: Callable[[float], None] | None = None,
             chunk: int = CALL_STEPS) -> np.ndarray:
-    """The log of the runs: ``(n_sig, n_t, n_runs)`` (signals in the engine's order:
-    PLANT_SIGNALS, then the autopilot's internals)."""
+    """The log of the runs: ``(n_sig, n_runs, n_t)`` (signals in the engine's order:
+    PLANT_SIGNALS, then the autopilot's internals; ``LOG[j]`` is signal ``j`` of every run,
+    as a result holds it: no copy)."""
     st = _setup(p, seeds)
     n_t = p.n_steps // p.every + 1
-    LOG = np.empty((n_sig, n_t, st["N"]))
+    LOG = np.empty((n_sig, st["N"], n_t))
     FP = np.array([p.h, p.every * p.h, 0.0, 0.0, 1.0, p.dmax])
     z = np.zeros((1, 1))
     _drive(p, st, 0, LOG, z, np.zeros((1, 1, 1)), z, METRICS_BLOCK, FP, progress, chunk)

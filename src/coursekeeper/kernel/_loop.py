@@ -507,19 +507,19 @@ def _record(LOG, nlog, S, ix, psi_set, DC, PSIM, RM, A, IVX):
     N = S.shape[1]
     ip, ir, iu, ixx, iyy, idl, one_dof = ix[0], ix[1], ix[2], ix[3], ix[4], ix[5], ix[6]
     for i in range(N):
-        LOG[0, nlog, i] = S[ip, i]
-        LOG[1, nlog, i] = psi_set
-        LOG[2, nlog, i] = S[ir, i]
-        LOG[3, nlog, i] = S[idl, i]
-        LOG[4, nlog, i] = DC[i]
-        LOG[5, nlog, i] = S[iu, i] if one_dof else math.sqrt(S[0, i] * S[0, i]
+        LOG[0, i, nlog] = S[ip, i]
+        LOG[1, i, nlog] = psi_set
+        LOG[2, i, nlog] = S[ir, i]
+        LOG[3, i, nlog] = S[idl, i]
+        LOG[4, i, nlog] = DC[i]
+        LOG[5, i, nlog] = S[iu, i] if one_dof else math.sqrt(S[0, i] * S[0, i]
                                                             + S[1, i] * S[1, i])
-        LOG[6, nlog, i] = S[ixx, i]
-        LOG[7, nlog, i] = S[iyy, i]
-        LOG[8, nlog, i] = PSIM[i]
-        LOG[9, nlog, i] = RM[i]
+        LOG[6, i, nlog] = S[ixx, i]
+        LOG[7, i, nlog] = S[iyy, i]
+        LOG[8, i, nlog] = PSIM[i]
+        LOG[9, i, nlog] = RM[i]
         for j in range(IVX.shape[0]):
-            LOG[10 + j, nlog, i] = A[IVX[j], i]
+            LOG[10 + j, i, nlog] = A[IVX[j], i]
 
 
 @njit(cache=True)
