@@ -1,10 +1,18 @@
-"""Benchmark `sweep`: the `batch` scenario, 10 000 runs x 3 600 steps, through the Dask sweep.
+"""Benchmark `sweep`: the cost of Dask -- a sweep run serially and on a local Dask cluster.
 
-Run: ``python bench/sweep.py [N_RUNS]``.  Compares in the same run: in-process serial tasks
-(no Dask), a local Dask cluster of 1 worker and of 2 workers; checks all give the same numbers.
+Run: ``python bench/sweep.py [N_RUNS] [DURATION_S] [RUNS_PER_TASK] [ROUNDS]`` (default 5 000
+runs of 3 600 s, tasks of 625 runs, 3 rounds).  FUJI with PID, gyro and rate noise, a 20 deg
+course change.  CPU time of everything the sweep costs: this process (``time.process_time``)
+and, on Dask, the scheduler's and the workers' processes (``RUSAGE_CHILDREN`` after the
+cluster has shut down: their start, imports, the kernel's load from numba's cache, the
+tasks).  Serial and Dask interleaved in every round; medians and ranges; every run's J the
+same on both.  Wall times are printed too, but the machine may be shared: only CPU time
+compares.
 """
 from __future__ import annotations
 
+import resource
+import statistics
 import sys
 import tempfile
 import time
@@ -16,30 +24,51 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 from coursekeeper.sweep import SweepSpec, run_sweep  # noqa: E402
 
 
-def main():
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 10_000
-    spec = SweepSpec(name="bench", autopilots=("state-feedback",), ships=("fuji",),
-                     duration_s=360.0, dt_s=0.1, seeds=n, runs_per_task=max(1, n // 8),
-                     course_change_deg=40.0, course_change_t_s=0.0)
-    print(f"sweep: {n} runs x 3600 steps (FUJI, state feedback, noise), "
-          f"tasks of {spec.runs_per_task} runs")
-    results = {}
-    for label, workers in (("serial, no Dask", 0), ("Dask, 1 worker", 1), ("Dask, 2 workers", 2)):
-        with tempfile.TemporaryDirectory() as d:
-            t0 = time.perf_counter()
-            r = run_sweep(spec, Path(d), workers=workers, progress=False)
-            wall = time.perf_counter() - t0
-        results[label] = r
-        print(f"  {label:<16} {r.run_steps / wall / 1e6:7.2f} M run-steps/s end to end "
-              f"({wall:.1f} s incl. cluster start)")
-    base = next(iter(results.values()))
-    for label, r in results.items():
-        for k in base.per_cell:
-            assert np.array_equal(base.per_cell[k]["J"], r.per_cell[k]["J"]), label
-    w1, w2 = results["Dask, 1 worker"], results["Dask, 2 workers"]
-    print(f"  scaling 1 -> 2 workers: {w1.wall_s / w2.wall_s:.2f}x   "
-          "(goal >= 16 M run-steps/s on 2 cores)")
-    print("  agreement: per-run J identical in all three")
+def children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def once(spec: SweepSpec, workers: int) -> tuple[float, float, object]:
+    with tempfile.TemporaryDirectory() as d:
+        c0, p0, w0 = children_cpu(), time.process_time(), time.perf_counter()
+        r = run_sweep(spec, Path(d), workers=workers, progress=False)
+        cpu = time.process_time() - p0 + children_cpu() - c0
+        return cpu, time.perf_counter() - w0, r
+
+
+def main() -> None:
+    n = int(sys.argv[1]) if len(sys.argv) > 1 else 5_000
+    dur = float(sys.argv[2]) if len(sys.argv) > 2 else 3_600.0
+    per_task = int(sys.argv[3]) if len(sys.argv) > 3 else 625
+    rounds = int(sys.argv[4]) if len(sys.argv) > 4 else 3
+    spec = SweepSpec(name="bench", autopilots=("pid",), ships=("fuji",), duration_s=dur,
+                     seeds=n, runs_per_task=per_task, course_change_deg=20.0)
+    steps = int(round(dur / spec.dt_s))
+    once(SweepSpec(**{**spec.__dict__, "seeds": 8, "runs_per_task": 8}), 0)   # kernel loaded
+    cpu = {"serial": [], "dask, 2 workers": []}
+    wall = {"serial": [], "dask, 2 workers": []}
+    res = {}
+    for _ in range(rounds):
+        for label, workers in (("serial", 0), ("dask, 2 workers", 2)):
+            c, w, r = once(spec, workers)
+            cpu[label].append(c)
+            wall[label].append(w)
+            res[label] = r
+    print(f"sweep: {n} runs x {steps} steps (FUJI, PID, noise), tasks of {per_task} runs "
+          f"({-(-n // per_task)} tasks); {rounds} rounds interleaved")
+    for label in cpu:
+        cs = sorted(cpu[label])
+        rate = n * steps / statistics.median(cs) / 1e6
+        print(f"  {label:<16} CPU {statistics.median(cs):7.2f} s (range {cs[0]:.2f}-{cs[-1]:.2f})"
+              f" = {rate:.2f} M run-steps per CPU-s; wall median "
+              f"{statistics.median(wall[label]):.1f} s")
+    ratio = statistics.median(cpu["dask, 2 workers"]) / statistics.median(cpu["serial"])
+    print(f"  Dask / serial CPU time = {ratio:.3f}   (goal <= 1.2)")
+    a, b = res["serial"], res["dask, 2 workers"]
+    for k in a.per_cell:
+        assert np.array_equal(a.per_cell[k]["J"], b.per_cell[k]["J"])
+    print("  agreement: per-run J identical serial and on Dask")
 
 
 if __name__ == "__main__":

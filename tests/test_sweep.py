@@ -141,3 +141,65 @@ def test_cli_writes_summary(tmp_path, capsys):
     text = (tmp_path / "o" / "summary.md").read_text()
     assert "| pid | fuji |" in text and "| lqr | fuji |" in text
     assert (tmp_path / "o" / "delta_T_s_vs_sea_state.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+def test_sweep_on_a_real_scheduler_and_worker_processes_started_here(tmp_path):
+    """`coursekeeper sweep --scheduler tcp://...` against a dask.distributed scheduler and two
+    worker processes this test starts (the `dask` command of the dependency, no mock): the
+    same per-run numbers as the serial sweep, every task run on those workers."""
+    import os
+    import shutil
+    import socket
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    from coursekeeper.cli import main
+
+    spec_file = tmp_path / "s.toml"
+    spec_file.write_text(SPEC)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    addr = f"tcp://127.0.0.1:{port}"
+    dask = shutil.which("dask", path=str(Path(sys.executable).parent)) or "dask"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1")
+    log = open(tmp_path / "dask.log", "w")
+    procs = [subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--no-dashboard"], stdout=log, stderr=log, env=env)]
+    try:
+        from distributed import Client
+        deadline = time.monotonic() + 60
+        while True:   # the scheduler is up when a client connects
+            try:
+                Client(addr, timeout="2s").close()
+                break
+            except OSError:
+                if time.monotonic() > deadline:
+                    raise
+                time.sleep(0.5)
+        procs.append(subprocess.Popen([dask, "worker", addr, "--nworkers", "2", "--nthreads",
+                                       "1", "--no-dashboard"], stdout=log, stderr=log, env=env))
+        with Client(addr, timeout="10s") as c:
+            c.wait_for_workers(2, timeout=60)
+            workers = set(c.scheduler_info()["workers"])
+        assert main(["sweep", str(spec_file), "--scheduler", addr, "--out",
+                     str(tmp_path / "cluster"), "--quiet"]) == 0
+        with Client(addr, timeout="10s") as c:   # the tasks ran on the workers started here
+            ran = c.run(lambda dask_worker: len(dask_worker.data) + dask_worker.state.
+                        transition_counter)
+        assert set(ran) == workers and all(v > 0 for v in ran.values())
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+        log.close()
+    serial = S.run_sweep(_spec(tmp_path), tmp_path / "serial", workers=0, progress=False)
+    cluster = S.run_sweep(_spec(tmp_path), tmp_path / "cluster", workers=0, progress=False)
+    assert cluster.tasks_reused == 4 and cluster.tasks_run == 0   # all written by the workers
+    for k in serial.per_cell:
+        for m in S.METRICS:
+            np.testing.assert_array_equal(cluster.per_cell[k][m], serial.per_cell[k][m])
