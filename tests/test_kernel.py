@@ -42,6 +42,13 @@ CASES = {
         env=Env(delta_w=1.5 * DEG, cx=0.4, cy=-0.3))),
     "mariner-sf-current": ("mariner", lambda s: StateFeedback([1.2, 40.0]),
                            dataclasses.replace(SC, env=Env(delta_w=-1 * DEG, cx=0.3))),
+    "fuji-lqg-integral": ("fuji", lambda s: make_autopilot("lqg", s, {"integral": True}), SC),
+    "fuji-lqg-wave-filter": ("fuji", lambda s: make_autopilot("lqg", s, {"wave_filter": True}),
+                             SC),
+    "fuji-observer": ("fuji", lambda s: make_autopilot("lqr-observer", s), SC),
+    "fuji-observer-full-integral-z0": ("fuji", lambda s: make_autopilot(
+        "lqr-observer", s, {"order": 3, "integral": True, "z0": "zero"}), SC),
+    "mariner-lqg": ("mariner", lambda s: make_autopilot("lqg", s, {"rho": 4.0}), SC),
 }
 
 #: metrics compared to another value than their own: a signed integral to its largest size
@@ -123,14 +130,14 @@ def test_runs_without_a_compiled_form_fall_back_and_say_why():
                                            "disturbance"),
              (ship, make_autopilot("pid", ship), dataclasses.replace(sc, log_states=True),
               "log_states"),
-             (ship, make_autopilot("lqg", ship), sc, "autopilot LQG")]
+             (ship, make_autopilot("pid", ship, {"schedule": True}), sc, "speed-scheduled")]
     for s, ap, scn, why in cases:
         res = simulate(s, ap, scn, seed=1)
         assert res.meta["kernel"].startswith("numpy (") and why.split()[0] in res.meta["kernel"]
         with pytest.raises(ConfigError, match="no compiled form"):
             simulate(s, ap, scn, seed=1, kernel="numba")
-    m = simulate(ship, make_autopilot("lqg", ship), sc, metrics_only=True)
-    assert m["kernel"] == "numpy (autopilot LQG has no compiled form)"
+    m = simulate(ship, kb, sc, metrics_only=True)
+    assert m["kernel"] == "numpy (autopilot KBHybrid has no compiled form)"
     with pytest.raises(ConfigError, match="kernel = 'fast'"):
         simulate(ship, kb, sc, kernel="fast")
 

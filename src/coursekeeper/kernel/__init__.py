@@ -3,7 +3,8 @@
 :func:`plan` says whether every block of a run has a compiled form -- the ship (Nomoto 1st
 and 2nd order, Norrbin with constant coefficients, the Mariner), its steering gear, the
 sensors, the autopilot (PID with or without its reference model and rate filter, state
-feedback, the full-state LQR with or without integral action) and the metrics -- and
+feedback, the full-state LQR, the observer-based LQR and the LQG with or without its wave
+filter, each with or without integral action) and the metrics -- and
 returns a :class:`Plan`, or the reason why not (the engine then runs its numpy path, which
 stays the reference, and says so in the result's ``kernel`` field).  :func:`run_log` and
 :func:`run_metrics` run the plan for a list of seeds (one run is a batch of one), drawing the
@@ -23,7 +24,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..autopilots.base import Autopilot
-from ..autopilots.lqr import LQRFullState
+from ..autopilots.lqr import LQG, LQGWaveFilter, LQRFullState, LQRObserver
 from ..autopilots.pid import PID
 from ..autopilots.statefeedback import StateFeedback
 from ..guidance import SCHEDULE_EPS, ReferenceModel3, index_at
@@ -165,7 +166,35 @@ def _autopilot(ap: Any, ship: ShipModel) -> tuple | str:
         lim = ap.delta_max / abs(ap.W_I) if has else 0.0
         return (3, np.array([float(has), W_I, lim, ap.dt]), W, _index2(ap.x_index),
                 np.array([0, 1], np.int64), 2)
+    if kind in (LQG, LQGWaveFilter, LQRObserver):
+        return _estimator(ap, kind)
     return f"autopilot {kind.__name__} has no compiled form"
+
+
+def _estimator(ap: Any, kind: type) -> tuple | str:
+    """LQG (with or without the wave filter) and the observer-based LQR: their matrices."""
+    if ap.schedule is not None or ap.ref is not None:
+        return f"a scheduled {ap.name} or one with a preset rate of turn"
+    has = ap.W_I is not None
+    W_I = float(ap.W_I) if has else 0.0
+    lim = ap.delta_max / abs(ap.W_I) if has else 0.0
+    if kind is LQRObserver:
+        Phi = np.asarray(ap.Phi, float)
+        vecs = [ap.gE, ap.gF, ap.P0, np.asarray(ap.T, float)[:, 0]]
+        V, measured, code = float(ap.V), float(ap.z0 == "measured"), 5
+    else:
+        Phi = np.asarray(ap.Phi_k, float)
+        vecs = [ap.L, ap.c, ap.Wx, ap.Gam]
+        V, measured, code = 0.0, 0.0, 4
+    p = Phi.shape[0]
+    if Phi.shape != (p, p) or any(np.shape(v) != (p,) for v in vecs):
+        return f"{ap.name} matrices that vary over runs"
+    APW = np.concatenate([Phi.ravel()] + [np.asarray(v, float) for v in vecs])
+    AP = np.array([p, float(has), W_I, lim, ap.dt, ap.delta_max, V, measured])
+    ivx = [0, 1, 2]
+    if kind is LQGWaveFilter:
+        ivx += [4 + ap.i_psi_w, 4 + ap.i_b]
+    return code, AP, APW, np.zeros(2, np.int64), np.array(ivx, np.int64), 4 + p
 
 
 def _index2(ix: Sequence[int]) -> np.ndarray:

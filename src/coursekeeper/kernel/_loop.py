@@ -27,7 +27,7 @@ EPS_LEG = 1e-9
 # ships
 NOMOTO1, NOMOTO2, NORRBIN, MARINER = 1, 2, 3, 4
 # autopilots
-PID, STATE_FEEDBACK, LQR = 1, 2, 3
+PID, STATE_FEEDBACK, LQR, LQG, OBSERVER = 1, 2, 3, 4, 5
 
 # integer state I
 I_TICK, I_IC, I_IH, I_IR, I_NLOG, I_INIT, I_NBLK, I_FIRSTBLK, I_LEG = range(9)
@@ -274,7 +274,7 @@ def sensor(x, n, p0, p1, p2):
 
 
 @njit(cache=True)
-def autopilot_reset(ap, A, PSIM, RM, psi_set, AP):
+def autopilot_reset(ap, A, PSIM, RM, psi_set, AP, APW):
     N = A.shape[1]
     if ap == PID:   # rows: z, e, ref psi_d, ref r_d, ref a_d, psi_d, r_d, r_f
         for i in range(N):
@@ -286,10 +286,21 @@ def autopilot_reset(ap, A, PSIM, RM, psi_set, AP):
             A[5, i] = psi_set
             A[6, i] = 0.0
             A[7, i] = RM[i]
-    else:           # state feedback: e; lqr: e, xi
+    else:           # state feedback: e; lqr: e, xi; estimators: e, xi, omega, psi_set, x
         for j in range(A.shape[0]):
             for i in range(N):
                 A[j, i] = 0.0
+        if ap == LQG or ap == OBSERVER:
+            p = int(AP[0])
+            o = p * p
+            for i in range(N):
+                A[3, i] = psi_set
+                e0 = wrap_pi(PSIM[i] - psi_set)
+                if ap == LQG:
+                    A[4, i] = e0
+                elif AP[7] != 0.0:   # observer, z0 = "measured": z = T[:, 0] e0
+                    for j in range(p):
+                        A[4 + j, i] = 0.0 + APW[o + 3 * p + j] * e0
 
 
 @njit(cache=True)
@@ -344,6 +355,8 @@ def autopilot_step(ap, A, S, PSIM, RM, psi_set, DC, DCS, dmax_gear, AP, APW, APX
             A[0, i] = e
             DC[i] = -u
             DCS[i] = sat(-u, dmax_gear)
+    elif ap == LQG or ap == OBSERVER:
+        estimator_step(ap, A, PSIM, psi_set, DC, DCS, dmax_gear, AP, APW)
     else:  # LQR full state; AP: has_WI W_I lim dt
         nw = APW.shape[0]
         has_wi, W_I, lim, dt = AP[0], AP[1], AP[2], AP[3]
@@ -366,6 +379,70 @@ def autopilot_step(ap, A, S, PSIM, RM, psi_set, DC, DCS, dmax_gear, AP, APW, APX
             A[0, i] = e
             DC[i] = u
             DCS[i] = sat(u, dmax_gear)
+
+
+@njit(cache=True)
+def estimator_step(ap, A, PSIM, psi_set, DC, DCS, dmax_gear, AP, APW):
+    """LQG (steady-state Kalman filter, with or without the wave filter's states) and the
+    observer-based LQR (functional or Luenberger observer), as autopilots.lqr: the estimate
+    moves with a set-course jump, then the innovation / observer update, ``-W x_hat`` with the
+    integral, and the time update with the order within the rudder limit.
+
+    A rows: e, xi, omega, the last set course, then the estimator state; AP: p, has_WI, W_I,
+    lim, dt, delta_max, V, z0_measured.  APW (LQG): Phi, L, c, Wx, Gam; (observer): Phi, gE,
+    gF, P0, T[:, 0]."""
+    N = A.shape[1]
+    p = int(AP[0])
+    has_wi, W_I, lim, dt, dmax, V = AP[1], AP[2], AP[3], AP[4], AP[5], AP[6]
+    o = p * p
+    X = np.empty(p)
+    jumped = psi_set != A[3, 0]
+    jump = wrap_pi(psi_set - A[3, 0])
+    for i in range(N):
+        A[3, i] = psi_set
+        if ap == LQG:
+            if jumped:
+                A[4, i] = A[4, i] - jump
+            y = wrap_pi(PSIM[i] - psi_set)
+            s = APW[o + p] * A[4, i]
+            for j in range(1, p):
+                s = s + APW[o + p + j] * A[4 + j, i]
+            inn = y - s
+            for j in range(p):
+                X[j] = A[4 + j, i] + APW[o + j] * inn
+            omega = APW[o + 2 * p] * X[0]
+            for j in range(1, p):
+                omega = omega + APW[o + 2 * p + j] * X[j]
+        else:
+            if jumped:
+                for j in range(p):
+                    A[4 + j, i] = A[4 + j, i] - APW[o + 3 * p + j] * (jump + 0.0 * A[4, i])
+            y = wrap_pi(PSIM[i] - psi_set)
+            for j in range(p):
+                X[j] = A[4 + j, i]
+            omega = APW[o + 2 * p] * X[0]
+            for j in range(1, p):
+                omega = omega + APW[o + 2 * p + j] * X[j]
+            omega = omega + V * y
+        u = -omega
+        if has_wi != 0.0:
+            xi = A[1, i]
+            u = u - W_I * xi
+            xi = xi + dt * y
+            A[1, i] = -lim if xi < -lim else (lim if xi > lim else xi)
+        d = -dmax if u < -dmax else (dmax if u > dmax else u)
+        for j in range(p):
+            m = APW[j * p] * X[0]
+            for q in range(1, p):
+                m = m + APW[j * p + q] * X[q]
+            if ap == LQG:
+                A[4 + j, i] = m + APW[o + 3 * p + j] * d
+            else:
+                A[4 + j, i] = (m + APW[o + j] * y) + APW[o + p + j] * d
+        A[0, i] = y
+        A[2, i] = omega
+        DC[i] = u
+        DCS[i] = sat(u, dmax_gear)
 
 
 @njit(cache=True)
@@ -557,7 +634,7 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
             I[I_IH] += 1
         if noisy_r:
             I[I_IR] += 1
-        autopilot_reset(ap, A, PSIM, RM, F[F_PSI_SET], AP)
+        autopilot_reset(ap, A, PSIM, RM, F[F_PSI_SET], AP, APW)
         I[I_INIT] = 1
     while k < k_stop:
         if k % m_ctrl == 0:
