@@ -49,6 +49,9 @@ CASES = {
     "fuji-observer-full-integral-z0": ("fuji", lambda s: make_autopilot(
         "lqr-observer", s, {"order": 3, "integral": True, "z0": "zero"}), SC),
     "mariner-lqg": ("mariner", lambda s: make_autopilot("lqg", s, {"rho": 4.0}), SC),
+    # a run shorter than a noise block (the kernel draws only what it needs)
+    "fuji-pid-short": ("fuji", lambda s: make_autopilot("pid", s),
+                       dataclasses.replace(SC, duration=12.0)),
 }
 
 #: metrics compared to another value than their own: a signed integral to its largest size
@@ -70,7 +73,7 @@ def _metrics_close(m, ref, i=None):
             continue
         scale = pick(ref[SCALE[k]]) if k in SCALE else None
         assert _rel(pick(m[k]), v if i is None else pick(v), scale) <= 1e-12, k
-    assert len(m["legs"]) == len(ref["legs"]) == 3
+    assert len(m["legs"]) == len(ref["legs"]) >= 2
     for a, b in zip(m["legs"], ref["legs"]):
         for f in b:
             assert _rel(pick(a[f]), pick(b[f])) <= 1e-12, f

@@ -254,12 +254,14 @@ class _Noise:
     """A sensor's noise of every run in time-major blocks ``(NOISE_BLOCK, n_runs)``, from the
     per-run streams of :mod:`coursekeeper.rng` (the numbers of the numpy path)."""
 
-    def __init__(self, seeds: Sequence[int], name: str, on: bool):
+    def __init__(self, seeds: Sequence[int], name: str, on: bool, draws: int):
         self.on = on
         n = len(seeds) if on else 0
+        block = max(1, min(NOISE_BLOCK, draws))   # a short run draws what it needs only
         self.gens = [stream(int(s), name) for s in seeds] if on else []
-        self.rm = np.empty((n, NOISE_BLOCK))
-        self.tm = np.empty((NOISE_BLOCK if on else 1, max(n, 1)))
+        self.rm = np.empty((n, block))
+        self.tm = np.empty((block if on else 1, max(n, 1)))
+        self.block = block
 
     def refill(self) -> None:
         rm, tm = self.rm, self.tm
@@ -267,15 +269,6 @@ class _Noise:
             g.standard_normal(out=rm[j])
         for a in range(0, rm.shape[0], 64):
             tm[:, a:a + 64] = rm[a:a + 64].T
-
-
-def bytes_per_run(p: Plan | None = None, log_samples: int = 0, n_sig: int = 0) -> float:
-    """Memory (bytes) of one run in a chunk: state, autopilot, metrics, legs, noise blocks
-    (run- and time-major) of both sensors, their two generators (~1.3 kB each), and a log."""
-    n_legs = 4 if p is None else len(p.ts)
-    state = 8.0 * (10 + 8 + 6 + 32 + 6 * n_legs + 8 + 8)
-    noise = 2 * (2 * 8.0 * NOISE_BLOCK + 1300.0)
-    return state + noise + 8.0 * log_samples * n_sig
 
 
 def _setup(p: Plan, seeds: Sequence[int]) -> dict:
@@ -289,9 +282,11 @@ def _setup(p: Plan, seeds: Sequence[int]) -> dict:
     F = np.array([p.courses[ic], p.ts[ic + 1] - SCHEDULE_EPS if ic + 1 < len(p.ts) else np.inf])
     I[L.I_IC] = ic
     I[L.I_FIRSTBLK] = 1
+    ticks = p.n_steps // p.m_ctrl + 1   # autopilot ticks; sensors read at 0 and every p-th
     return dict(N=N, S=S, I=I, F=F, A=np.zeros((p.n_ap_rows, N)), PSIM=np.zeros(N),
                 RM=np.zeros(N), DC=np.zeros(N), DCS=np.zeros(N),
-                nh=_Noise(seeds, "heading", p.noisy_h), nr=_Noise(seeds, "rate", p.noisy_r))
+                nh=_Noise(seeds, "heading", p.noisy_h, 1 + (ticks - 1) // p.p_h),
+                nr=_Noise(seeds, "rate", p.noisy_r, 1 + (ticks - 1) // p.p_r))
 
 
 def _drive(p: Plan, st: dict, mode: int, LOG: np.ndarray, M: np.ndarray, LEGS: np.ndarray,
@@ -315,7 +310,7 @@ def _drive(p: Plan, st: dict, mode: int, LOG: np.ndarray, M: np.ndarray, LEGS: n
         if k < k_stop or I[L.I_INIT] == 0:
             refilled = False
             for nz, slot in ((nh, L.I_IH), (nr, L.I_IR)):
-                if nz.on and I[slot] >= NOISE_BLOCK:
+                if nz.on and I[slot] >= nz.block:
                     nz.refill()
                     I[slot] = 0
                     refilled = True
