@@ -304,16 +304,25 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 2, scheduler: str | Non
     return res
 
 
+#: Dask settings of the workers a sweep starts: no statistical profiler (it samples every
+#: thread every 10 ms, ~2-4 % of a core per worker for nothing a sweep reads).  Workers
+#: started by hand take the same from the environment:
+#: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker ...``
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
+
 def _run_on_dask(sd: dict, todo: list, res: "SweepResult", bar: "_Progress", workers: int,
                  scheduler: str | None) -> None:
     """The tasks on a Dask cluster, at most a few per worker in flight (a sweep of 10^5
     tasks does not build 10^5 futures at once); each result is saved as it comes."""
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+        with dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
         client = Client(cluster)
     else:
         try:

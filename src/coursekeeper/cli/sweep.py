@@ -88,10 +88,13 @@ def _children_ignore_sigint() -> Iterator[None]:
 def _local_cluster(stack: ExitStack, workers: int) -> str:
     """Start a local Dask cluster whose workers never see SIGINT; return its address."""
     with _children_ignore_sigint():
+        import dask
         from distributed import LocalCluster
 
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address="127.0.0.1:0", silence_logs=50)
+        from ..sweep import WORKER_CONFIG
+        with dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address="127.0.0.1:0", silence_logs=50)
     stack.callback(cluster.close)
     return cluster.scheduler_address
 
