@@ -348,7 +348,8 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
     if not metrics_only:
         check_log_size(ship, autopilot, scenario, len(seeds))
     kp = _kernel_plan(ship, autopilot, scenario, kernel)
-    chunk = chunk_runs(ship, autopilot, scenario, metrics_only, max_bytes)
+    chunk = chunk_runs(ship, autopilot, scenario, metrics_only, max_bytes,
+                       compiled=not isinstance(kp, str))
     if chunk < len(seeds) and _has_array_params(ship, scenario):
         raise ConfigError("simulate_batch: parameter arrays over runs cannot be chunked; "
                           "raise max_bytes or split the batch")
@@ -375,9 +376,14 @@ def simulate_batch(ship: ShipModel, autopilot: Autopilot, scenario: Scenario = S
     return _merge_metrics(parts)
 
 
-#: the most runs of one chunk of a batch (beyond it the kernel gains nothing: its arrays over
-#: runs leave the caches, and the memory of a chunk only grows)
+#: the most runs of one chunk of a batch on the numpy path (beyond it the per-step overhead
+#: of Python is amortised, and the memory of a chunk only grows)
 MAX_CHUNK_RUNS = 8192
+
+#: the most runs of one chunk on the compiled kernel: its arrays over runs of one step stay
+#: in the core's cache (measured on FUJI/PID: 128-256 runs ~9-11 M run-steps/s, 8 192 runs
+#: 3-5 M, on a shared 2-core machine)
+KERNEL_CHUNK_RUNS = 256
 
 #: the bytes a generator of one run's noise stream takes (numpy Generator + PCG64 +
 #: SeedSequence, measured with tracemalloc: ~1.2 kB)
@@ -398,11 +404,12 @@ def bytes_per_run(ship: ShipModel, ap: Autopilot, sc: Scenario, metrics_only: bo
 
 
 def chunk_runs(ship: ShipModel, ap: Autopilot, sc: Scenario, metrics_only: bool,
-               max_bytes: float) -> int:
+               max_bytes: float, compiled: bool = False) -> int:
     """Runs per chunk of a batch within ``max_bytes`` (:func:`bytes_per_run`), at most
-    :data:`MAX_CHUNK_RUNS`, at least 1."""
+    :data:`MAX_CHUNK_RUNS` (:data:`KERNEL_CHUNK_RUNS` on the kernel), at least 1."""
     per_run = bytes_per_run(ship, ap, sc, metrics_only)
-    return int(max(1, min(MAX_CHUNK_RUNS, max_bytes // per_run)))
+    cap = KERNEL_CHUNK_RUNS if compiled else MAX_CHUNK_RUNS
+    return int(max(1, min(cap, max_bytes // per_run)))
 
 
 def _kernel_plan(ship: ShipModel, ap: Autopilot, sc: Scenario, kernel: str) -> Any:

@@ -304,11 +304,13 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 2, scheduler: str | Non
     return res
 
 
-#: Dask settings of the workers a sweep starts: no statistical profiler (it samples every
-#: thread every 10 ms, ~2-4 % of a core per worker for nothing a sweep reads).  Workers
-#: started by hand take the same from the environment:
-#: ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False dask worker ...``
-WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+#: Dask settings of the local cluster a sweep starts: no statistical profiler (it samples
+#: every thread every 10 ms), the event-loop watchdog and the memory monitor once a second
+#: (not every 20 and 100 ms): CPU a sweep's processes spend for nothing it reads.  Workers
+#: started by hand take the same from the environment (docs/performance.md).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.worker.memory.monitor-interval": "1s"}
 
 
 def _run_on_dask(sd: dict, todo: list, res: "SweepResult", bar: "_Progress", workers: int,
