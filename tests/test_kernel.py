@@ -49,6 +49,12 @@ CASES = {
     "fuji-observer-full-integral-z0": ("fuji", lambda s: make_autopilot(
         "lqr-observer", s, {"order": 3, "integral": True, "z0": "zero"}), SC),
     "mariner-lqg": ("mariner", lambda s: make_autopilot("lqg", s, {"rho": 4.0}), SC),
+    # a start off the set course with the rudder over, a 90 deg change without a reference
+    # model: the PID saturates (anti-windup), the metrics' first sample is not zero
+    "fuji-pid-saturating-start": ("fuji", lambda s: PID.for_ship(s, ref=False),
+                                  dataclasses.replace(SC, psi0=0.2, delta0=0.05,
+                                                      course_changes=((0.0, 0.0),
+                                                                      (10.0, 90 * DEG)))),
     # a run shorter than a noise block (the kernel draws only what it needs)
     "fuji-pid-short": ("fuji", lambda s: make_autopilot("pid", s),
                        dataclasses.replace(SC, duration=12.0)),
