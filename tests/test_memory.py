@@ -21,14 +21,37 @@ ROOT = Path(__file__).resolve().parents[1]
 GB = 1e9
 
 
+#: the measuring script's start: the kernel loaded (or compiled: a compile's own peak must not
+#: mask what is measured), then the peak of resident memory (VmHWM) reset, read by peak()
+PRELUDE = """import json, resource
+from coursekeeper.engine import Scenario, simulate
+from coursekeeper.models import get_ship
+from coursekeeper.autopilots.registry import make_autopilot
+_s = get_ship("fuji")
+simulate(_s, make_autopilot("pid", _s), Scenario(duration=10.0), metrics_only=True)
+def reset_peak():
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
+def peak():
+    try:
+        for line in open("/proc/self/status"):
+            if line.startswith("VmHWM:"):
+                return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0
+reset_peak()
+"""
+
+
 def _peaks(code: str, tmp_path: Path) -> list:
     """Run ``code`` in a fresh interpreter; it prints a JSON list of values (peak RSS in
     bytes and whatever it measured)."""
     script = tmp_path / "measure.py"
-    script.write_text("import json, resource\n"
-                      "def peak():\n"
-                      "    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024.0\n"
-                      + code)
+    script.write_text(PRELUDE + code)
     out = subprocess.run([sys.executable, str(script)], cwd=tmp_path, check=True,
                          capture_output=True, text=True, timeout=300)
     return json.loads(out.stdout.strip().splitlines()[-1])
