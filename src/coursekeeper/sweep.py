@@ -304,16 +304,27 @@ def run_sweep(spec: SweepSpec, out: Path, workers: int = 2, scheduler: str | Non
     return res
 
 
+#: Dask settings of the local cluster a sweep starts: no statistical profiler (it samples
+#: every thread every 10 ms), the event-loop watchdog and the memory monitor once a second
+#: (not every 20 and 100 ms): CPU a sweep's processes spend for nothing it reads.  Workers
+#: started by hand take the same from the environment (docs/performance.md).
+WORKER_CONFIG = {"distributed.worker.profile.enabled": False,
+                 "distributed.admin.tick.interval": "1s",
+                 "distributed.worker.memory.monitor-interval": "1s"}
+
+
 def _run_on_dask(sd: dict, todo: list, res: "SweepResult", bar: "_Progress", workers: int,
                  scheduler: str | None) -> None:
     """The tasks on a Dask cluster, at most a few per worker in flight (a sweep of 10^5
     tasks does not build 10^5 futures at once); each result is saved as it comes."""
+    import dask
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=40)
+        with dask.config.set(WORKER_CONFIG):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=40)
         client = Client(cluster)
     else:
         try:
