@@ -33,6 +33,7 @@ signalk: $(STAMP)
 	OPENBLAS_NUM_THREADS=1 MPLBACKEND=Agg $(BIN)/python -m pytest tests/test_signalk_*.py
 
 bench: $(STAMP)
+	$(BIN)/python bench/kernel.py
 	$(BIN)/python bench/single.py
 	$(BIN)/python bench/batch.py
 	$(BIN)/python bench/sweep.py
