@@ -137,7 +137,9 @@ def test_the_readme_leads_with_the_two_commands() -> None:
         "make test    # creates .venv, installs, runs ruff and mypy (make lint), then the tests "
         "on 2 cores"]
     assert text.index("## Two commands") < text.index("## A tour")
-    assert len(text.splitlines()) <= 200
+    # it leads: the two commands and the tour first; then the verdicts, the architecture
+    # paragraph, the benchmark figures and the dependency table it must hold, in few lines
+    assert len(text.splitlines()) <= 280
     # every docs page is in the index, and every link of the index exists
     index = (ROOT / "docs" / "index.md").read_text()
     linked = set(re.findall(r"\]\(([\w.-]+\.md)\)", index))

@@ -50,8 +50,10 @@ def test_plain_los_offset_is_the_closed_form(beam_current):
     assert m["xte_steady_m"] == pytest.approx(y, rel=0.08)
     h = b.track.history()
     assert np.all(h["xte"][h["north"] > 1000.0] > 0.0)
-    # the crab: the ship heads into the current by asin(Vc/U) on the steady part
-    psi = np.mean(((h["psi"] + math.pi) % (2 * math.pi) - math.pi)[h["north"] > 1500.0])
+    # the crab: the ship heads into the current by asin(Vc/U) on the steady part of the leg
+    # (past the last waypoint the order is the course made good: no longer the leg's law)
+    on = (h["north"] > 1500.0) & (h["north"] < 2000.0)
+    psi = np.mean(((h["psi"] + math.pi) % (2 * math.pi) - math.pi)[on])
     assert psi == pytest.approx(-math.asin(Vc / U), abs=0.6 * DEG)
 
 

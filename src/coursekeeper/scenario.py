@@ -19,7 +19,8 @@ the demo (one case) all call it, so a scenario means the same everywhere.  Its r
   guidance (:mod:`coursekeeper.track`, docs/track.md): the ship starts at its first waypoint
   on the first leg's course, the set course comes from the guidance at every autopilot tick
   (the engine's course source) and the autopilot feeds the arcs' rate of turn forward; the
-  duration defaults to the route's length at U0 plus 10 %; the autopilot is
+  duration defaults to the route's length at U0 plus 20 % (a ship slows in its turns: the
+  KVLCC2 by 12 %, so that 10 % ended its run 8 s before END OF TRACK); the autopilot is
   :func:`~coursekeeper.track.steer.track_autopilot` (the pilot's TRACK mode builds the same):
   the PID's ``wn`` defaults to ``TRACK_WN_FACTOR U0 / Delta`` (a heading loop several times
   faster than the cross-track loop); with ``gnss_sigma`` (m; ``gnss_rate`` Hz, default 1) the
@@ -171,7 +172,7 @@ def _track(spec: Spec, cfg: ScenarioFile | None, ship: ShipModel, kw: dict) -> A
     kw["course_changes"] = ((0.0, chi0),)
     kw["course_source"] = src
     if spec.duration is None and not (cfg and "duration" in cfg.scenario_kw):
-        kw["duration"] = 1.1 * float(g.leg_len.sum()) / ship.U0
+        kw["duration"] = 1.2 * float(g.leg_len.sum()) / ship.U0
     return src
 
 
