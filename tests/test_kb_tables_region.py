@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from coursekeeper.errors import ConfigError
+from coursekeeper.kb.controller import walk_check
 from coursekeeper.kb.model import NorrbinYaw, fit_rbf
 from coursekeeper.kb.region import (
     INF,
@@ -11,7 +12,6 @@ from coursekeeper.kb.region import (
     build_region,
     build_region_plain,
     check_region,
-    walk_check,
 )
 from coursekeeper.kb.tables import Grid, build_tables, inter, paper_inter, tables_from_log
 from coursekeeper.steering import SteeringGear

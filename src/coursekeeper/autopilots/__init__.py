@@ -1,8 +1,8 @@
 """Autopilots: one small interface (:class:`Autopilot`), many laws."""
 from .base import Autopilot, Measurement, OpenLoop
 from .pid import PID
-from .registry import AUTOPILOTS, make_autopilot
 from .statefeedback import StateFeedback
 
-__all__ = ["Autopilot", "Measurement", "OpenLoop", "PID", "StateFeedback", "AUTOPILOTS",
-           "make_autopilot"]
+#: the registry (build a law by name: ``autopilots.registry.make_autopilot``) is not
+#: re-exported: it names every law package and sits above them (docs/architecture.md, "Layers")
+__all__ = ["Autopilot", "Measurement", "OpenLoop", "PID", "StateFeedback"]

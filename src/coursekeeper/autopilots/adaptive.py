@@ -344,13 +344,12 @@ class Adaptive(Autopilot):
     def _design(self, K: float, T: float, U: float) -> Any:
         """The law designed on ``K, T`` at the speed ``U``: LQG (``law = lqg``) or PID
         (Fossen's rule)."""
-        from .registry import make_autopilot
+        from .lqr import make_lqg
         ship = prior_ship(self.L, U, K, T, self.start.steering.delta_max)
         r_max = self._r_max(U)
         if self.law == "pid":
             return PID.for_ship(ship, zeta=self.zeta, dt=self.dt, Tf=self.Tf, r_max=r_max)
-        return make_autopilot("lqg", ship, {"dt": self.dt, "rho": self.rho, "integral": True,
-                                            "r_max": r_max})
+        return make_lqg(ship, {"dt": self.dt, "rho": self.rho, "integral": True, "r_max": r_max})
 
     def _r_max(self, U: float) -> float:
         # the reference's rate of turn: the linear model says nothing of the turn at large

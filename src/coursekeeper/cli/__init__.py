@@ -13,7 +13,7 @@ import os
 import re
 import sys
 
-from .. import __version__
+from .._version import __version__
 from ..errors import CourseKeeperError
 
 #: sub-command modules, in the order of ``coursekeeper --help``

@@ -53,7 +53,7 @@ from ..errors import ConfigError
 from ..units import DEG, TWO_PI
 from . import alarms as al
 from . import nmea
-from .transports import RETRY_S, Address, Clock, Transport, quiet_logger
+from .link import RETRY_S, Address, Clock, Transport, quiet_logger
 
 #: paths subscribed to, by the code of their lines
 CODES = {"navigation.headingTrue": "HDT", "navigation.headingMagnetic": "HDM",

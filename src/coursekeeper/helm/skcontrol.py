@@ -54,7 +54,7 @@ from ..errors import ConfigError
 from ..units import DEG, wrap_2pi
 from . import alarms as al
 from .commands import MODES
-from .transports import quiet_logger
+from .link import quiet_logger
 
 DEVICE = "coursekeeper"  #: the Signal K autopilot device id
 TOKEN_ENV = "COURSEKEEPER_SIGNALK_TOKEN"  #: environment variable holding the token

@@ -57,7 +57,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..units import DEG, wrap_pi
 from .region import INF, KnowledgeBase
-from .tables import FAR_MARGIN
+from .tables import FAR_MARGIN, _rk4_tables
 
 #: readings of J (module docstring); the first is the default
 J_MODES = ("change", "lookahead", "literal")
@@ -331,3 +331,45 @@ class KBController:
         i = int(np.argmin(Jc))
         order = min(max(delta + self._m[i], -self._dmax), self._dmax)
         return Decision(i, float(order), K, J, Kstar, kmin, rule)
+
+
+def walk_check(kb: KnowledgeBase, model, gear, n: int = 50, rng: np.random.Generator | None = None,
+               max_steps: int | None = None, decide=None) -> dict:
+    """Drive the internal model from random finite nodes with the decision rule.
+
+    See docs/borkowski.md §2.
+
+    From node ``(r_j, e_k, delta_l)`` each period takes the decision ``decide(r, e, delta)``
+    (default: :class:`KBController`, K then K*), holds that order
+    for ``dt`` while the
+    *model* (RK4, not the tables) moves, and counts the periods until the nearest node is in
+    O_0.  Returns the start indices ``k0``, the step counts ``steps`` (-1: not reached) and
+    their differences.
+    """
+    g = kb.grid
+    rng = rng or np.random.default_rng(0)
+    fin = np.argwhere((kb.region < INF) & (kb.region > 0))
+    pick = fin[rng.choice(len(fin), size=min(n, len(fin)), replace=False)]
+    r = g.r_nodes()[pick[:, 0]]
+    e = g.e_nodes()[pick[:, 1]]
+    d = g.d_nodes()[pick[:, 2]]
+    k0 = kb.region[pick[:, 0], pick[:, 1], pick[:, 2]]
+    max_steps = int(max_steps or (2 * k0.max() + 10))
+    steps = np.full(len(pick), -1)
+    done = np.zeros(len(pick), bool)
+    if decide is None:
+        ctl = KBController(kb, gear.delta_rate_max, j_slack=0)   # aim into O_0
+        decide = ctl.decide
+    for step in range(1, max_steps + 1):
+        order = np.array([decide(r[q], e[q], d[q]).order if not done[q] else 0.0
+                          for q in range(len(r))])
+        order = np.where(np.isfinite(order), order, 0.0)
+        r, dpsi, d = _rk4_tables(model, g, gear, r, d, order)
+        e = e + dpsi
+        now0 = kb.lookup(r, e, d) == 0
+        hit = now0 & ~done
+        steps[hit] = step
+        done |= now0
+        if done.all():
+            break
+    return {"k0": k0, "steps": steps, "diff": np.where(steps >= 0, steps - k0, np.iinfo(int).max)}

@@ -33,6 +33,7 @@ from ..sensors import Sensor
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
 from . import borkowski_adapt, borkowski_fl
+from .numbers import fmt as _fmt
 from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
@@ -355,12 +356,6 @@ def _fig3(fl_res, hy_res, ap, path):
 def _pair(xs, nd=1):
     """``"a / b"`` of the starboard and port values."""
     return " / ".join(_fmt(x, nd) for x in xs)
-
-
-def _fmt(x, nd=1):
-    if x is None or not np.isfinite(x):
-        return "—"
-    return f"{0.0 if abs(x) < 0.5 * 10.0 ** -nd else x:.{nd}f}"     # no "-0.00"
 
 
 def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) -> dict:

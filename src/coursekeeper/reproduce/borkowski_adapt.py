@@ -45,6 +45,7 @@ from ..models import get_ship
 from ..models.base import ShipModel, SteeringLimits
 from ..models.norrbin import Norrbin
 from ..units import DEG, KNOT
+from .numbers import fmt
 
 LEG_S = 800.0
 F_SPAN = 0.5 * DEG          #: f errors over |r| <= 0.5 deg/s, the rates the alterations visit
@@ -368,7 +369,7 @@ def speed_change(gear, fl_opts, t_switch=2 * LEG_S, n_legs=6) -> dict:
 def extend(out_dir, res: dict, gear, prior: RBFYaw, fl_opts: dict, progress=None) -> dict:
     """Run the adaptation experiments; add ``res["adaptation"]``, rewrite ``results.json``
     and append the section to ``report.md`` in ``out_dir``."""
-    from ..cli.common import write_json
+    from ..results import write_json
     if progress is not None:
         progress("adaptation experiments: 3 scenarios, 33 runs of 4-6 alterations, 6 trial "
                  "fits (one to three minutes)")
@@ -390,10 +391,7 @@ def extend(out_dir, res: dict, gear, prior: RBFYaw, fl_opts: dict, progress=None
     return ad
 
 
-def _f(x, nd=1):
-    """The report's number format (borkowski._fmt; imported late: borkowski imports us)."""
-    from .borkowski import _fmt
-    return _fmt(x, nd)
+_f = fmt  #: the reports' number format
 
 
 def _errs(errs):

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..autopilots.lqr import LQG, LQRFullState, LQRObserver
 from ..design.lqr import (
     DEFAULT_Q_INT,
