@@ -7,17 +7,20 @@ from pathlib import Path
 
 import pytest
 
-from coursekeeper.autopilots import registry
+from coursekeeper import engine, guidance, integrate, scenario
+from coursekeeper.autopilots import base, registry
 from coursekeeper.autopilots.base import Autopilot, OpenLoop
 from coursekeeper.environment.seaway import Seaway
 from coursekeeper.models import get_ship
 from coursekeeper.models.base import Disturbance, ShipModel
+from coursekeeper.reproduce import numbers
+from coursekeeper.track import geo
 
 ROOT = Path(__file__).resolve().parents[1]
 DOC = ROOT / "docs" / "architecture.md"
 
 #: modules whose docstring Examples are run here (the entry points documented with Examples)
-DOCTEST_MODULES = (registry,)
+DOCTEST_MODULES = (registry, base, engine, integrate, guidance, scenario, geo, numbers)
 
 
 def test_architecture_examples_run():

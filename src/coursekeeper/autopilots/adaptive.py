@@ -180,6 +180,9 @@ class Adaptive(Autopilot):
     """
 
     name = "adaptive"
+    repr_fields = Autopilot.repr_fields + (
+        ("law", "", 1.0), ("K_hat", "1/s", 1.0), ("T_hat", "s", 1.0), ("U_id", "kn", 1 / KNOT),
+        ("rho", "", 1.0), ("zeta", "", 1.0))
     vectorized = False
     internal_names = ("K_hat", "T_hat", "updates", "designs", "excited", "e", "U_law",
                       "reschedules")

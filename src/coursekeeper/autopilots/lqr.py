@@ -69,6 +69,9 @@ class _LQRBase(Autopilot):
     #: the integral state ``xi`` (rad s)
     xi: Value = 0.0
 
+    repr_fields = Autopilot.repr_fields + (("W", "", 1.0), ("W_I", "", 1.0),
+                                           ("delta_max", "deg", 1 / DEG))
+
     def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
                  turn: TurnMode | None = None) -> None:
         super().__init__(dt)
@@ -376,6 +379,8 @@ class LQG(_LQRBase):
     """
 
     name = "lqg"
+    repr_fields = _LQRBase.repr_fields + (("sigma_w", "deg", 1 / DEG),
+                                           ("sigma_psi", "deg", 1 / DEG))
     internal_names: tuple[str, ...] = ("e", "xi", "omega")
     internal_units: tuple[str, ...] = ("rad", "rad s", "rad")
 

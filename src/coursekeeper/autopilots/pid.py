@@ -88,6 +88,9 @@ class PID(Autopilot):
     """
 
     name = "pid"
+    repr_fields = Autopilot.repr_fields + (
+        ("Kp", "", 1.0), ("Kd", "s", 1.0), ("Ki", "1/s", 1.0), ("Tf", "s", 1.0),
+        ("delta_max", "deg", 1 / DEG), ("K", "1/s", 1.0), ("T", "s", 1.0))
     internal_names: tuple[str, ...] = ("e", "integral", "psi_d", "r_d")
     internal_units: tuple[str, ...] = ("rad", "rad s", "rad", "rad/s")
     #: Nomoto-1 values of the feed-forward (None without a reference)

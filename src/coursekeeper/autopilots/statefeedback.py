@@ -30,6 +30,7 @@ class StateFeedback(Autopilot):
     """
 
     name = "state-feedback"
+    repr_fields = Autopilot.repr_fields + (("W", "rad per state unit", 1.0),)
     needs_true_state = True
     internal_names = ("e",)
     internal_units = ("rad",)

@@ -31,8 +31,8 @@ from typing import Any
 
 from ..errors import ConfigError
 from ..ops import SCALAR, Ops
-from ..units import wrap_pi
-from .base import Autopilot, Measurement, Value
+from ..units import DEG, wrap_pi
+from .base import Autopilot, Measurement, Value, show_fields
 
 
 class RateTurn:
@@ -105,6 +105,10 @@ def default_a_max(ship: Any, r_max: float) -> float:
     return r_max / max(10.0, 0.5 * T)
 
 
+#: what ``repr()`` shows of a :class:`RateTurn` (see :attr:`Autopilot.repr_fields`)
+RATE_TURN_FIELDS = (("r_max", "deg/s", 1 / DEG), ("a_max", "deg/s^2", 1 / DEG))
+
+
 class TurnShaped(Autopilot):
     """Any autopilot steered to the :class:`RateTurn` heading ``psi_d`` instead of the set
     course."""
@@ -118,6 +122,11 @@ class TurnShaped(Autopilot):
         self.internal_names = tuple(inner.internal_names) + ("psi_d", "r_d")
         self.internal_units = (tuple(inner.internal_units or ("-",) * len(inner.internal_names))
                                + ("rad", "rad/s"))
+
+    def __repr__(self) -> str:
+        ref = (f"RateTurn({show_fields(self.ref, RATE_TURN_FIELDS)})"
+               if isinstance(self.ref, RateTurn) else type(self.ref).__name__)
+        return f"TurnShaped({self.inner!r}, ref={ref})"
 
     def reset(self, ops: Ops = SCALAR, n_runs: int | None = None,
               meas0: Measurement | None = None, psi_set0: Value = 0.0) -> None:

@@ -28,7 +28,7 @@ from ..guidance import ReferenceModel3
 from ..ops import SCALAR, Ops
 from ..rng import stream
 from ..steering import SteeringGear
-from ..units import DEG, wrap_pi
+from ..units import DEG, KNOT, wrap_pi
 from .controller import KBController
 from .fl import FLAdaptive, FLGains
 from .model import (
@@ -287,6 +287,8 @@ class KBHybrid(Autopilot):
     """
 
     name = "kb-hybrid"
+    repr_fields = Autopilot.repr_fields + (("U0", "kn", 1 / KNOT), ("n_kb", "", 1.0),
+                                           ("integral", "", 1.0), ("identify", "", 1.0))
     vectorized = False
     internal_names = ("mode_kb", "region", "kmin", "e", "psi_d", "f_hat", "b_hat", "rebuilds")
     internal_units = ("-", "-", "-", "rad", "rad", "rad/s^2", "-", "-")
