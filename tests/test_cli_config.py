@@ -195,16 +195,13 @@ def test_maneuver_warns_on_linear_model_extrapolation(capsys):
 def test_long_run_with_out_is_refused_before_it_starts_naming_the_flag(tmp_path, capsys):
     """The one memory rule (engine.MAX_LOG_BYTES): a log that would not fit is refused at
     once, with the accepted range of --duration; without --out the run needs no log."""
-    import time
-
     from coursekeeper import engine
-    t0 = time.process_time()
     out = str(tmp_path / "o")
     assert main(["simulate", "--ship", "fuji", "--duration", "5e6", "--out", out]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and err.startswith("error: --duration 5e+06 with --out")
     assert "accepted --duration <= " in err and "--json" in err
-    assert time.process_time() - t0 < 20   # refused, not run (a 5e7-step run takes minutes)
+    assert not (tmp_path / "o").exists()    # refused before the run: nothing was written
     from coursekeeper.autopilots.registry import make_autopilot
     from coursekeeper.models import get_ship
     ship = get_ship("fuji")

@@ -47,7 +47,7 @@ def make_helm(ls: Lockstep | None, drops: list, cost: float = PARSE_COST) -> Any
     the lockstep clock, and what the loop reports with ``input_dropped`` kept in ``drops``."""
     args = pilot_args()
     helm = build_helm("pid", "fuji", _config(args))
-    feed, real = helm.feed, getattr(helm, "input_dropped", None)  # (main's Helm lacks it)
+    feed, real = helm.feed, helm.input_dropped
 
     def charged(line: bytes, t: float) -> str:
         if ls is not None:
@@ -56,8 +56,7 @@ def make_helm(ls: Lockstep | None, drops: list, cost: float = PARSE_COST) -> Any
 
     def dropped(t: float, n: int) -> None:
         drops.append((t, n))
-        if real is not None:
-            real(t, n)
+        real(t, n)
 
     helm.feed, helm.input_dropped = charged, dropped
     return helm
@@ -185,9 +184,9 @@ def test_what_was_dropped_is_counted_reported_and_recorded(flooded: dict) -> Non
     # every drop report lies within the run, at least one a period while the flood lasted
     ts = sorted(t for t, _ in r["drops"])
     assert ts[0] < 0.2 and max(b - a for a, b in zip(ts, ts[1:])) <= 2 * PERIOD + 1e-9
-    if "input_dropped" in type(r["helm"]).__dict__:  # the Helm's own overload alarm
-        assert any("OVERLOAD" in str(a) for a in r["summary"]["alarm_history"]
-                   + list(r["summary"]["alarms"]))
+    # the Helm's own overload alarm
+    assert any("OVERLOAD" in str(a) for a in r["summary"]["alarm_history"]
+               + list(r["summary"]["alarms"]))
 
 
 def test_the_overloaded_record_replays_exactly(flooded: dict) -> None:

@@ -185,7 +185,6 @@ class Pty:
 
 
 def test_serial_device_that_goes_away_is_reopened_without_busy_looping(tmp_path: Path) -> None:
-    pytest.importorskip("serial")
     pty = Pty(tmp_path / "ttyNMEA")
     now = [0.0]
     tr = open_transport(f"serial://{pty.link}?baud=4800", clock=lambda: now[0])

@@ -2,6 +2,7 @@
 closed-loop stability, clear errors, integral action, the cost J and Delta T (eq 13)."""
 import math
 
+import control
 import numpy as np
 import pytest
 
@@ -55,7 +56,6 @@ def test_fuji_gain_against_hamiltonian_kleinman_and_python_control():
     assert np.all(np.linalg.eigvals(A - B @ K0).real < 0)
     K_k, P_k = kleinman(A, B, Q, R, K0)
     np.testing.assert_allclose(d.W, K_k.ravel(), rtol=1e-8)
-    control = pytest.importorskip("control")
     K_c, S_c, E_c = control.lqr(A, B, Q, R)
     np.testing.assert_allclose(d.W, np.ravel(K_c), rtol=1e-8)
     np.testing.assert_allclose(np.sort_complex(d.poles), np.sort_complex(E_c), rtol=1e-8)
@@ -73,7 +73,6 @@ def test_heading_gain_is_one_over_sqrt_rho():
 
 
 def test_integral_design_against_python_control():
-    control = pytest.importorskip("control")
     A, B, C = lee_state_space(0.16, 10.0, 4.0, 6.0)
     d = travel_time_lqr(A, B, C, 4.0, integral=True, q_int=1.0)      # eq 27 literally
     Aa = np.block([[A, np.zeros((3, 1))], [C, np.zeros((1, 1))]])

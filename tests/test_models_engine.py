@@ -1,6 +1,7 @@
 """Ship models and the engine against analytic solutions and independent computations."""
 import math
 
+import control
 import numpy as np
 import pytest
 
@@ -29,7 +30,6 @@ def test_nomoto1_step_matches_analytic():
 
 
 def test_nomoto2_matches_python_control_step():
-    control = pytest.importorskip("control")
     ship = get_ship("fuji")
     d = 3 * DEG
     res = _open_loop(ship, d, 120.0)
