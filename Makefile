@@ -6,7 +6,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo lint test signalk bench clean
+.PHONY: demo lint test signalk bench mutate clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -45,5 +45,12 @@ bench: $(STAMP)
 	$(BIN)/python bench/signalk.py
 	$(BIN)/python bench/skcontrol.py
 
+# mutation testing of track/, helm/, autopilots/ and kb/ ([tool.mutmut] in pyproject.toml);
+# not part of `make test`: hours on two cores.  MUTANTS= narrows it to a glob of mutant names,
+# e.g. make mutate MUTANTS='coursekeeper.track.alarms*'; then `mutmut results` lists survivors
+mutate: $(STAMP)
+	OPENBLAS_NUM_THREADS=1 MPLBACKEND=Agg $(BIN)/mutmut run $(MUTANTS)
+	$(BIN)/mutmut results
+
 clean:
-	rm -rf $(VENV) out
+	rm -rf $(VENV) out mutants

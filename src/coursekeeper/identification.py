@@ -291,7 +291,7 @@ def simulate_nomoto(theta, order, t, delta):
     if order == 1:
         K, T, b, psi0, r0 = theta
         A, B, Ad, Bd, M = _nomoto_foh(float(T), 0.0, 0.0, float(t[1] - t[0]))
-        x0 = (psi0, r0)
+        x0: tuple = (psi0, r0)
     else:
         K, T1, T2, T3, b, psi0, r0, rdot0 = theta
         A, B, Ad, Bd, M = _nomoto_foh(float(T1), float(T2), float(T3), float(t[1] - t[0]))
@@ -931,9 +931,8 @@ def read_spiral(path):
         if need not in header:
             raise DataError(f"{path}:1: missing column {need} (spiral format: delta_deg, "
                             "r_deg_s, one row per steady point)")
-    d = np.array([_num(path, i, "delta_deg", row["delta_deg"]) * DEG for i, row in rows])
-    r = np.array([_num(path, i, "r_deg_s", row["r_deg_s"]) * DEG for i, row in rows])
-    return d, r
+    return (np.array([_num(path, i, "delta_deg", row["delta_deg"]) * DEG for i, row in rows]),
+            np.array([_num(path, i, "r_deg_s", row["r_deg_s"]) * DEG for i, row in rows]))
 
 
 def ship_of(path) -> str | None:

@@ -222,7 +222,7 @@ def read_summary(path) -> list[TrialPoint]:
 
 
 def _trapz(y, t):
-    return float(np.trapezoid(y, t)) if hasattr(np, "trapezoid") else float(np.trapz(y, t))
+    return float(np.trapezoid(y, t))
 
 
 def read_log(path) -> TrialPoint:

@@ -71,6 +71,7 @@ class _LQRBase(Autopilot):
 
     repr_fields = Autopilot.repr_fields + (("W", "", 1.0), ("W_I", "", 1.0),
                                            ("delta_max", "deg", 1 / DEG))
+    psi_set: Value  #: rad, the set course of the last step (the estimators' reference)
 
     def __init__(self, design: LQRDesign, dt: float = 0.1, delta_max: float = 35 * DEG,
                  turn: TurnMode | None = None) -> None:

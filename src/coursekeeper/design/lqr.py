@@ -240,10 +240,6 @@ def lqr_for_ship(ship, rho: float | None = None, integral: bool = False,
 
 # ---- trajectory costs (eqs 13-14) ------------------------------------------------------------
 
-def _trapz(y, t):
-    return np.trapezoid(y, t, axis=-1) if hasattr(np, "trapezoid") else np.trapz(y, t, axis=-1)
-
-
 def quadratic_cost(t, theta, delta, rho) -> float | np.ndarray:
     """``J = 1/2 int (theta^2 + rho delta^2) dt`` (eq 14), trapezoidal rule.
 
@@ -257,7 +253,7 @@ def quadratic_cost(t, theta, delta, rho) -> float | np.ndarray:
     rho : 1/rad^2
     """
     theta, delta = np.asarray(theta, float), np.asarray(delta, float)
-    return 0.5 * _trapz(theta ** 2 + rho * delta ** 2, np.asarray(t, float))
+    return 0.5 * np.trapezoid(theta ** 2 + rho * delta ** 2, np.asarray(t, float), axis=-1)
 
 
 def travel_time_increase(t, theta, delta=None, k_sigma=None, u=None, U0=None,
@@ -298,4 +294,4 @@ def travel_time_increase(t, theta, delta=None, k_sigma=None, u=None, U0=None,
         f = (1.0 + Ic) / (1.0 - sigma) - 1.0
     else:
         f = 0.5 * theta ** 2 + sigma
-    return _trapz(f, t)
+    return np.trapezoid(f, t, axis=-1)

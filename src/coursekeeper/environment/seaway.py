@@ -100,6 +100,7 @@ class Seaway:
 
     def wind_loads(self, V, psi):
         """``(X, Y, N)`` (N, N m) of wind speed ``V`` on a ship on course ``psi`` at ``U0``."""
+        assert self.wind is not None        # called only with a wind
         gamma, Vr = apparent_wind(V, self.wind.dir_from, psi, self.ship.U0)
         return blendermann(gamma, Vr, self.areas)
 

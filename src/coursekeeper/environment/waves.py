@@ -496,6 +496,7 @@ class WaveYaw:
 
     def _stationary_cov(self):
         import scipy.linalg as sla
+        assert self.filter is not None      # called only for a filtered sea
         A, B, _ = self.filter.state_space()
         return sla.solve_continuous_lyapunov(A, -B @ B.T)
 

@@ -140,7 +140,7 @@ def _scenario(gear, duration=1600.0, t2=800.0, **kw):
 
 def _metrics(res, t2=800.0):
     """Per alteration: settling time per band, overshoot; and run-level rudder figures."""
-    legs = {}
+    legs: dict = {}
     for key, band in BANDS:
         m = compute_metrics(res, band)
         for i, lg in enumerate(m["legs"]):
@@ -224,7 +224,7 @@ def _baseline(ship, gear, kb, prior, sc, quick):
     if quick:
         rows = [{**s, **run_fl(s)} for s in FL_QUICK]
         best = min(rows, key=lambda x: borkowski_fl.score(x, FL_OVERSHOOT_MAX_DEG))
-        found = {"rows": rows, "best": best, "path": [], "edges": [], "interior": None,
+        found: dict = {"rows": rows, "best": best, "path": [], "edges": [], "interior": None,
                  "neighbours": []}
     else:
         found = borkowski_fl.search(run_fl, FL_OVERSHOOT_MAX_DEG)

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from .._version import __version__
+from ..autopilots.base import Autopilot
 from ..autopilots.lqr import LQG, LQRFullState, LQRObserver
 from ..design.lqr import (
     DEFAULT_Q_INT,
@@ -87,7 +88,7 @@ def _rel(a, b):
 
 def _laws(ship, d, observers, dt, dm):
     """The autopilots compared in Figs 7a/7b (fresh instances); ``dm``: rudder limit (rad)."""
-    laws = {"LQR full state": LQRFullState(d, dt, dm)}
+    laws: dict[str, Autopilot] = {"LQR full state": LQRFullState(d, dt, dm)}
     for label, o in observers.items():
         laws[label] = LQRObserver(d, o.D, o.E, o.F, o.P0, o.V, o.T, dt, dm, z0="zero")
     laws["LQG (Kalman, heading)"] = LQG(d, dt, dm)
@@ -381,7 +382,7 @@ def _law_table(w, case):
 
 
 def _report(path, rows, R, d, d_int, R_int_def, observers, elapsed):
-    L = []
+    L: list[str] = []
     w = L.append
     FS = "LQR full state"
     a, b, hd, ideal = R["fig7a"], R["fig7b"], R["fig7b_heading"], R["ideal_linear"]
