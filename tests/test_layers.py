@@ -27,7 +27,7 @@ LAYERS = {
     2: ("models", "steering", "sensors", "guidance", "environment"),
     3: ("design", "autopilots", "kb"),
     4: ("engine", "results", "metrics", "track"),
-    5: ("maneuvers", "trials", "identification", "checks"),
+    5: ("maneuvers", "trials", "identification", "checks", "gym"),
     6: ("config", "autopilots.registry", "scenario", "track.steer", "sweep"),
     7: ("", "__main__", "cli", "plots", "plots_maneuvers", "helm", "reproduce"),
 }
@@ -314,7 +314,7 @@ def test_every_layer_name_is_in_the_doc():
 
 def test_imports_go_up_the_layers_only():
     upward = {(m, d) for m, deps in GRAPH.items() for d in deps
-              if layer_of(d) > layer_of(m)}      # type: ignore[operator]
+              if (layer_of(d) or 0) > (layer_of(m) or 0)}   # unplaced: test_every_module_...
     assert upward - UPWARD == set(), "import(s) from a lower layer"
     assert UPWARD - upward == set(), "a listed exception is gone: remove it from UPWARD"
 
