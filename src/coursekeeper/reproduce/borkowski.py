@@ -33,6 +33,7 @@ from ..sensors import Sensor
 from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
 from . import borkowski_adapt, borkowski_fl
+from .numbers import fmt as _fmt
 from .progress import stages
 
 BANDS = (("1deg", 1.0 * DEG), ("0.5deg", 0.5 * DEG))
@@ -139,7 +140,7 @@ def _scenario(gear, duration=1600.0, t2=800.0, **kw):
 
 def _metrics(res, t2=800.0):
     """Per alteration: settling time per band, overshoot; and run-level rudder figures."""
-    legs = {}
+    legs: dict = {}
     for key, band in BANDS:
         m = compute_metrics(res, band)
         for i, lg in enumerate(m["legs"]):
@@ -223,7 +224,7 @@ def _baseline(ship, gear, kb, prior, sc, quick):
     if quick:
         rows = [{**s, **run_fl(s)} for s in FL_QUICK]
         best = min(rows, key=lambda x: borkowski_fl.score(x, FL_OVERSHOOT_MAX_DEG))
-        found = {"rows": rows, "best": best, "path": [], "edges": [], "interior": None,
+        found: dict = {"rows": rows, "best": best, "path": [], "edges": [], "interior": None,
                  "neighbours": []}
     else:
         found = borkowski_fl.search(run_fl, FL_OVERSHOOT_MAX_DEG)
@@ -355,12 +356,6 @@ def _fig3(fl_res, hy_res, ap, path):
 def _pair(xs, nd=1):
     """``"a / b"`` of the starboard and port values."""
     return " / ".join(_fmt(x, nd) for x in xs)
-
-
-def _fmt(x, nd=1):
-    if x is None or not np.isfinite(x):
-        return "—"
-    return f"{0.0 if abs(x) < 0.5 * 10.0 ** -nd else x:.{nd}f}"     # no "-0.00"
 
 
 def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) -> dict:
