@@ -26,7 +26,7 @@ LAYERS = {
     1: ("units", "errors", "ops", "rng", "eventlog", "alerts", "integrate", "_version"),
     2: ("models", "steering", "sensors", "guidance", "environment"),
     3: ("design", "autopilots", "kb"),
-    4: ("engine", "results", "metrics", "track"),
+    4: ("engine", "kernel", "results", "metrics", "track"),
     5: ("maneuvers", "trials", "identification", "checks", "gym"),
     6: ("config", "autopilots.registry", "scenario", "track.steer", "sweep"),
     7: ("", "__main__", "cli", "plots", "plots_maneuvers", "helm", "reproduce"),
@@ -44,26 +44,19 @@ UPWARD = {
     # design.lqr takes Lee's rho from the trials' speed-loss fit; speed_loss_rho lives in
     # metrics.py, which is being reworked in issue 20: move it below design after that merge
     ("design.lqr", "metrics"),
-    # engine names the version as ``from . import __version__`` (the package, whose lazy names
-    # reach every layer); engine.py is being reworked in issue 20: after that merge it imports
-    # coursekeeper._version, and this entry and the cycle in KNOWN_CYCLES go
-    ("engine", ""),
 }
 
-#: module cycles that remain because breaking them needs models/ and config.py, which are
-#: being reworked in issue 24; remove each entry when its cycle is gone (after that merge).
+#: module cycles that remain because breaking them needs models/ and config.py reworked;
+#: remove each entry when its cycle is gone.
 #: A cycle not listed here fails the test.
 KNOWN_CYCLES = {
     # models.base builds the Nomoto design model of a ShipModel with models.nomoto, which
     # subclasses models.base.ShipModel
     frozenset({"models.base", "models.nomoto"}),
     # models.get_ship reads ship files through config (which builds models), and the
-    # built-in Mariner registers itself with the models package
-    frozenset({"config", "models", "models.mariner"}),
-    # engine names the version through the package (``from . import __version__``), whose
-    # lazy names lead to the registry, which builds the KB laws and reads trial files, both
-    # of which run the engine; gone when engine.py (issue 20) imports coursekeeper._version
-    frozenset({"", "autopilots.registry", "engine", "kb.autopilots", "trials"}),
+    # built-in Mariner, the MMG ships and Fossen's ships register themselves with the
+    # models package
+    frozenset({"config", "models", "models.fossen", "models.mariner", "models.mmg"}),
 }
 
 #: subpackage cycles that remain for the same reason (see KNOWN_CYCLES)
@@ -71,8 +64,6 @@ KNOWN_SUBPACKAGE_CYCLES = {
     # config builds ships (models) and seas (environment.waves); models hands paths to config;
     # environment.seaway stands on models.base
     frozenset({"config", "environment", "models"}),
-    # the module cycle through engine's ``from . import __version__`` (KNOWN_CYCLES)
-    frozenset({"", "autopilots.registry", "engine", "kb", "trials"}),
 }
 
 #: where files, clocks and sockets may be used; a prefix covers its submodules

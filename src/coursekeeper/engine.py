@@ -26,7 +26,7 @@ from typing import Any, Callable, Iterable
 
 import numpy as np
 
-from . import __version__
+from ._version import __version__
 from .autopilots.base import Autopilot, Measurement
 from .errors import ConfigError
 from .guidance import SCHEDULE_EPS, index_at
