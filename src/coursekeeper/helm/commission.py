@@ -459,14 +459,12 @@ T0_GRID = tuple(float(x) for x in np.geomspace(10.0, 1000.0, 41))
 
 
 def _lag(x: np.ndarray, dt: float, T0: float) -> np.ndarray:
-    """``T0 y' + y = x``, ``y(0) = 0``, exact for ``x`` held over each step."""
+    """``T0 y' + y = x``, ``y(0) = 0``, exact for ``x`` held over each step:
+    ``y[i] = a y[i-1] + (1 - a) x[i-1]``, ``a = exp(-dt / T0)`` (scipy's ``lfilter``)."""
+    from scipy.signal import lfilter
+
     a = math.exp(-dt / T0)
-    y = np.empty_like(x)
-    acc = 0.0
-    for i, v in enumerate(x.tolist()):
-        y[i] = acc
-        acc = a * acc + (1.0 - a) * v
-    return y
+    return np.asarray(lfilter([0.0, 1.0 - a], [1.0, -a], np.asarray(x, float)))
 
 
 def speed_loss_seen(log: Any) -> SpeedLossSeen | None:
