@@ -19,7 +19,12 @@ from coursekeeper.track.guidance import TrackGuidance
 from coursekeeper.track.route import NM, Route, Waypoint, read_route, route_names
 
 DATA = Path(__file__).resolve().parent / "data" / "routes"
-RTZ_DIRS = ("nca", "rtz-project", "furuno-stm")
+#: the folders of real RTZ routes that load, one producer each; the first four under a
+#: licence their source states (README.md), the last two copied from repositories that state
+#: none (not counted towards the corpus's target)
+LICENSED_RTZ_DIRS = ("rtz-project", "stm-vis", "transas-stm", "furuno-feret")
+UNCONFIRMED_RTZ_DIRS = ("nca", "furuno-stm")
+RTZ_DIRS = LICENSED_RTZ_DIRS + UNCONFIRMED_RTZ_DIRS
 GPX_DIRS = ("gpxpy", "opencpn")
 
 
@@ -65,18 +70,51 @@ RTZ_CASES = _rtz_cases()
 
 
 def test_the_corpus_is_large_enough_and_every_file_has_its_source():
-    producers = {c[0] for c in RTZ_CASES}
-    assert len(RTZ_CASES) >= 20 and len(producers) >= 3
+    # the target (issue 21) counted on the routes under a stated licence only
+    licensed = [c for c in RTZ_CASES if c[0] in LICENSED_RTZ_DIRS]
+    assert len(licensed) == 23 and {c[0] for c in licensed} == set(LICENSED_RTZ_DIRS)
+    assert len(RTZ_CASES) == 23 + 34 + 2                  # with the unconfirmed folders
     gpx = [f for d in GPX_DIRS for f in (DATA / d).glob("*.gpx")]
     assert len(gpx) >= 5 and len({f.parent for f in gpx}) >= 2
     readme = (DATA / "README.md").read_text()
     for f in DATA.glob("*/*"):
         if f.suffix.lower() in (".rtz", ".rtzp", ".gpx"):
             assert f.name in readme, f"{f} has no source in tests/data/routes/README.md"
-    # each folder's row names a licence
-    for d in (*RTZ_DIRS, "rtz-project-errors", *GPX_DIRS):
+    # each folder's row names a licence, and the licence text is shipped where one is stated
+    for d in (*RTZ_DIRS, "rtz-project-errors", "stm-vis-errors", "furuno-feret-errors",
+              *GPX_DIRS):
         row = next(line for line in readme.splitlines() if line.startswith(f"| `{d}/`"))
         assert re.search(r"licen[cs]e|License", row, re.I), d
+    assert "GNU GENERAL PUBLIC LICENSE\n                       Version 3" in \
+        (DATA / "stm-vis" / "LICENSE").read_text()
+    assert "MIT License" in (DATA / "rtz-project" / "LICENSE").read_text()
+    assert "Apache License\n                           Version 2.0" in \
+        (DATA / "furuno-feret" / "LICENSE").read_text()
+
+
+#: the routes added for issue 21's last point, as a plain ElementTree read of each file gives
+#: them (count, first and last position as written), pinned so that a changed file shows
+NEW_ROUTES = {
+    "stm-vis/RTZ_v1.0_STM_normative-1.rtz": (3, (53.0492, 8.87731), (53.5123, 8.11998)),
+    "stm-vis/RTZ_v1.0_mini-1.rtz": (2, (53.5123, 8.11998), (53.0492, 8.87731)),
+    "stm-vis/RTZ_v2.0_STM_mini-1.rtz": (2, (53.5123, 8.11998), (53.0492, 8.87731)),
+    "stm-vis/v1.0_Test-0001_status4.rtz": (3, (53.0492, 8.87731), (53.5123, 8.11998)),
+    "transas-stm/RTZ_Gbg_Great_Baelt_Bornholm_10_13_m_draft_RC_MOD.rtz":
+        (39, (57.58508878, 11.64864817), (55.39227907, 14.64519445)),
+    "furuno-feret/Route_2.rtz": (11, (-16.485, -151.763333), (-17.532667, -149.5775)),
+    "furuno-feret/route.rtz": (7, (-9.812667, -139.035883), (-9.756167, -138.878833)),
+}
+
+
+@pytest.mark.parametrize("rel", NEW_ROUTES)
+def test_the_stm_and_transas_routes_load_as_pinned(rel):
+    n, first, last = NEW_ROUTES[rel]
+    _, pts = _rtz_plain((DATA / rel).read_bytes())
+    assert (len(pts), pts[0], pts[-1]) == (n, first, last)
+    r = read_route(DATA / rel)
+    assert len(r.waypoints) == n
+    assert (r.waypoints[0].lat_deg, r.waypoints[0].lon_deg) == first
+    assert (r.waypoints[-1].lat_deg, r.waypoints[-1].lon_deg) == last
 
 
 @pytest.mark.parametrize("case", RTZ_CASES, ids=lambda c: f"{c[1].name}#{c[2] or ''}")
@@ -123,6 +161,122 @@ def test_the_rtz_projects_error_samples_are_refused_with_the_rule_named(name, ru
     assert re.search(rf"{re.escape(str(f))}:\d+:", str(e.value))   # and the line
 
 
+@pytest.mark.parametrize("name, line, rule", [
+    # the Transas export in the 2.0 draft: read past its namespace, its <routeChangesHistory>
+    # and its defaultWaypoint id, refused for its calculated schedule (waypoint 4's eta on
+    # 21 October 01:21, before waypoint 3's 19:17 that day)
+    ("around_grand_bahama_ex", 182, "at 2016-10-21T01:21:00+00:00 is before "
+                                    "2016-10-21T19:17:00+00:00 at waypoint '3' earlier on the "
+                                    "route (RTZ schedule: times in route order)"),
+    ("rtz_route_stm", 79, "at 2002-11-17T08:25:00+00:00 is before 2016-09-25T16:07:00+00:00 at "
+                          "waypoint '45' earlier on the route (RTZ schedule: times in route "
+                          "order)"),
+    ("v1.0_Test-0001_Optimised_route", 2, "<route version='1.1'>: the namespace "
+                                          "'http://www.cirm.org/RTZ/1/0' declares version 1.0 "
+                                          "(RTZ schema: attribute version, required, its value "
+                                          "fixed by the schema)"),
+    ("v1.0_Test-0001_status2_to_be_optimised", 11, "<leg portXTD='0.1'>: the RTZ schema "
+                                                   "defines no attribute 'portXTD' of <leg>"),
+    ("v1.0_Test-0001_status3_to_be_cross-checked", 10, "the RTZ schema defines no attribute "
+                                                       "'portXTD' of <leg>"),
+    ("v1.0_Test-0001_status7", 10, "no attribute 'portXTD' of <leg> (accepted: starboardXTD, "
+                                   "portsideXTD, "),
+])
+def test_the_stm_test_files_that_break_a_rule_are_refused_with_it_named(name, line, rule):
+    f = DATA / "stm-vis-errors" / f"{name}.rtz"
+    with pytest.raises(DataError) as e:
+        read_route(f)
+    assert f"{f}:{line}: " in str(e.value) and rule in str(e.value)
+
+
+def test_a_furuno_route_of_two_waypoints_at_one_place_is_refused():
+    f = DATA / "furuno-feret-errors" / "Route_1.rtz"
+    with pytest.raises(DataError, match=re.escape(
+            f"{f}:19: <waypoint id='2'>: waypoint 'wp2' duplicates the previous one 'wp1' "
+            f"({f}:15: <waypoint id='1'>): 0 m apart (legs must be >= 1 m)")):
+        read_route(f)
+
+
+def _with(tmp_path, rel, name, *subs):
+    """A copy of a corpus file with text replaced (each replacement must change it)."""
+    text = (DATA / rel).read_text(encoding="utf-8")
+    for a, b in subs:
+        assert a in text, a
+        text = text.replace(a, b)
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def test_the_rtz_2_0_draft_is_read_by_the_1x_rules_with_a_warning(tmp_path):
+    r = read_route(DATA / "stm-vis" / "RTZ_v2.0_STM_mini-1.rtz")
+    assert r.name == "Test-Mini STM-1"
+    assert "RTZ 2.0 (http://www.cirm.org/RTZ/2/0) is the STM validation project's draft" \
+        in r.warnings[0] and "is not the file's name" in r.warnings[1] and len(r.warnings) == 2
+    assert not any("draft" in w for w in read_route(DATA / "stm-vis" /
+                                                    "RTZ_v1.0_mini-1.rtz").warnings)
+    # the Transas draft export, its schedule mended (21 -> 22 October): it loads, with its
+    # <routeChangesHistory> and its defaultWaypoint id
+    src = "stm-vis-errors/around_grand_bahama_ex.rtz"
+    ok = _with(tmp_path, src, "Around Grand Bahama.rtz",
+               ('eta="2016-10-21T01:21:00Z"\n                    etd="2016-10-21T03:56:00Z"',
+                'eta="2016-10-22T01:21:00Z"\n                    etd="2016-10-22T03:56:00Z"'))
+    b = read_route(ok)
+    assert len(b.waypoints) == 8 and b.warnings[0].endswith("read by the rules of RTZ 1.x")
+    assert b.waypoints[1].radius_m == pytest.approx(1.17 * NM)
+    assert len(b.warnings) == 1                           # named as its route
+    # what only the draft allows is refused in the 1.1 namespace, each rule named
+    as11 = ('xmlns="http://www.cirm.org/RTZ/2/0" version="2.0"',
+            'xmlns="http://www.cirm.org/RTZ/1/1" version="1.1"')
+    p = _with(tmp_path, src, "a.rtz", as11)
+    with pytest.raises(DataError, match=r"a.rtz:24: <routeInfo> may hold only <extensions>, not "
+                                        r"<routeChangesHistory> \(RTZ schema: RouteInfo\)"):
+        read_route(p)
+    no_history = (as11, ("<routeChangesHistory>", "<!--"), ("</routeChangesHistory>", "-->"))
+    with pytest.raises(DataError, match=r"<defaultWaypoint id='8'>: the RTZ schema defines no "
+                                        r"attribute 'id' of <defaultWaypoint> \(accepted: "
+                                        r"radius\)"):
+        read_route(_with(tmp_path, src, "b.rtz", *no_history))
+    with pytest.raises(DataError, match="declares version 2.0"):
+        read_route(_with(tmp_path, "stm-vis/RTZ_v2.0_STM_mini-1.rtz", "c.rtz",
+                         ('version="2.0"', 'version="1.0"')))
+    with pytest.raises(DataError, match="declares version 1.0"):
+        read_route(_with(tmp_path, "stm-vis/RTZ_v1.0_mini-1.rtz", "d.rtz",
+                         ('version="1.0" xmlns', 'version="2.0" xmlns')))
+
+
+def test_attributes_the_schema_does_not_define_are_refused(tmp_path):
+    base = "rtz-project/12SimpleLegExtension.rtz"
+    assert read_route(DATA / base).name == "12SimpleLegExtension"
+    for sub, rule in [
+            (('<waypoint id="43" revision="0">', '<waypoint id="43" revision="0" radious="1">'),
+             "<waypoint radious='1'>: the RTZ schema defines no attribute 'radious' of "
+             "<waypoint> (accepted: id, revision, name, radius)"),
+            (('lon="150.38398333"/>', 'lon="150.38398333" alt="3"/>'),
+             "defines no attribute 'alt' of <position> (accepted: lat, lon)"),
+            (("<leg>", '<leg portXTD="0.2">'), "no attribute 'portXTD' of <leg>"),
+            (("<waypoints>", '<waypoints><defaultWaypoint radius="0.5" xtd="1"/>'),
+             "no attribute 'xtd' of <defaultWaypoint> (accepted: radius)")]:
+        with pytest.raises(DataError, match=re.escape(rule)):
+            read_route(_with(tmp_path, base, "12SimpleLegExtension.rtz", sub))
+    # an attribute in another namespace, and an extension's own elements, are not the schema's
+    ok = _with(tmp_path, base, "12SimpleLegExtension.rtz",
+               ("<leg>", '<leg xsi:type="x" geometryType="Orthodrome">'),
+               ('<proprietary att=', '<leg xmlns="urn:other" portXTD="1"/><proprietary att='))
+    assert read_route(ok).waypoints == read_route(DATA / base).waypoints
+
+
+def test_a_validity_period_of_no_length_is_a_warning(tmp_path):
+    f = DATA / "stm-vis" / "v1.0_Test-0001_status4.rtz"
+    w = read_route(f).warnings
+    assert "validityPeriodStart and validityPeriodStop are both 2016-12-22T13:06:00Z: a " \
+        "validity period of no length" in w[1] and f"{f}:3: " in w[1] and len(w) == 2
+    later = _with(tmp_path, "stm-vis/v1.0_Test-0001_status4.rtz", "Test-0001.rtz",
+                  ('validityPeriodStop="2016-12-22T13:06:00Z"',
+                   'validityPeriodStop="2016-12-22T13:06:01Z"'))
+    assert read_route(later).warnings == ()
+
+
 def test_a_route_name_that_is_not_the_file_name_is_a_warning_not_a_refusal():
     r = read_route(DATA / "rtz-project-errors" / "RouteNameDoesNotMatchFilenameError.rtz")
     assert len(r.warnings) == 1 and "'RouteNameDoesMatchFilename' is not the file's name " \
@@ -162,8 +316,8 @@ def test_a_validity_period_that_stops_before_it_starts_is_refused(tmp_path):
     assert swapped != text
     p = tmp_path / f.name
     p.write_text(swapped)
-    with pytest.raises(DataError, match="validityPeriodStart 2014-01-06T10:15:00Z is not "
-                                        "before validityPeriodStop 2014-01-03T03:15:00Z"):
+    with pytest.raises(DataError, match="validityPeriodStart 2014-01-06T10:15:00Z is after "
+                                        "validityPeriodStop 2014-01-03T03:15:00Z"):
         read_route(p)
 
 

@@ -40,16 +40,34 @@ from .geo import LocalFrame, check_latlon, geodesic
 
 #: metres per nautical mile (the unit of RTZ radii and cross-track distances)
 NM = 1852.0
-#: the RTZ namespaces read and the schema versions each may declare (``version``): the three
-#: of the schemas (1.0, 1.1, 1.2) and the address of the schemas' page, which route sets in
-#: use declare with any version (e.g. the Norwegian Coastal Administration's, version 1.0);
-#: 1.0 is written
+#: the RTZ namespaces read and the schema versions each may declare (``version``, fixed by
+#: each schema): the three of the schemas (1.0, 1.1, 1.2), the address of the schemas' page,
+#: which route sets in use declare with any of the three (e.g. the Norwegian Coastal
+#: Administration's, version 1.0), and the STM validation project's draft 2.0 (read by the
+#: rules of 1.x with a warning, :data:`RTZ_DRAFT`); 1.0 is written
 _ANY = ("1.0", "1.1", "1.2")
 RTZ_NAMESPACES = {"http://www.cirm.org/RTZ/1/0": ("1.0",), "http://www.cirm.org/RTZ/1/1": ("1.1",),
                   "http://www.cirm.org/RTZ/1/2": ("1.2",), "https://cirm.org/rtz-xml-schemas": _ANY,
                   "http://cirm.org/rtz-xml-schemas": _ANY,
                   "https://www.cirm.org/rtz-xml-schemas": _ANY,
-                  "http://www.cirm.org/rtz-xml-schemas": _ANY}
+                  "http://www.cirm.org/rtz-xml-schemas": _ANY,
+                  "http://www.cirm.org/RTZ/2/0": ("2.0",)}
+#: the draft namespace of RTZ "2.0" (the STM validation project's 2016 proposal, exported by
+#: ECDIS makers in its tests; superseded by RTZ 1.1/1.2): its waypoints, positions and legs
+#: are those of 1.x, and its ``<routeInfo>`` may also hold ``<routeChangesHistory>``
+RTZ_DRAFT = "http://www.cirm.org/RTZ/2/0"
+#: the attributes each schema (1.0-1.2 and the 2.0 draft alike) defines for these elements;
+#: another one (such as ``portXTD`` for ``portsideXTD``) is refused, as its value would be lost
+RTZ_ATTRIBUTES = {
+    "leg": ("starboardXTD", "portsideXTD", "safetyContour", "safetyDepth", "geometryType",
+            "speedMin", "speedMax", "draughtForward", "draughtAft", "staticUKC", "dynamicUKC",
+            "masthead", "legReport", "legInfo", "legNote1", "legNote2"),
+    "waypoint": ("id", "revision", "name", "radius"),
+    "defaultWaypoint": ("radius",),
+    "position": ("lat", "lon"),
+}
+#: what the 2.0 draft adds to :data:`RTZ_ATTRIBUTES`
+RTZ_DRAFT_ATTRIBUTES = {"defaultWaypoint": ("id",)}
 #: the values of an RTZ leg's ``geometryType`` (the schemas' GeometryType)
 RTZ_GEOMETRY = ("Loxodrome", "Orthodrome")
 RTZ_WRITE_NS = "http://www.cirm.org/RTZ/1/0"
@@ -332,7 +350,8 @@ def _parse_xml(data: bytes | str, src: str) -> tuple[ET.Element, dict[int, int]]
 
     def start(tag: str, attrs: dict) -> None:
         tag = "{" + tag if "}" in tag else tag
-        el = ET.Element(tag, {k.rpartition("}")[2]: v for k, v in attrs.items()})
+        # a namespaced attribute (xsi:type, ...) keeps its namespace: {ns}name, as in ET
+        el = ET.Element(tag, {("{" + k if "}" in k else k): v for k, v in attrs.items()})
         lines[id(el)] = p.CurrentLineNumber
         (stack[-1].append(el) if stack else roots.append(el))
         stack.append(el)
@@ -362,19 +381,22 @@ def _read_rtz(data: bytes | str, src: str, bundled: bool = False) -> Route:
     if version not in RTZ_NAMESPACES[ns]:
         raise DataError(f"{at(root)}: <route version={version!r}>: the namespace {ns!r} "
                         f"declares version {' or '.join(RTZ_NAMESPACES[ns])} (RTZ schema: "
-                        "attribute version, required)")
+                        "attribute version, required, its value fixed by the schema)")
     info = root.find(q("routeInfo"))
     name = (info.get("routeName") if info is not None else None) or Path(src).stem
-    warnings: tuple[str, ...] = ()
+    warnings: list[str] = []
+    if ns == RTZ_DRAFT:
+        warnings.append(f"{at(root)}: RTZ {version} ({ns}) is the STM validation project's "
+                        "draft, not a published schema; read by the rules of RTZ 1.x")
     stem = Path(src.rpartition("#")[2] if bundled else src).stem
     if info is not None and info.get("routeName") and info.get("routeName") != stem \
             and not bundled:
-        warnings = (f"{at(info)}: routeName {name!r} is not the file's name {stem!r} (RTZ: "
-                    "the file name is the route name); the route is read as it is",)
+        warnings.append(f"{at(info)}: routeName {name!r} is not the file's name {stem!r} (RTZ: "
+                        "the file name is the route name); the route is read as it is")
     wps_el = root.find(q("waypoints"))
     if wps_el is None:
         raise DataError(f"{at(root)}: <route> has no <waypoints> element")
-    _rtz_rules(root, q, at)
+    warnings += _rtz_rules(root, q, at)
     default = wps_el.find(q("defaultWaypoint"))
     d_radius = d_xtd = d_speed = None
     if default is not None:
@@ -398,7 +420,7 @@ def _read_rtz(data: bytes | str, src: str, bundled: bool = False) -> Route:
                             d_radius if radius is None else radius,
                             d_xtd if xtd is None else xtd, d_speed if speed is None else speed,
                             where=where))
-    return Route(name, tuple(out), src, warnings)
+    return Route(name, tuple(out), src, tuple(warnings))
 
 
 def _radius(el: ET.Element, where: str, label: str) -> float | None:
@@ -411,22 +433,32 @@ def _radius(el: ET.Element, where: str, label: str) -> float | None:
     return None if r == 0 else r
 
 
-def _rtz_rules(root: ET.Element, q: Any, at: Any) -> None:
+def _rtz_rules(root: ET.Element, q: Any, at: Any) -> list[str]:
     """The rules of the RTZ schemas (1.0-1.2) a route depends on, each error naming the rule:
     waypoint ``id`` required, a non-negative integer and unique; ``revision`` a non-negative
-    integer; a leg's ``geometryType`` Loxodrome or Orthodrome; ``routeInfo`` holds only an
-    ``extensions`` element and its validity period starts before it stops; the schedules
-    (:func:`_rtz_schedules`)."""
+    integer; a leg's ``geometryType`` Loxodrome or Orthodrome; the waypoints', positions' and
+    legs' attributes those of the schema (:data:`RTZ_ATTRIBUTES`); ``routeInfo`` holds only an
+    ``extensions`` element (the 2.0 draft: also ``routeChangesHistory``) and its validity
+    period does not stop before it starts; the schedules (:func:`_rtz_schedules`).  Returns
+    the warnings: a validity period that stops when it starts (of no length)."""
+    warnings = []
     info = root.find(q("routeInfo"))
     if info is not None:
+        allowed = ("extensions", "routeChangesHistory") if root.tag == f"{{{RTZ_DRAFT}}}route" \
+            else ("extensions",)
         for child in info:
-            if child.tag != q("extensions"):
-                raise DataError(f"{at(child)}: <routeInfo> may hold only <extensions>, not "
+            if child.tag not in [q(a) for a in allowed]:
+                raise DataError(f"{at(child)}: <routeInfo> may hold only "
+                                f"{' and '.join(f'<{a}>' for a in allowed)}, not "
                                 f"<{child.tag.rpartition('}')[2]}> (RTZ schema: RouteInfo)")
         t0, t1 = (_datetime(info, k, at) for k in ("validityPeriodStart", "validityPeriodStop"))
-        if t0 is not None and t1 is not None and t0 >= t1:
+        if t0 is not None and t1 is not None and t0 > t1:
             raise DataError(f"{at(info)}: validityPeriodStart {info.get('validityPeriodStart')}"
-                            f" is not before validityPeriodStop {info.get('validityPeriodStop')}")
+                            f" is after validityPeriodStop {info.get('validityPeriodStop')}")
+        if t0 is not None and t0 == t1:
+            warnings.append(f"{at(info)}: validityPeriodStart and validityPeriodStop are both "
+                            f"{info.get('validityPeriodStart')}: a validity period of no length")
+    _rtz_attributes(root, q, at)
     ids: dict[int, Any] = {}
     wps = root.find(q("waypoints"))
     assert wps is not None
@@ -446,6 +478,27 @@ def _rtz_rules(root: ET.Element, q: Any, at: Any) -> None:
             raise DataError(f"{at(leg)}: <leg geometryType={g!r}>: accepted "
                             f"{' or '.join(RTZ_GEOMETRY)} (RTZ schema: GeometryType)")
     _rtz_schedules(root, q, at, list(ids))
+    return warnings
+
+
+def _rtz_attributes(root: ET.Element, q: Any, at: Any) -> None:
+    """Every attribute (in no namespace) of a waypoint, default waypoint, position or leg is
+    one its schema defines (:data:`RTZ_ATTRIBUTES`)."""
+    wps = root.find(q("waypoints"))
+    if wps is None:
+        return
+    draft = root.tag == f"{{{RTZ_DRAFT}}}route"
+    for el in wps.iter():
+        tag = el.tag.rpartition("}")[2]
+        known = RTZ_ATTRIBUTES.get(tag)
+        if known is None or el.tag != q(tag):
+            continue
+        known = known + RTZ_DRAFT_ATTRIBUTES.get(tag, ()) if draft else known
+        for key in el.attrib:
+            if not key.startswith("{") and key not in known:
+                raise DataError(f"{at(el)}: <{tag} {key}={el.get(key)!r}>: the RTZ schema "
+                                f"defines no attribute {key!r} of <{tag}> (accepted: "
+                                f"{', '.join(known)}); its value would be lost")
 
 
 def _nonneg_int(el: ET.Element, key: str, where: str, required: bool = False) -> int | None:
