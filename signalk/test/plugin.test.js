@@ -86,6 +86,13 @@ async function started (answer, options = {}) {
 
 const settle = () => new Promise((resolve) => setTimeout(resolve, 50))
 
+// wait until `ready()` holds (the first poll answered), at most `ms`: a loaded machine may take
+// far longer than `settle` to serve a poll over 127.0.0.1, and a test must not fail for that
+async function until (ready, ms = 10000) {
+  const t0 = Date.now()
+  while (!ready() && Date.now() - t0 < ms) await settle()
+}
+
 test('the getters read the pilot\'s state with the token', async () => {
   const r = await started(() => ({ status: 200, body: pilotState() }))
   try {
@@ -167,8 +174,10 @@ test('alarms: the API\'s own through autopilotUpdate, the others as deltas', asy
   st.notifications.heading = { state: 'alarm', method: ['visual'], message: '001' }
   const r = await started(() => ({ status: 200, body: st }))
   try {
-    await settle()
-    const alarm = r.app.updates.find((u) => u.value.alarm && u.value.alarm.path === 'heading')
+    const headingAlarm = () => r.app.updates.find((u) => u.value.alarm &&
+      u.value.alarm.path === 'heading')
+    await until(() => headingAlarm() !== undefined && r.app.messages.length > 0)
+    const alarm = headingAlarm()
     assert.equal(alarm.value.alarm.value.state, 'alarm')
     const values = r.app.messages.flatMap((m) => m.delta.updates[0].values)
     const hsf = values.find((v) => v.path === NOTES.prefix + 'headingSensorFail')
