@@ -11,13 +11,17 @@ UDP (the sentences pass through the same parser and the same ROR handling).
 
    * LQG (Lee, ``integral``) designed on the Mariner's published Nomoto fit (K, T1, T2, T3 =
      0.185 1/s, 118, 7.8, 18.5 s; rho = 4, Lee's FUJI value): the reference;
-   * LQG, PID and adaptive from the commissioned file; adaptive cold (from L and U only).
-     The PID three ways: on a Kalman filter of the file's model with Lee's LQR gains on the
-     file's Nomoto-1 model (``kalman=true, gains=lqr``: the commissioned PID), on the same
-     filter with Fossen's pole-placement gains, and plain (rate sensor, no filter).
+   * the same LQG at rho = 1 (the criterion, not the model: what rho alone costs here);
+   * LQG, PID and adaptive from the commissioned file; adaptive cold (from L and U only; rho
+     = 1, the default), the same with its designs on the identified model at the reference's
+     rho = 4 (its start law at 1), and with its reference at rest at engaging.  The PID three
+     ways: on a Kalman filter of the file's model with Lee's LQR gains on the file's Nomoto-1
+     model (``kalman=true, gains=lqr``: the commissioned PID), on the same filter with
+     Fossen's pole-placement gains, and plain (rate sensor, no filter).
 
-   Measured on the true heading: RMS of the error over 400-1300 s in sea state 4, the mean
-   error after 300 s in calm water (a standing offset), the overshoot of a 30 deg change.
+   Measured on the true heading: RMS of the error over 400-1300 s in sea state 4 (and over
+   its thirds, 400-700, 700-1000, 1000-1300 s: where an excess lies), the mean error after
+   300 s in calm water (a standing offset), the overshoot of a 30 deg change.
 
 Run: ``.venv/bin/python bench/sil_commissioned.py [--out DIR] [--seeds 1-5] [--cases WORDS]``;
 prints a table and writes ``DIR/report.md`` (default ``out/sil-commissioned``).  About 10 s of
@@ -53,8 +57,10 @@ T_delta_s = 1
 source = "Mariner, published linear Nomoto fit (MSS, Fossen)"
 """
 DT = 0.1
-#: RMS window after engaging, s; offset window start, s; the 30 deg change, at s
+#: RMS window after engaging, s (and its thirds); offset window start, s; the 30 deg change,
+#: at s
 WINDOW = (400.0, 1300.0)
+THIRDS = ((400.0, 700.0), (700.0, 1000.0), (1000.0, 1300.0))
 OFFSET_FROM = 300.0
 CHANGE_AT = 100.0
 
@@ -121,6 +127,8 @@ def steer(ap: str, ship_model: str | None, opts: dict, sea: int | None, seed: in
     t_a, e = np.array(ts), np.array(es)
     w = (t_a >= WINDOW[0]) & (t_a <= WINDOW[1])
     res = {"rms_deg": float(np.sqrt(np.mean(e[w] ** 2))),
+           "thirds_deg": [float(np.sqrt(np.mean(e[(t_a >= a) & (t_a <= b)] ** 2)))
+                          for a, b in THIRDS],
            "offset_deg": float(np.mean(e[t_a >= OFFSET_FROM])),
            "cpu_s": time.process_time() - t0}
     if change:
@@ -131,13 +139,18 @@ def steer(ap: str, ship_model: str | None, opts: dict, sea: int | None, seed: in
 
 #: the cases: name, autopilot, ship model ("published", "file" or None), options
 CASES = (("LQG on the published Nomoto fit", "lqg", "published", {"rho": 4.0, "integral": True}),
+         ("LQG (rho = 1) on the published Nomoto fit", "lqg", "published",
+          {"rho": 1.0, "integral": True}),
          ("LQG from the commissioned file", "lqg", "file", {"integral": True}),
          ("PID from the file: Kalman filter, LQR gains", "pid", "file",
           {"kalman": True, "gains": "lqr"}),
          ("PID from the file: Kalman filter, Fossen's gains", "pid", "file", {"kalman": True}),
          ("PID from the file: plain (rate sensor)", "pid", "file", {}),
          ("adaptive from the commissioned file", "adaptive", "file", {}),
-         ("adaptive cold (L, U only)", "adaptive", None, {"L_m": 160.93, "U_kn": 15.0}),
+         ("adaptive cold (L, U only; rho = 1, the default)", "adaptive", None,
+          {"L_m": 160.93, "U_kn": 15.0}),
+         ("adaptive cold, rho = 4 (the reference's; start law at 1)", "adaptive", None,
+          {"L_m": 160.93, "U_kn": 15.0, "rho": 4.0}),
          ("adaptive cold, reference at rest at engaging", "adaptive", None,
           {"L_m": 160.93, "U_kn": 15.0, "engage_at_rest": True}))
 
@@ -162,15 +175,22 @@ def main(argv: list[str] | None = None) -> int:
         if i and words and not any(w.lower() in name.lower() for w in words):
             continue
         r: dict[str, Any] = {"name": name}
-        r["rms"] = [steer(ap, files[model], opts, 4, s)["rms_deg"] for s in seeds]
+        runs = [steer(ap, files[model], opts, 4, s) for s in seeds]
+        r["rms"] = [x["rms_deg"] for x in runs]
+        r["thirds"] = [x["thirds_deg"] for x in runs]
         r["offset_deg"] = steer(ap, files[model], opts, None, 1)["offset_deg"]
         r["overshoot_deg"] = steer(ap, files[model], opts, None, 1, change=30.0)["overshoot_deg"]
         ref = rows[0]["rms"] if rows else r["rms"]
         r["x"] = [v / w for v, w in zip(r["rms"], ref)]
+        ref3 = rows[0]["thirds"] if rows else r["thirds"]
+        # per third, the ratio of the summed squares over the seeds (x LQG of each third)
+        r["x3"] = [math.sqrt(sum(v[i] ** 2 for v in r["thirds"]) /
+                             sum(w[i] ** 2 for w in ref3)) for i in range(len(THIRDS))]
         rows.append(r)
         print(f"{name:50s} rms " + " ".join(f"{v:.4f}" for v in r["rms"]) + " deg, x LQG "
               + " ".join(f"{x:.2f}" for x in r["x"]) + f", offset {r['offset_deg']:+.4f} deg, "
-              f"overshoot {r['overshoot_deg']:.2f} deg", flush=True)
+              f"overshoot {r['overshoot_deg']:.2f} deg; thirds x LQG "
+              + " ".join(f"{x:.2f}" for x in r["x3"]), flush=True)
     L = ["# SIL: a pilot commissioned on the Mariner against an LQG", "",
          f"Commissioned file: order {c['order']}, {c['model']}; gear rate "
          f"{c['rudder_rate_deg_s']:.3f} deg/s (the gear: 2.5); speed loss "
@@ -180,14 +200,17 @@ def main(argv: list[str] | None = None) -> int:
          f"{WINDOW[0]:.0f}-{WINDOW[1]:.0f} s after engaging, seeds "
          f"{', '.join(map(str, seeds))}; x LQG: against the reference on the same seed; calm: "
          f"mean error after {OFFSET_FROM:.0f} s; a 30 deg change {CHANGE_AT:.0f} s after "
-         "engaging.", "",
+         "engaging; by thirds: 400-700 / 700-1000 / 1000-1300 s, the root of the summed "
+         "squares over the seeds against the reference's.", "",
          "| autopilot | RMS, sea state 4 [deg] | x LQG (per seed) | worst x | within 20 % "
-         "| offset, calm [deg] | overshoot, 30 deg [deg] |", "|---|---|---|---|---|---|---|"]
+         "| x LQG by thirds | offset, calm [deg] | overshoot, 30 deg [deg] |",
+         "|---|---|---|---|---|---|---|---|"]
     for r in rows:
         worst = max(r["x"])
         L.append(f"| {r['name']} | {' / '.join(f'{v:.4f}' for v in r['rms'])} | "
                  f"{' / '.join(f'{x:.2f}' for x in r['x'])} | {worst:.2f} | "
-                 f"{'yes' if worst <= 1.2 else '**no**'} | {r['offset_deg']:+.4f} | "
+                 f"{'yes' if worst <= 1.2 else '**no**'} | "
+                 f"{' / '.join(f'{x:.2f}' for x in r['x3'])} | {r['offset_deg']:+.4f} | "
                  f"{r['overshoot_deg']:.2f} |")
     (out / "report.md").write_text("\n".join(L) + "\n")
     print(f"wrote {out / 'report.md'}")

@@ -103,7 +103,7 @@ def test_options_and_start():
 def test_rho_of_a_start_model_with_a_speed_loss_is_lees():
     """From a model with a speed loss (a commission file) the LQG weighs the rudder with Lee's
     rho = 2 k_sigma, as the lqg designed on the same file; without one, or started from the
-    particulars, rho = 1; a given rho wins."""
+    particulars, rho = 1 (a cold start's start law: next test); a given rho wins."""
     from coursekeeper.models import Nomoto1, SpeedLoss, SteeringLimits
 
     def file_ship(K2):
@@ -116,8 +116,63 @@ def test_rho_of_a_start_model_with_a_speed_loss_is_lees():
     lqg = make_autopilot("lqg", file_ship(2.04), {"integral": True})
     assert ap.law_ap.W == pytest.approx(lqg.W)     # the same design as the file's lqg
     assert make_autopilot("adaptive", file_ship(None), {"start": "model"}).rho == 1.0
-    assert make_autopilot("adaptive", file_ship(2.04), {}).rho == 1.0
+    cold = make_autopilot("adaptive", file_ship(2.04), {})
+    assert (cold.rho, cold.rho_law) == (1.0, 1.0)
+    assert make_autopilot("adaptive", file_ship(2.04), {"start": "model"}).rho_law == \
+        pytest.approx(4.08)    # from a model the start law is a design of the same weight
     assert make_autopilot("adaptive", file_ship(2.04), {"start": "model", "rho": 2.0}).rho == 2.0
+
+
+def _lqr_gain(design, rho):
+    """``[W, W_I]`` of the continuous LQR with the design's augmented ``Q`` and ``R = rho``,
+    solved by scipy's Riccati solver (independently of coursekeeper's own)."""
+    from scipy.linalg import solve_continuous_are
+    A, B = np.asarray(design.A, float), np.asarray(design.B, float)
+    n = A.shape[0]
+    Aa = np.block([[A, np.zeros((n, 1))], [np.asarray(design.C, float).reshape(1, n), 0.0]])
+    Ba = np.vstack([B.reshape(n, 1), [[0.0]]])
+    P = solve_continuous_are(Aa, Ba, np.asarray(design.Q, float), [[rho]])
+    return (Ba.T @ P / rho)[0]
+
+
+def test_cold_start_law_at_rho_1_and_its_designs_at_the_given_rho():
+    """A cold start given Lee's rho = 4 (2 k_sigma, k_sigma = 2) steers with its start law at
+    rho = 1 (RHO_START: the conservative guess K' = 4, T' = 2 at rho = 4 corrects the first
+    deviation too slowly) and designs every law on the identified model at rho = 4; a speed
+    re-schedule of the start law keeps its weight.  The gains are checked against scipy's
+    Riccati solution."""
+    from coursekeeper.autopilots.base import Measurement
+    ship = get_ship("mariner")
+    ap = make_autopilot("adaptive", ship, {"rho": 4.0})
+    assert ap.law_ap.design.rho == 1.0 and ap.adaptation()["design"]["rho"] == 1.0
+    W = np.append(ap.law_ap.W, ap.law_ap.W_I)
+    np.testing.assert_allclose(W, _lqr_gain(ap.law_ap.design, 1.0), rtol=1e-7)
+    # a 12 % faster ship before any redesign: the start law re-solved, still at rho = 1
+    m = Measurement(0.0, 0.0, 0.0, 1.12 * ship.U0)
+    ap.reset(meas0=m)
+    for k in range(600):
+        ap.step(0.1 * k, m, 0.0)
+    assert ap.reschedules >= 1 and ap.designs == 0
+    assert ap.law_ap.design.rho == 1.0
+    # an identified model 20 % off the start: the shadow law is designed at rho = 4 and takes
+    # over at the end of its warm-up on a steady course
+    ap.K_hat, ap.T_hat, ap.U_id = 1.2 * ap.K_design, ap.T_design, ap.U_design
+    _determined_model(ap, 0.1, 0.1)
+    ap._maybe_redesign(1000.0, m, 0.0)
+    assert ap.shadow.design.rho == 4.0
+    np.testing.assert_allclose(np.append(ap.shadow.W, ap.shadow.W_I),
+                               _lqr_gain(ap.shadow.design, 4.0), rtol=1e-7)
+    for k in range(int(ap.warmup_s / 0.1) + 2):
+        ap.step(1000.0 + 0.1 * k, m, 0.0)
+    assert ap.designs == 1 and ap.rho_law == 4.0
+    assert ap.adaptation()["design"]["rho"] == 4.0
+    with pytest.raises(ConfigError, match="rho_start"):
+        make_autopilot("adaptive", ship, {"rho_start": 0.0})
+    assert make_autopilot("adaptive", ship, {"rho_start": 2.0}).law_ap.design.rho == 2.0
+    from coursekeeper.autopilots.options import check_options
+    assert check_options("adaptive", {"rho_start": "2"}) == {"rho_start": 2.0}
+    with pytest.raises(ConfigError, match="rho_start"):
+        check_options("adaptive", {"rho_start": "fast"})
 
 
 def _determined_model(ap, K_half_rel, T_half_rel):

@@ -5,8 +5,22 @@ It needs no design model.  It starts from a conservative Nomoto-1 guess made fro
 length ``L`` and speed ``U`` alone (or from a model file, e.g. the one ``commission`` writes),
 identifies a discrete Nomoto-1 model of the rate of turn from the rudder angle while it steers,
 and redesigns its law on that model when the model is determined well enough: the ``lqg`` of
-:mod:`~coursekeeper.autopilots.lqr` (rho = 1, integral action, the turn reference) by default,
-or the PID by Fossen's pole placement (:meth:`~coursekeeper.autopilots.pid.PID.for_ship`).
+:mod:`~coursekeeper.autopilots.lqr` (integral action, the turn reference) by default, or the
+PID by Fossen's pole placement (:meth:`~coursekeeper.autopilots.pid.PID.for_ship`).
+
+**Rudder weight.**  The LQG's ``rho`` is Lee's travel-time weight ``2 k_sigma`` (Lee eq 14).
+From a model with a speed loss (a ``commission`` file) it is that model's, for the start law
+and every design.  A cold start knows no speed loss: its laws take ``rho`` (default 1), but
+its start law, on the conservative guess, runs at :data:`RHO_START` = 1 whatever ``rho``
+(``rho_start`` overrides).  On the Mariner in sea state 4 (``bench/sil_commissioned.py``) the
+cold start at rho = 1 held the true heading 1.11-1.36x worse than the LQG at rho = 4 on the
+published fit, evenly over the window, and that LQG at rho = 1 itself 1.14-1.39x: the weight,
+not the identified model, made the excess (the proportional gain passes the sensors' wave yaw
+to the rudder); with ``rho = 4`` its designs were within 1.02-1.11x.  At rho = 4 from the
+start the guess corrected the first deviation too slowly (RMS 1.2 deg still over 100-400 s).
+In a gusty wind the balance turns: there the LQG at rho = 4 holds 1.08-1.25x worse than at
+rho = 1, and a cold start designing at rho = 4 identified the fuji1 less well (T 10 % off
+where rho = 1 finds it within 2 %): the default stays rho = 1 (docs/helm.md).
 
 **Model.**  The rate of turn and the rudder angle pass the same low-pass filter (two
 first-order stages of time constant ``id_dt``: wave yaw rate and sensor noise are kept out, and
@@ -116,6 +130,10 @@ GAIN_ATTRS = ("design", "W", "W_I", "L", "Phi_k", "Gam", "Wx", "c", "kf", "g_x",
               "g_a", "Kp", "Kd", "Ki", "K", "T", "_design_gains")
 #: z for a 95 % interval
 Z95 = 1.959963984540054
+#: the rudder weight of a cold start's start law (from L and U, no speed loss known), on the
+#: conservative guess, whatever ``rho`` the laws designed on the identified model take
+#: (:func:`make_adaptive`; ``Adaptive`` itself takes ``rho`` unless ``rho_start`` is given)
+RHO_START = 1.0
 
 
 def prior_ship(L_m: float, U: float, K: float | None = None, T: float | None = None,
@@ -171,8 +189,14 @@ class AdaptiveConfig:
     law : ``"lqg"`` or ``"pid"``
         The law designed on the model (default lqg).
     rho : 1/rad^2
-        The LQG's rudder weight (default 1; :func:`make_adaptive` takes Lee's ``2 k_sigma``
-        of a start model that has a speed loss, e.g. a ``commission`` file).
+        The rudder weight of the LQGs designed on the identified model (default 1;
+        :func:`make_adaptive` takes Lee's ``2 k_sigma`` of a start model that has a speed
+        loss, e.g. a ``commission`` file).
+    rho_start : 1/rad^2 or None
+        The rudder weight of the start law (default None: ``rho``; :func:`make_adaptive`
+        gives a cold start :data:`RHO_START`: the conservative guess of K' = 4, T' = 2 at
+        rho = 4 took longer than the 400 s before the judged window to correct the first
+        deviation, docs/helm.md).
     warmup_s, bump_s : s
         Time a new law runs in the shadow before it takes over (default 60 s); decay of the
         order difference at a take-over for a law without integrator (default 20 s).
@@ -205,6 +229,7 @@ class AdaptiveConfig:
     source: str = "L/U"
     law: str = "lqg"
     rho: float = 1.0
+    rho_start: float | None = None
     warmup_s: float = 60.0
     bump_s: float = 20.0
     identify: str = "manoeuvres"
@@ -232,6 +257,9 @@ class AdaptiveConfig:
             raise ConfigError(f"adaptive option law = {self.law!r}: accepted lqg, pid")
         if not (self.rho > 0 and self.warmup_s >= 0 and self.bump_s > 0):
             raise ConfigError("adaptive options rho, bump_s: must be > 0; warmup_s >= 0")
+        rs = self.rho_start
+        if rs is not None and not (rs > 0 and math.isfinite(rs)):
+            raise ConfigError(f"adaptive option rho_start = {rs}: must be > 0")
 
 
 class Adaptive(Autopilot):
@@ -296,7 +324,9 @@ class Adaptive(Autopilot):
         self.excited = False
         self._init_model()
         self.law, self.rho, self.warmup_s, self.bump_s = c.law, c.rho, c.warmup_s, c.bump_s
-        self.law_ap = self._design(K0, T0, self.U)
+        # the rudder weight of the law in use: the start's, then (after a redesign) rho
+        self.rho_law = c.rho if c.rho_start is None else float(c.rho_start)
+        self.law_ap = self._design(K0, T0, self.U, self.rho_law)
         self.shadow: Any = None  # the next law (LQG or PID), running in the shadow
         self.K_design, self.T_design = K0, T0
         self.t_design = -math.inf
@@ -400,15 +430,15 @@ class Adaptive(Autopilot):
         self.ci = self._interval()
 
     # ------------------------------------------------------------------ design
-    def _design(self, K: float, T: float, U: float) -> Any:
-        """The law designed on ``K, T`` at the speed ``U``: LQG (``law = lqg``) or PID
-        (Fossen's rule)."""
+    def _design(self, K: float, T: float, U: float, rho: float) -> Any:
+        """The law designed on ``K, T`` at the speed ``U``: LQG (``law = lqg``, rudder weight
+        ``rho``, Lee eq 14) or PID (Fossen's rule)."""
         from .lqr import make_lqg
         ship = prior_ship(self.L, U, K, T, self.start.steering.delta_max)
         r_max = self._r_max(U)
         if self.law == "pid":
             return PID.for_ship(ship, zeta=self.zeta, dt=self.dt, Tf=self.Tf, r_max=r_max)
-        return make_lqg(ship, {"dt": self.dt, "rho": self.rho, "integral": True, "r_max": r_max})
+        return make_lqg(ship, {"dt": self.dt, "rho": rho, "integral": True, "r_max": r_max})
 
     def _r_max(self, U: float) -> float:
         # the reference's rate of turn: the linear model says nothing of the turn at large
@@ -435,7 +465,7 @@ class Adaptive(Autopilot):
             return
         # the new law runs in the shadow on the same measurements for warmup_s (its filter
         # and integrator settle) before it takes over
-        self.shadow = self._design(self.K_hat, self.T_hat, self.U_id)
+        self.shadow = self._design(self.K_hat, self.T_hat, self.U_id, self.rho)
         # on a steady course: its reference starts on the set course at rest (not at the
         # measured, wave-disturbed rate, which its reference model would turn into a turn);
         # its filter finds the small heading error during the warm-up
@@ -466,6 +496,7 @@ class Adaptive(Autopilot):
         self.law_ap, self.shadow = new, None
         self.K_design, self.T_design, self.U_design = self.shadow_model
         self.U_law = self.U_design
+        self.rho_law = self.rho
         self.t_design = t
         self.designs += 1
         return u
@@ -475,7 +506,8 @@ class Adaptive(Autopilot):
         ``U_f`` (``K ~ U``, ``T ~ 1/U``, the turn reference's rate ``~ U``); its states (Kalman
         filter, integrator, reference) carry over."""
         f = self.U_f / self.U_design
-        fresh = self._design(*speed_scaled(f, self.K_design, self.T_design), self.U_f)
+        fresh = self._design(*speed_scaled(f, self.K_design, self.T_design), self.U_f,
+                             self.rho_law)
         new = copy.deepcopy(self.law_ap)
         for k in GAIN_ATTRS:
             if k in vars(fresh):
@@ -614,7 +646,8 @@ class Adaptive(Autopilot):
                 "model": {"K_1_s": float(self.K_hat), "T_s": float(self.T_hat)},
                 "ci95": {k: [float(v[0]), float(v[1])] for k, v in self.ci.items()},
                 "design": {"law": self.law, "K_1_s": float(self.K_design),
-                           "T_s": float(self.T_design), "U_kn": self.U_design / KNOT},
+                           "T_s": float(self.T_design), "U_kn": self.U_design / KNOT,
+                           "rho": self.rho_law},
                 "order": 1,
                 "speed_kn": self.U_f / KNOT, "model_U_kn": self.U_id / KNOT,
                 "schedule": self.schedule, "law_U_kn": self.U_law / KNOT,
@@ -638,8 +671,9 @@ def make_adaptive(ship: Any, opts: dict) -> Adaptive:
     from the given ship's Nomoto-1 model (e.g. a ``commission`` file), or ``K_1_s``, ``T_s``;
     and ``id_dt, identify, id_window_s, schedule, forget_s, pe_window, pe_rudder_deg,
     pe_rate_deg_s, ci_rel, redesign_rel, redesign_min_s, zeta, Tf, start_ci_rel, law, rho,
-    warmup_s, bump_s, engage_at_rest`` (see :class:`AdaptiveConfig`; ``rho`` of
-    ``start = "model"``: Lee's ``2 k_sigma`` of the model's speed loss, 1 without one)."""
+    rho_start, warmup_s, bump_s, engage_at_rest`` (see :class:`AdaptiveConfig`; ``rho`` of
+    ``start = "model"``: Lee's ``2 k_sigma`` of the model's speed loss, 1 without one, for the
+    start law too; of a cold start 1, its start law at :data:`RHO_START` whatever ``rho``)."""
     o = dict(opts)
     dt = float(o.pop("dt", 0.1))
     L = float(o.pop("L_m", ship.L_m))
@@ -659,7 +693,7 @@ def make_adaptive(ship: Any, opts: dict) -> Adaptive:
     kw: dict[str, Any] = {"law": str(o.pop("law", "lqg")), "engage_at_rest": start == "model"}
     for k in ("id_dt", "forget_s", "pe_window", "pe_rudder_deg", "pe_rate_deg_s", "ci_rel",
               "redesign_rel", "redesign_min_s", "zeta", "Tf", "start_ci_rel", "rho",
-              "warmup_s", "bump_s", "id_window_s"):
+              "rho_start", "warmup_s", "bump_s", "id_window_s"):
         if k in o:
             kw[k] = float(o.pop(k))
     from .lqr import _bool
@@ -670,7 +704,11 @@ def make_adaptive(ship: Any, opts: dict) -> Adaptive:
         kw["identify"] = str(o.pop("identify"))
     if o:
         raise ConfigError(f"autopilot 'adaptive' does not take option(s) {', '.join(sorted(o))}")
-    if start == "model" and "rho" not in kw:
+    if start != "model":
+        # a cold start: the start law, on the conservative guess, at RHO_START whatever rho
+        # the designs on the identified model take (docs/helm.md has the measurements)
+        kw.setdefault("rho_start", RHO_START)
+    elif "rho" not in kw:
         # Lee's rudder weight from the model's speed loss (eq 14, rho = 2 k_sigma), as the
         # lqg designed on the same file takes it; 1 without one
         from ..design.lqr import rho_of_ship
