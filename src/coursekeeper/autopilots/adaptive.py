@@ -13,10 +13,10 @@ From a model with a speed loss (a ``commission`` file) it is that model's, for t
 and every design.  A cold start knows no speed loss: its laws take ``rho`` (default 1), but
 its start law, on the conservative guess, runs at :data:`RHO_START` = 1 whatever ``rho``
 (``rho_start`` overrides).  On the Mariner in sea state 4 (``bench/sil_commissioned.py``) the
-cold start at rho = 1 held the true heading 1.11-1.36x worse than the LQG at rho = 4 on the
-published fit, evenly over the window, and that LQG at rho = 1 itself 1.14-1.39x: the weight,
-not the identified model, made the excess (the proportional gain passes the sensors' wave yaw
-to the rudder); with ``rho = 4`` its designs were within 1.02-1.11x.  At rho = 4 from the
+cold start at rho = 1 held the true heading 1.11-1.37x worse than the LQG at rho = 4 on the
+published fit (seeds 1-5), evenly over the window, and that LQG at rho = 1 itself 1.17-1.29x:
+the weight, not the identified model, made the excess (the higher gains pass the sensors' wave
+yaw to the rudder); with ``rho = 4`` its designs were within 1.01-1.11x.  At rho = 4 from the
 start the guess corrected the first deviation too slowly (RMS 1.2 deg still over 100-400 s).
 In a gusty wind the balance turns: there the LQG at rho = 4 holds 1.08-1.25x worse than at
 rho = 1, and a cold start designing at rho = 4 identified the fuji1 less well (T 10 % off
