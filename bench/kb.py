@@ -189,8 +189,9 @@ def rebuild():
     """Time ``KBHybrid._maybe_rebuild`` as ``test_identifier_and_rebuild_under_excitation``
     triggers it (window RLS after 3000 s of random rudder steps on a ship with a 1.5x stronger
     rudder), against the same tables + the plain cube builder."""
-    from coursekeeper.kb.autopilots import make_kb_hybrid, ship_model
+    from coursekeeper.kb.factories import make_kb_hybrid
     from coursekeeper.kb.model import WindowRLS
+    from coursekeeper.kb.trial import ship_model
     from coursekeeper.models import get_ship
 
     true = NorrbinYaw(K=0.05 * 1.5, T=20.0, n1=1.0, n3=15000.0 * 1.5)

@@ -48,12 +48,6 @@ UNANNOTATED: dict[str, tuple[str, ...]] = {
         "HeadingObserver.update",
         "KBHybrid.internal_values",
         "KBHybrid.step",
-        "identified_model",
-        "make_fl_adaptive",
-        "make_kb",
-        "make_kb_hybrid",
-        "ship_model",
-        "trial_log",
     ),
     "coursekeeper.kb.controller": (
         "KBController.region_of",

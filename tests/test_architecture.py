@@ -22,6 +22,7 @@ from coursekeeper import (
 from coursekeeper.autopilots import base, registry
 from coursekeeper.autopilots.base import Autopilot, OpenLoop
 from coursekeeper.environment.seaway import Seaway
+from coursekeeper.kb import trial as kb_trial
 from coursekeeper.models import base as models_base
 from coursekeeper.models import get_ship
 from coursekeeper.models.base import Disturbance, ShipModel
@@ -35,6 +36,8 @@ DOC = ROOT / "docs" / "architecture.md"
 DOCTEST_MODULES = (registry, base, engine, integrate, reference, scenario, geo, numbers)
 #: and those of part 23b (the entry points' Returns and Examples; units: show_fields)
 DOCTEST_MODULES += (metrics, results, units, models_base, maneuvers, trials, checks)
+#: and of issue 23 (part 23d): the KB's trial builders
+DOCTEST_MODULES += (kb_trial,)
 
 
 def test_architecture_examples_run():

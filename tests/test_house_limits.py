@@ -47,8 +47,6 @@ LOW_MI = {
     "reproduce/borkowski.py": "issue 18a owns reproduce/borkowski*.py",
     "reproduce/borkowski_adapt.py": "issue 18a owns reproduce/borkowski*.py",
     "helm/commission.py": "issue 18b owns helm/commission.py",
-    "kb/autopilots.py": "MI 16.9 after the hybrid's config object and the new identifier "
-                        "default (issue 18); its factories are to move to a module of their own",
     "track/guidance.py": "issue 21 owns track/",
     "track/route.py": "issue 21 owns track/",
 }
@@ -64,7 +62,9 @@ BIG_INIT = {
     "models/nomoto.py:Nomoto2.__init__": "ship constructor: coefficients are its API "
                                          "(issue 23a owns models/nomoto.py)",
     # owned by other parts of the work today
-    "kb/autopilots.py:KBHybrid.__init__": "issue 18a owns kb/",
+    "kb/autopilots.py:KBHybrid.__init__": "its parts (kb, law, gear, controller, switch, "
+                                          "prior) with dt and clock; its options are one "
+                                          "HybridConfig already",
     "kb/controller.py:KBController.__init__": "issue 18a owns kb/",
     "engine.py:Plant.__init__": "issue 20 owns the engine's plant and kernel dispatch",
     "environment/seaway.py:Seaway.__init__": "issue 20 owns environment/seaway.py",

@@ -97,7 +97,7 @@ def test_forgetting_follows_a_step_change_of_the_plant():
 
 
 def _hybrid(ship, gear, prior, **opts):
-    from coursekeeper.kb.autopilots import make_kb_hybrid
+    from coursekeeper.kb.factories import make_kb_hybrid
     from coursekeeper.kb.region import KnowledgeBase
     from coursekeeper.kb.tables import Grid, build_tables
     kb = KnowledgeBase.build(build_tables(prior, Grid(delta_max=gear.delta_max), gear))
@@ -139,7 +139,7 @@ def _standin(K=0.08, T=25.0, n3=30000.0, U=7.7175):
 
 def _wrong_standin(fac):
     """The stand-in, its gear, its trial fit and that fit with f and b scaled by ``fac``."""
-    from coursekeeper.kb.autopilots import identified_model
+    from coursekeeper.kb.trial import identified_model
     from coursekeeper.steering import SteeringGear
     ship = _standin()
     gear = SteeringGear(35 * DEG, 2.5 * DEG, 1.0)
@@ -151,7 +151,7 @@ def _wrong_standin(fac):
 
 
 def _coarse_hybrid(ship, gear, prior, **opts):
-    from coursekeeper.kb.autopilots import make_kb_hybrid
+    from coursekeeper.kb.factories import make_kb_hybrid
     from coursekeeper.kb.region import KnowledgeBase
     from coursekeeper.kb.tables import Grid, build_tables
     g = Grid(delta_max=gear.delta_max, **COARSE)
@@ -203,7 +203,7 @@ def test_dither_does_not_random_walk_the_orders():
     measured angle, as before, every decision "holds" the dithered rudder and the orders
     wander by the dither's sum (the defect that kept a halved-model KB off course)."""
     from coursekeeper.engine import Scenario, simulate
-    from coursekeeper.kb.autopilots import identified_model
+    from coursekeeper.kb.trial import identified_model
     from coursekeeper.steering import SteeringGear
     ship = _standin()
     gear = SteeringGear(35 * DEG, 2.5 * DEG, 1.0)
@@ -234,7 +234,7 @@ def test_hybrid_follows_a_ship_that_slows_down():
     tables are rebuilt
     after the change (the gains are measured by ``reproduce borkowski``)."""
     from coursekeeper.engine import Scenario, simulate
-    from coursekeeper.kb.autopilots import identified_model
+    from coursekeeper.kb.trial import identified_model
     from coursekeeper.reproduce.borkowski_adapt import ScheduledSwitch
     from coursekeeper.steering import SteeringGear
     fast = _standin()

@@ -81,7 +81,7 @@ def test_measures_of_a_run_agree_with_independent_computations():
     sway and heading states integrated independently (made good along the new course), the
     reversals at 0.5 deg as the metrics' count, and fewer at 0.5 than at 0.05 deg."""
     from coursekeeper.engine import simulate
-    from coursekeeper.kb.autopilots import make_fl_adaptive
+    from coursekeeper.kb.factories import make_fl_adaptive
     from coursekeeper.metrics import compute_metrics
     from coursekeeper.models import get_ship
     from coursekeeper.reproduce.borkowski import FL_BEST, _fl_setting_opts, _scenario
@@ -116,9 +116,10 @@ def test_hybrid_on_course_without_micro_reversals():
     costs the second alteration 3.2 s (137.8 against 134.6 s, 5.7 % behind the tuned FL):
     the price of meeting issue 18's target (c) from wrong models, pinned here at 3 %."""
     from coursekeeper.engine import simulate
-    from coursekeeper.kb.autopilots import identified_model, make_fl_adaptive, make_kb_hybrid
+    from coursekeeper.kb.factories import make_fl_adaptive, make_kb_hybrid
     from coursekeeper.kb.region import KnowledgeBase
     from coursekeeper.kb.tables import Grid, build_tables
+    from coursekeeper.kb.trial import identified_model
     from coursekeeper.models import get_ship
     from coursekeeper.reproduce.borkowski import FL_BEST, _fl_setting_opts, _on_course, _scenario
     from coursekeeper.steering import SteeringGear

@@ -20,7 +20,7 @@ def test_kb_build_from_ship_json(tmp_path, capsys):
 
 
 def test_kb_build_from_log(tmp_path, capsys):
-    from coursekeeper.kb.autopilots import trial_log
+    from coursekeeper.kb.trial import trial_log
     from coursekeeper.models import get_ship
     from coursekeeper.steering import SteeringGear
     ship = get_ship("mariner")

@@ -156,8 +156,8 @@ def test_switch_counters_paper_rule():
 def mariner():
     """The Mariner, the paper's gear, the trial-fitted prior, the default knowledge base and
     the previous default's (|e| <= 30 deg, |r| <= 1 deg/s), the 90/90 deg scenario."""
-    from coursekeeper.kb.autopilots import identified_model
     from coursekeeper.kb.tables import build_tables
+    from coursekeeper.kb.trial import identified_model
     from coursekeeper.models import get_ship
     from coursekeeper.reproduce.borkowski import _scenario
     from coursekeeper.steering import SteeringGear
@@ -240,8 +240,9 @@ def _excite(model, idf, T=1500.0, h=0.2, seed=0):
 def test_identifier_and_rebuild_under_excitation():
     """Window RLS learns a 1.5x stronger rudder from random-step data; the hybrid then rebuilds
     its tables and cube from the identified model (and only because it predicts better)."""
-    from coursekeeper.kb.autopilots import make_kb_hybrid, ship_model
+    from coursekeeper.kb.factories import make_kb_hybrid
     from coursekeeper.kb.model import WindowRLS
+    from coursekeeper.kb.trial import ship_model
     from coursekeeper.models import get_ship
     from coursekeeper.steering import SteeringGear
     true = NorrbinYaw(K=0.05 * 1.5, T=20.0, n1=1.0, n3=15000.0 * 1.5)
@@ -266,7 +267,8 @@ def test_identifier_and_rebuild_under_excitation():
 
 def _run(mariner, who, ref=(0.06, 0.5), kb30=False, **opts):
     from coursekeeper.engine import simulate
-    from coursekeeper.kb.autopilots import default_reference, make_fl_adaptive, make_kb_hybrid
+    from coursekeeper.kb.autopilots import default_reference
+    from coursekeeper.kb.factories import make_fl_adaptive, make_kb_hybrid
     ship, gear, prior, kb, kb_30, sc = mariner
     o = {"gear": gear, "ref": default_reference(r_max=ref[1] * DEG, omega=ref[0])}
     if who == "fl":
@@ -347,7 +349,8 @@ def test_no_weave_on_course_under_gyro_noise(mariner):
     (rudder +-5 deg); with it the hybrid settles before the FL and, on course, uses no more
     rudder than the FL does."""
     from coursekeeper.engine import Scenario, simulate
-    from coursekeeper.kb.autopilots import default_reference, make_fl_adaptive, make_kb_hybrid
+    from coursekeeper.kb.autopilots import default_reference
+    from coursekeeper.kb.factories import make_fl_adaptive, make_kb_hybrid
     from coursekeeper.metrics import compute_metrics
     from coursekeeper.sensors import Sensor
     ship, gear, prior, kb, _, _ = mariner

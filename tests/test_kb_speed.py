@@ -7,7 +7,7 @@ import pytest
 
 from coursekeeper.engine import simulate
 from coursekeeper.errors import ConfigError
-from coursekeeper.kb.autopilots import identified_model, make_fl_adaptive, make_kb_hybrid
+from coursekeeper.kb.factories import make_fl_adaptive, make_kb_hybrid
 from coursekeeper.kb.model import (
     FroudeIdentifier,
     PolyYaw,
@@ -19,6 +19,7 @@ from coursekeeper.kb.model import (
     project,
     yaw_model_of,
 )
+from coursekeeper.kb.trial import identified_model
 from coursekeeper.reproduce.borkowski_adapt import (
     LEG_S,
     ScheduledSwitch,

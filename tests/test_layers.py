@@ -28,19 +28,18 @@ LAYERS = {
     2: ("models", "steering", "sensors", "reference", "environment"),
     3: ("design", "autopilots", "kb"),
     4: ("engine", "kernel", "results", "metrics", "track"),
-    5: ("maneuvers", "trials", "identification", "checks", "gym"),
-    6: ("config", "autopilots.registry", "scenario", "track.steer"),
+    5: ("maneuvers", "trials", "identification", "checks", "gym", "kb.trial"),
+    6: ("config", "autopilots.registry", "kb.factories", "scenario", "track.steer"),
     7: ("", "__main__", "cli", "plots", "plots_maneuvers", "track.plots", "helm", "reproduce",
         "sweep"),
 }
 
 #: imports from a lower layer that docs/architecture.md lists as known exceptions
-#: (importer, imported); an entry that no longer occurs fails the test, so that it is removed
-UPWARD = {
-    # kb.autopilots.trial_log records the trial from which a 3-DOF ship's KB is identified
-    # (the KB laws' builders run a simulation: to be split from the laws in kb/)
-    ("kb.autopilots", "engine"),
-}
+#: (importer, imported); an entry that no longer occurs fails the test, so that it is removed.
+#: None is left: the last one, kb.autopilots -> engine (the KB's trial builders run a
+#: simulation), went with the builders to kb.trial (Studies) and the factories to
+#: kb.factories (Assembly) in issue 23
+UPWARD: set[tuple[str, str]] = set()
 
 #: module cycles that remain; remove each entry when its cycle is gone.  None is left: the
 #: last ones (models.base <-> models.nomoto, config <-> models <-> the ship modules that
@@ -238,8 +237,8 @@ def _allowed(mod: str, kind: str) -> bool:
 
 
 def test_the_graph_sees_function_local_and_dynamic_imports():
-    # kb.autopilots.trial_log imports the engine inside the function
-    assert "engine" in GRAPH["kb.autopilots"]
+    # cli.kb's run_build imports the KB's trial builders inside the function
+    assert "kb.trial" in GRAPH["cli.kb"]
     # the registry names the laws' modules as strings for importlib
     assert {"autopilots.pid", "autopilots.lqr"} <= GRAPH["autopilots.registry"]
     # relative imports resolve against the package (from .link import ... in helm.signalk)
@@ -287,11 +286,26 @@ def test_every_layer_name_is_in_the_doc():
     assert listed - named == set()
 
 
+def _upward(graph: dict[str, set[str]]) -> set[tuple[str, str]]:
+    return {(m, d) for m, deps in graph.items() for d in deps
+            if (layer_of(d) or 0) > (layer_of(m) or 0)}   # unplaced: test_every_module_...
+
+
 def test_imports_go_up_the_layers_only():
-    upward = {(m, d) for m, deps in GRAPH.items() for d in deps
-              if (layer_of(d) or 0) > (layer_of(m) or 0)}   # unplaced: test_every_module_...
+    upward = _upward(GRAPH)
     assert upward - UPWARD == set(), "import(s) from a lower layer"
     assert UPWARD - upward == set(), "a listed exception is gone: remove it from UPWARD"
+
+
+def test_the_kb_laws_do_not_run_a_simulation():
+    """The last upward import, kb.autopilots -> engine, is gone for good: the laws' module
+    reaches neither the engine nor the KB's trial builders and factories above it, and were
+    the import to come back (even inside a function) the rule would name it."""
+    assert {"engine", "kb.trial", "kb.factories"} & GRAPH["kb.autopilots"] == set()
+    assert (layer_of("kb.autopilots"), layer_of("kb.trial"), layer_of("kb.factories")) == \
+        (3, 5, 6)
+    back = {**GRAPH, "kb.autopilots": GRAPH["kb.autopilots"] | {"engine"}}
+    assert _upward(back) - UPWARD == {("kb.autopilots", "engine")}
 
 
 @pytest.mark.parametrize("kind", sorted(ALLOWED))

@@ -11,7 +11,7 @@ import pytest
 from coursekeeper.autopilots.base import Measurement, ZigZagPilot
 from coursekeeper.autopilots.pid import PID
 from coursekeeper.engine import Scenario, simulate
-from coursekeeper.kb.autopilots import make_kb_hybrid
+from coursekeeper.kb.factories import make_kb_hybrid
 from coursekeeper.kb.region import INF
 from coursekeeper.kb.switching import FL, KB, Switch
 from coursekeeper.models import Env, Nomoto1, SteeringLimits, get_ship

@@ -28,9 +28,9 @@ AUTOPILOTS: dict[str, str] = {
     "lqr-observer": "coursekeeper.autopilots.lqr:make_lqr_observer",
     "lqg": "coursekeeper.autopilots.lqr:make_lqg",
     # Borkowski (adaptive knowledge-base course keeping)
-    "kb": "coursekeeper.kb.autopilots:make_kb",
-    "fl-adaptive": "coursekeeper.kb.autopilots:make_fl_adaptive",
-    "kb-hybrid": "coursekeeper.kb.autopilots:make_kb_hybrid",
+    "kb": "coursekeeper.kb.factories:make_kb",
+    "fl-adaptive": "coursekeeper.kb.factories:make_fl_adaptive",
+    "kb-hybrid": "coursekeeper.kb.factories:make_kb_hybrid",
     # no design model: identifies the ship on line (docs/helm.md, "The adaptive autopilot")
     "adaptive": "coursekeeper.autopilots.adaptive:make_adaptive",
 }

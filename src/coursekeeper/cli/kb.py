@@ -55,10 +55,10 @@ def run_build(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..config import get_ship
-    from ..kb.autopilots import ship_model
     from ..kb.model import fit_rbf
     from ..kb.region import KnowledgeBase, check_region
     from ..kb.tables import Grid, build_tables, tables_from_log
+    from ..kb.trial import ship_model
     from ..results import SimResult
     from ..steering import SteeringGear
 

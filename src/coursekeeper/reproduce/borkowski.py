@@ -19,10 +19,12 @@ from typing import Any
 import numpy as np
 
 from ..engine import Scenario, simulate
-from ..kb.autopilots import default_reference, identified_model, make_fl_adaptive, make_kb_hybrid
+from ..kb.autopilots import default_reference
+from ..kb.factories import make_fl_adaptive, make_kb_hybrid
 from ..kb.region import KnowledgeBase
 from ..kb.switching import KB
 from ..kb.tables import Grid, build_tables
+from ..kb.trial import identified_model
 from ..metrics import REVERSAL_DEG, _reversals, compute_metrics
 from ..models import get_ship
 from ..models.base import Env

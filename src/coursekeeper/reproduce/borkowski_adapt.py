@@ -31,17 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from ..engine import Scenario, simulate
-from ..kb.autopilots import (
-    KBHybrid,
-    default_reference,
-    identified_model,
-    make_fl_adaptive,
-    make_kb_hybrid,
-    trial_log,
-)
+from ..kb.autopilots import KBHybrid, default_reference
+from ..kb.factories import make_fl_adaptive, make_kb_hybrid
 from ..kb.model import RBFYaw, ar1_widening, f_error, fit_froude, fit_rbf, fit_scale
 from ..kb.region import KnowledgeBase
 from ..kb.tables import Grid, build_tables
+from ..kb.trial import identified_model, trial_log
 from ..models import get_ship
 from ..models.base import ShipModel, SteeringLimits
 from ..models.norrbin import Norrbin
