@@ -114,8 +114,8 @@ def test_fuzz_helm_input_counts_every_rejection_and_keeps_steering():
     assert sum(helm.rejected.values()) > 15000
     assert first_order is not None and first_order <= 3  # steering started at once
     assert ticks_with_order == ticks - first_order  # and never stopped
-    assert not helm.hs.failed and helm.mode_text == "AUTO"
-    assert helm.psi_set == pytest.approx(123.4 * DEG)  # garbage commands did not move it
+    assert not helm.alarms.hs.failed and helm.mode_text == "AUTO"
+    assert helm.modes.psi_set == pytest.approx(123.4 * DEG)  # garbage commands did not move it
 
 
 def test_fuzz_parser_never_raises_anything_but_nmea_error():

@@ -47,7 +47,7 @@ def _run(tmp: Path, gap: tuple[float, float] | None, t_end: float = 560.0) -> di
             psi = sim.x[sim.ship.i_psi]
             out["t"].append(t)
             out["e"].append(math.degrees(math.remainder(psi, 2 * math.pi)))
-            out["order"].append(helm.delta_c / DEG)
+            out["order"].append(helm.steering.order / DEG)
     out["reinit"] = helm.counts["autopilot_reinit"]
     return out
 

@@ -64,16 +64,16 @@ def test_engage_holds_present_heading_and_preset_never_moves_by_itself():
     noise = [nmea.htd(90 * DEG, "H", 90 * DEG), nmea.frame("IIHTC,V,,,H,N,,,,,120.0,,,T,R"),
              nmea.alr("001", True, False, "X"), b"$GARBAGE*00", nmea.hdt(200 * DEG, "GP")]
     rig.run(1.0, cmds=[(0.0, "auto")])
-    assert rig.helm.mode == "AUTO"
-    assert rig.helm.psi_set == pytest.approx(40 * DEG, abs=0.3 * DEG)
-    first = rig.helm.psi_set
+    assert rig.helm.modes.mode == "AUTO"
+    assert rig.helm.modes.psi_set == pytest.approx(40 * DEG, abs=0.3 * DEG)
+    first = rig.helm.modes.psi_set
     rig.run(120.0, extra=lambda t: noise if int(t * 10) % 7 == 0 else [])
-    assert rig.helm.psi_set == first  # no operator command: not one bit changed
-    hist = [(n, e) for _, n, e in rig.helm.am.history]
+    assert rig.helm.modes.psi_set == first  # no operator command: not one bit changed
+    hist = [(n, e) for _, n, e in rig.helm.alarms.am.history]
     assert (al.HEADING_FAIL, "raised") in hist
     # an operator command (HTC with status C) does change it
     rig.run(121.0, extra=lambda t: [nmea.htc(50 * DEG)])
-    assert rig.helm.psi_set == pytest.approx(50 * DEG)
+    assert rig.helm.modes.psi_set == pytest.approx(50 * DEG)
 
 
 def test_bumpless_engage_from_standby_with_rudder_over():
@@ -81,7 +81,7 @@ def test_bumpless_engage_from_standby_with_rudder_over():
     rig.sim.order(8 * DEG)  # the helmsman's rudder
     rig.sim.x[-1] = 8 * DEG
     rig.run(5.0)
-    assert rig.orders == [] and rig.helm.mode == "STANDBY"
+    assert rig.orders == [] and rig.helm.modes.mode == "STANDBY"
     rig.run(40.0, cmds=[(5.0, "auto")])
     o = [d for _, d in rig.orders]
     assert o[0] == pytest.approx(8 * DEG, abs=0.05 * DEG)
@@ -93,7 +93,7 @@ def test_rudder_mode_and_back_to_auto_are_bumpless_and_limit_is_indicated():
     rig = Rig()
     rig.run(20.0, cmds=[(0.0, "auto")])
     rig.run(30.0, extra=lambda t: [nmea.htc(None, "R", rudder_angle=-6 * DEG)] if t < 20.05 else [])
-    assert rig.helm.mode == "RUDDER" and rig.orders[-1][1] == pytest.approx(-6 * DEG)
+    assert rig.helm.modes.mode == "RUDDER" and rig.orders[-1][1] == pytest.approx(-6 * DEG)
     n = len(rig.orders)
     rig.run(60.0, extra=lambda t: [nmea.htc(None, "H", rudder_limit=5 * DEG)] if t < 30.05 else [])
     o = [d for _, d in rig.orders[n:]]
@@ -106,7 +106,7 @@ def test_rudder_mode_and_back_to_auto_are_bumpless_and_limit_is_indicated():
     rig.run(80.0, cmds=[(60.0, "+90")])
     o = [d for t, d in rig.orders if t > 60.0]
     assert max(abs(d) for d in o) <= 5 * DEG + 1e-12
-    assert rig.helm.at_limit or any(abs(d) == pytest.approx(5 * DEG) for d in o)
+    assert rig.helm.steering.at_limit or any(abs(d) == pytest.approx(5 * DEG) for d in o)
     htd = [nmea.parse(s) for t, s in rig.sent if t > 60 and s[3:6] == b"HTD"]
     assert any(h.rudder_status == "V" for h in htd)
 
@@ -114,7 +114,7 @@ def test_rudder_mode_and_back_to_auto_are_bumpless_and_limit_is_indicated():
 def test_heading_failure_safe_action_alarm_and_recovery():
     rig = Rig(faults=[Fault("cut", 20.0, 25.0)])
     rig.run(40.0, cmds=[(0.0, "set 10")])
-    hist = rig.helm.am.history
+    hist = rig.helm.alarms.am.history
     t_raise = next(t for t, n, e in hist if n == al.HEADING_FAIL and e == "raised")
     t_clear = next(t for t, n, e in hist if n == al.HEADING_FAIL and e == "cleared")
     assert 2.0 <= t_raise - 19.901 <= 2.2  # last sample before the cut at 19.9 s
@@ -131,17 +131,17 @@ def test_heading_failure_safe_action_alarm_and_recovery():
 def test_frozen_gyro_during_turn_is_a_failure():
     rig = Rig(faults=[Fault("freeze", 10.0, 60.0)])
     rig.run(40.0, cmds=[(0.0, "set 40")])
-    assert rig.helm.hs.failed and rig.helm.hs.cause == "frozen"
-    assert rig.helm.am.alerts[al.HEADING_FAIL].text.endswith("FROZEN")
+    assert rig.helm.alarms.hs.failed and rig.helm.alarms.hs.cause == "frozen"
+    assert rig.helm.alarms.am.alerts[al.HEADING_FAIL].text.endswith("FROZEN")
 
 
 def test_gyro_jump_is_latched_until_the_operator_acknowledges():
     rig = Rig(faults=[Fault("jump", 20.0, 1e9, 25 * DEG)])
     rig.run(30.0, cmds=[(0.0, "auto")])
-    assert rig.helm.hs.failed and rig.helm.hs.cause == "jump"
+    assert rig.helm.alarms.hs.failed and rig.helm.alarms.hs.cause == "jump"
     assert all(d == 0.0 for t, d in rig.orders if t > 21.0)
     rig.run(31.0, extra=lambda t: [nmea.ack(al.HEADING_FAIL)] if t < 30.05 else [])
-    assert not rig.helm.hs.failed
+    assert not rig.helm.alarms.hs.failed
 
 
 def test_off_heading_alarm_escalates_and_ack_sentence_clears_backup():
@@ -151,36 +151,37 @@ def test_off_heading_alarm_escalates_and_ack_sentence_clears_backup():
     rig.helm.modes.psi_set = 20 * DEG  # test-only: set without a commanded turn
     rig.helm.steering.setpoint.jump(20 * DEG)
     rig.run(45.0)
-    hist = [(round(t), n, e) for t, n, e in rig.helm.am.history]
+    hist = [(round(t), n, e) for t, n, e in rig.helm.alarms.am.history]
     raised = [t for t, n, e in hist if n == al.OFF_HEADING and e == "raised"]
     assert raised and 5 <= raised[0] <= 7
     assert any(n == al.BACKUP and e == "raised" and t >= raised[0] + 30 for t, n, e in hist)
     rig.run(46.0, extra=lambda t: [nmea.frame("IIACN,000000,,001,1,A,C")])
-    assert al.BACKUP not in rig.helm.am.alerts
-    assert rig.helm.am.alerts[al.OFF_HEADING].acknowledged
+    assert al.BACKUP not in rig.helm.alarms.am.alerts
+    assert rig.helm.alarms.am.alerts[al.OFF_HEADING].acknowledged
 
 
 def test_heading_monitor_alarm_on_compass_disagreement():
     rig = Rig(compass_error=8 * DEG)
     rig.run(15.0, cmds=[(0.0, "auto")])
-    assert rig.helm.am.alerts[al.HEADING_MONITOR].active
-    assert rig.helm.mon.diff == pytest.approx(-8 * DEG, abs=1.5 * DEG)
+    assert rig.helm.alarms.am.alerts[al.HEADING_MONITOR].active
+    assert rig.helm.alarms.mon.diff == pytest.approx(-8 * DEG, abs=1.5 * DEG)
     ok = Rig(compass_error=2 * DEG).run(15.0, cmds=[(0.0, "auto")])
-    assert al.HEADING_MONITOR not in ok.helm.am.alerts
+    assert al.HEADING_MONITOR not in ok.helm.alarms.am.alerts
 
 
 def test_local_commands_checked():
     rig = Rig()
     rig.run(1.0, cmds=[(0.0, "auto")])
     h = rig.helm
-    s0 = h.psi_set
+    s0 = h.modes.psi_set
     for bad in ["set nan", "set inf", "set", "fly 20", "+x", "rudder 1e9", "ack 1 2"]:
         assert h.command(1.0, bad).startswith("?")
-    assert h.psi_set == s0 and h.counts["commands_rejected"] == 7
+    assert h.modes.psi_set == s0 and h.counts["commands_rejected"] == 7
     assert h.command(1.0, "+15") == "ok"
     # the set course is a compass course: 359.9 deg + 15 deg is 14.9 deg
-    assert math.remainder(h.psi_set - (s0 + 15 * DEG), 2 * math.pi) == pytest.approx(0, abs=1e-12)
-    assert h.command(1.0, "standby") == "ok" and h.mode == "STANDBY"
+    assert math.remainder(h.modes.psi_set - (s0 + 15 * DEG), 2 * math.pi) == \
+        pytest.approx(0, abs=1e-12)
+    assert h.command(1.0, "standby") == "ok" and h.modes.mode == "STANDBY"
 
 
 @pytest.mark.parametrize("name", ["pid", "lqr-observer", "lqg", "fl-adaptive", "kb", "kb-hybrid"])
@@ -275,16 +276,17 @@ def test_htc_preset_rate_of_turn_moves_the_set_point_at_that_rate():
     rig.run(1.0, cmds=[(0.0, "auto 0")])
     cmd = nmea.htc(30 * DEG, turn_mode="T", turn_rate=12 * DEG / 60)  # 12 deg/min
     rig.run(2.0, extra=lambda t: [cmd] if t < 1.05 else [])
-    assert rig.helm.psi_set == pytest.approx(30 * DEG)
+    assert rig.helm.modes.psi_set == pytest.approx(30 * DEG)
     rig.run(51.0)
     # the simulation's RateTurn reference (issue 11: one preset-rate turn, not a plain ramp):
     # it builds the 0.2 deg/s up in max(10 s, T/2) = 10 s (FUJI: T = 8 s), so after 50 s
     # of turning it is 0.2 * (50 - 10 / 2) = 9.0 deg round (a ramp would be at 10.0)
-    assert rig.helm.psi_ref / DEG == pytest.approx(0.2 * (50.0 - 10.0 / 2), abs=0.05)
+    psi_ref = rig.helm.steering.setpoint.psi_ref
+    assert psi_ref / DEG == pytest.approx(0.2 * (50.0 - 10.0 / 2), abs=0.05)
     rig.run(200.0)
-    assert rig.helm.psi_ref == pytest.approx(30 * DEG)
+    assert rig.helm.steering.setpoint.psi_ref == pytest.approx(30 * DEG)
     assert abs(math.remainder(rig.sim.psi / DEG - 30, 360)) < 1.0
-    assert not [n for _, n, e in rig.helm.am.history if n == al.OFF_HEADING]
+    assert not [n for _, n, e in rig.helm.alarms.am.history if n == al.OFF_HEADING]
 
 
 @pytest.mark.parametrize("how", ["auto 60", "set 60", "+60"])
@@ -292,18 +294,18 @@ def test_every_way_of_commanding_a_turn_suppresses_the_off_heading_alarm(how):
     cfg = HelmConfig(alarm=al.AlarmSettings(off_heading_limit=5 * DEG, off_heading_delay=5.0))
     rig = Rig(cfg=cfg)
     rig.run(150.0, cmds=[(0.0, "auto 0"), (10.0, how)])
-    assert rig.helm.psi_set == pytest.approx(60 * DEG)
-    assert not [n for _, n, e in rig.helm.am.history if n == al.OFF_HEADING]
+    assert rig.helm.modes.psi_set == pytest.approx(60 * DEG)
+    assert not [n for _, n, e in rig.helm.alarms.am.history if n == al.OFF_HEADING]
     assert abs(math.remainder(rig.sim.psi / DEG - 60, 360)) < 1.5
 
 
 def test_stuck_rudder_raises_rudder_not_following():
     rig = Rig(faults=[Fault("rudder-stuck", 5.0, 1e9)])
     rig.run(60.0, cmds=[(0.0, "auto 0"), (6.0, "set 40")])
-    hist = [(t, n, e) for t, n, e in rig.helm.am.history if n == al.RUDDER_STUCK]
+    hist = [(t, n, e) for t, n, e in rig.helm.alarms.am.history if n == al.RUDDER_STUCK]
     assert hist and hist[0][2] == "raised" and hist[0][0] < 15.0
     ok = Rig().run(60.0, cmds=[(0.0, "auto 0"), (6.0, "set 40")])
-    assert not [n for _, n, e in ok.helm.am.history if n == al.RUDDER_STUCK]
+    assert not [n for _, n, e in ok.helm.alarms.am.history if n == al.RUDDER_STUCK]
 
 
 def test_sim_server_in_a_seaway_runs_and_stops_by_itself(tmp_path):
@@ -340,7 +342,7 @@ def test_a_failing_autopilot_raises_a_fault_and_the_order_is_held():
         if k == 1:
             helm.command(t, "auto")
         out.append((t, helm.tick(t + 0.001)))
-    hist = [(round(t, 1), n, e) for t, n, e in helm.am.history if n == al.AUTOPILOT_FAULT]
+    hist = [(round(t, 1), n, e) for t, n, e in helm.alarms.am.history if n == al.AUTOPILOT_FAULT]
     assert [e for _, _, e in hist] == ["raised", "cleared", "raised", "cleared"]
     assert helm.counts["autopilot_errors"] == 15
     rors = [nmea.parse(s).delta_c for t, o in out for s in o if s[3:6] == b"ROR"]
@@ -351,10 +353,10 @@ def test_a_failing_autopilot_raises_a_fault_and_the_order_is_held():
 def test_htc_off_heading_limit_outside_5_30_is_refused():
     rig = Rig()
     rig.run(1.0, extra=lambda t: [nmea.htc(None, "H", off_heading_limit=15 * DEG)])
-    assert rig.helm.settings.off_heading_limit == pytest.approx(15 * DEG)
+    assert rig.helm.alarms.off.s.off_heading_limit == pytest.approx(15 * DEG)
     n = rig.helm.counts["commands_rejected"]
     rig.run(1.2, extra=lambda t: [nmea.htc(None, "H", off_heading_limit=40 * DEG)])
-    assert rig.helm.settings.off_heading_limit == pytest.approx(15 * DEG)
+    assert rig.helm.alarms.off.s.off_heading_limit == pytest.approx(15 * DEG)
     assert rig.helm.counts["commands_rejected"] > n
 
 

@@ -73,11 +73,11 @@ def test_a_tick_that_comes_early_holds_the_order_without_stepping():
     ap = Recording(order=0.01)
     helm = steady_helm(ap)
     helm.tick(0.3)
-    assert helm.delta_c == 0.0  # bumpless from the rudder amidships
+    assert helm.steering.order == 0.0  # bumpless from the rudder amidships
     helm.tick(0.33)  # a heading-synchronised tick 0.03 s after the last
     # not stepped: the autopilot's 0.01 held, the bump decayed over the 0.03 s that passed
     assert ap.times == [0.3]
-    assert helm.delta_c == pytest.approx(0.01 - 0.01 * math.exp(-0.03 / 5.0), rel=1e-12)
+    assert helm.steering.order == pytest.approx(0.01 - 0.01 * math.exp(-0.03 / 5.0), rel=1e-12)
     helm.tick(0.4)
     assert ap.times == [0.3, 0.4]
 
@@ -98,7 +98,8 @@ def test_after_a_gap_beyond_max_gap_the_autopilot_resumes_with_its_state():
     for k in range(3, 81):  # the same without the gap, to the same tick at 8.001 s
         twin.feed(nmea.hdt(10 * DEG), 0.1 * k)
         twin.tick(0.1 * k + 0.001)
-    assert helm.delta_c == pytest.approx(twin.delta_c, rel=1e-12)  # no bump of its own
+    # no bump of its own
+    assert helm.steering.order == pytest.approx(twin.steering.order, rel=1e-12)
     assert any("state kept" in e for _, e in helm.log)
     helm.tick(8.101)
     assert len(ap.times) == n_steps + 2  # and on at the loop's period
@@ -118,7 +119,7 @@ def test_bumpless_transfer_decays_with_5_s_in_ship_time_at_any_tick_spacing(seed
     for t in [0.3] + irregular_ticks(seed, 0.4, 20.0):
         helm.feed(nmea.hdt(10 * DEG), t - 0.001)
         helm.tick(t)
-        got.append((t, helm.delta_c))
+        got.append((t, helm.steering.order))
     t0 = got[0][0]
     assert got[0][1] == pytest.approx(8 * DEG, rel=1e-9)
     for t, d in got:
@@ -149,7 +150,8 @@ def test_preset_rate_reference_moves_in_ship_time_with_skipped_ticks():
     rng = random.Random(2)
     rig.run(51.0, ticks=lambda k: k % 10 == 0 or rng.random() > 0.5)
     # RateTurn: 0.2 deg/s reached in 10 s, then constant: 0.2 * (50 - 5) deg after 50 s
-    assert rig.helm.psi_ref / DEG == pytest.approx(0.2 * (50.0 - 10.0 / 2), abs=0.05)
+    psi_ref = rig.helm.steering.setpoint.psi_ref
+    assert psi_ref / DEG == pytest.approx(0.2 * (50.0 - 10.0 / 2), abs=0.05)
 
 
 # ---------------------------------------------------------------- heading sources
@@ -165,7 +167,7 @@ def two_gyros(rig_kw=None, **cfg):
 def test_selected_talker_is_followed_and_the_others_ignored_and_counted():
     rig, bad = two_gyros(heading_source="HEHDT")
     rig.run(30.0, extra=bad, cmds=[(0.5, "auto")])
-    assert rig.helm.psi_set == pytest.approx(30 * DEG, abs=0.3 * DEG)
+    assert rig.helm.modes.psi_set == pytest.approx(30 * DEG, abs=0.3 * DEG)
     assert abs(math.remainder(rig.sim.psi / DEG - 30, 360)) < 0.5
     s = rig.helm.summary()["heading_source"]
     assert s["selected"] == "HEHDT" and s["ignored"]["GPHDT"] == 301
@@ -180,9 +182,9 @@ def test_with_only_the_sentence_the_first_talker_is_latched_and_a_conflict_raise
     assert s["heading_source"]["ignored"]["HEHDT"] > 250
     assert "GPHDT" in rig.helm.status_line(30.0)
     # the two talkers of HDT differ by 30 deg: the conflict is raised after the 5 s delay
-    hist = [(t, e) for t, n, e in rig.helm.am.history if n == al.SOURCE_CONFLICT]
+    hist = [(t, e) for t, n, e in rig.helm.alarms.am.history if n == al.SOURCE_CONFLICT]
     assert hist and hist[0][1] == "raised" and 5.0 <= hist[0][0] <= 5.5
-    assert not [n for _, n, e in rig.helm.am.history if n == al.HEADING_FAIL]
+    assert not [n for _, n, e in rig.helm.alarms.am.history if n == al.HEADING_FAIL]
 
 
 def test_one_wild_first_sample_is_not_a_reference_for_jumps():
@@ -193,19 +195,19 @@ def test_one_wild_first_sample_is_not_a_reference_for_jumps():
     for k in range(1, 100):
         helm.feed(nmea.hdt(30 * DEG), 0.1 * k)
         helm.tick(0.1 * k + 0.001)
-    assert helm.mode_text == "AUTO" and not helm.hs.failed
-    assert helm.psi_set == pytest.approx(30 * DEG)
-    assert helm.hs.counts["jump"] == 0 and helm.hs.counts["unconfirmed"] == 1
-    assert not [n for _, n, e in helm.am.history if n == al.HEADING_FAIL]
+    assert helm.mode_text == "AUTO" and not helm.alarms.hs.failed
+    assert helm.modes.psi_set == pytest.approx(30 * DEG)
+    assert helm.alarms.hs.counts["jump"] == 0 and helm.alarms.hs.counts["unconfirmed"] == 1
+    assert not [n for _, n, e in helm.alarms.am.history if n == al.HEADING_FAIL]
 
 
 def test_a_heading_older_than_the_timeout_is_not_used_as_fresh():
     helm = steady_helm(Recording(), HelmConfig(alarm=al.AlarmSettings(heading_timeout=2.0)))
     helm.feed(nmea.hdt(10 * DEG), 1.0)  # arrived at 1.0 s (however late the loop reads it)
     assert helm.estimate(2.9) is not None
-    assert helm.estimate(3.05) is None and helm.hs.failed
+    assert helm.estimate(3.05) is None and helm.alarms.hs.failed
     helm.decide(3.05)
-    assert helm.mode_text == "AUTO-FAIL" and helm.delta_c == 0.0
+    assert helm.mode_text == "AUTO-FAIL" and helm.steering.order == 0.0
 
 
 # ---------------------------------------------------------------- the rudder limit
@@ -214,14 +216,14 @@ def test_htc_cannot_raise_the_rudder_order_beyond_the_configured_limit():
     rig.run(5.0, cmds=[(0.0, "auto")])
     htc = nmea.frame("IIHTC,V,80.0,R,R,N,80.0,,,,,,,T,C")  # rudder 80 R, limit 80
     rig.run(15.0, extra=lambda t: [htc] if t < 5.05 else [])
-    assert rig.helm.mode == "RUDDER" and rig.helm.rudder_limit == pytest.approx(20 * DEG)
+    assert rig.helm.modes.mode == "RUDDER" and rig.helm.limit.value == pytest.approx(20 * DEG)
     rors = [nmea.parse(s).delta_c for t, s in rig.sent if s[3:6] == b"ROR" and t > 5]
     assert max(rors) == pytest.approx(20 * DEG)
     # back to AUTO with the same limit field and a big turn: never beyond 20 deg, and the
     # status says 20
     htc_h = nmea.frame("IIHTC,V,,,H,N,80.0,,,,250.0,,,T,C")  # heading 250, limit 80
     rig.run(60.0, extra=lambda t: [htc_h] if t < 15.05 else [])
-    assert rig.helm.mode == "AUTO" and rig.helm.psi_set == pytest.approx(250 * DEG)
+    assert rig.helm.modes.mode == "AUTO" and rig.helm.modes.psi_set == pytest.approx(250 * DEG)
     assert max(abs(d) for t, d in rig.orders if t > 15) <= 20 * DEG + 1e-12
     htd = [nmea.parse(s) for t, s in rig.sent if s[3:6] == b"HTD" and t > 15]
     assert htd and all(h.rudder_limit == pytest.approx(20 * DEG) for h in htd)
@@ -252,7 +254,7 @@ def test_commands_from_the_wire_are_refused_unless_opened():
             nmea.frame("IIACN,000000,,002,1,A,C")]
     rig.run(10.0, extra=lambda t: cmds)
     h = rig.helm
-    assert h.mode == "AUTO" and h.psi_set == pytest.approx(10 * DEG)
+    assert h.modes.mode == "AUTO" and h.modes.psi_set == pytest.approx(10 * DEG)
     assert h.counts["commands_refused"] == 50 * 4
     assert len([e for _, e in h.log if "refused" in e]) == 2  # once for HTC, once for ACK
     assert h.feed(cmds[0], 10.0) == "refused"
@@ -366,7 +368,7 @@ def test_event_log_and_alarm_history_are_bounded_with_totals():
     n = 3 * KEEP
     for k in range(n):
         helm.command(1.0 + k * 1e-3, f"set {10 + (k % 2)}")
-        helm.am.set(1.0 + k * 1e-3, al.ROT_FAIL, k % 2 == 0)
+        helm.alarms.am.set(1.0 + k * 1e-3, al.ROT_FAIL, k % 2 == 0)
     s = helm.summary()
     assert len(s["events"]) == KEEP and s["events_total"] >= n
     assert len(s["alarm_history"]) == KEEP and s["alarm_history_total"] == n
@@ -382,7 +384,7 @@ def test_input_overload_alarm_active_5_s_after_the_last_drop():
         if 5.0 <= t < 8.0:
             helm.input_dropped(t, 100)
         helm.tick(t + 0.001)
-        a = helm.am.alerts.get(al.INPUT_OVERLOAD)
+        a = helm.alarms.am.alerts.get(al.INPUT_OVERLOAD)
         if a is not None and a.active and raised is None:
             raised = t
         if raised is not None and cleared is None and (a is None or not a.active):
@@ -453,4 +455,4 @@ def test_replay_of_irregular_ticks_with_commands_gives_the_same_orders(tmp_path)
     res = replay(loaded, again)
     assert res["mismatches"] == 0 and res["orders"] == res["recorded_orders"] == n_orders
     assert again.summary()["alarm_history"] == helm.summary()["alarm_history"]
-    assert [n for _, n, e in again.am.history if e == "raised"].count(al.INPUT_OVERLOAD) == 1
+    assert [n for _, n, e in again.alarms.am.history if e == "raised"].count(al.INPUT_OVERLOAD) == 1

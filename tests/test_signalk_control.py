@@ -142,7 +142,7 @@ def test_token_loopback_and_bad_requests(rig, tmp_path):
     assert request(rig.ctl, "GET", "/state", token=None)[0] == 401
     assert request(rig.ctl, "GET", "/state", token=TOKEN + "x")[0] == 401
     code, reply = request(rig.ctl, "POST", "/command", {"method": "engage"}, token="wrong")
-    assert code == 401 and rig.helm.mode == "STANDBY"
+    assert code == 401 and rig.helm.modes.mode == "STANDBY"
     assert request(rig.ctl, "POST", "/command", {"method": "fly"})[0] == 400
     assert request(rig.ctl, "POST", "/command", ["engage"])[0] == 400
     assert request(rig.ctl, "GET", "/etc/passwd")[0] == 404
@@ -176,7 +176,7 @@ def test_a_stalled_client_does_not_hold_up_the_loop(rig):
     n0 = len(rig.orders)
     with socket.create_connection(("127.0.0.1", rig.ctl.port), timeout=5):
         rig.run(5.0)  # 50 ticks while the connection hangs
-    assert len(rig.orders) - n0 == 50 and rig.helm.mode == "AUTO"
+    assert len(rig.orders) - n0 == 50 and rig.helm.modes.mode == "AUTO"
 
 
 def test_engage_only_with_a_valid_heading(rig):
@@ -186,13 +186,13 @@ def test_engage_only_with_a_valid_heading(rig):
     assert st["state"] == "off-line" and "no valid heading" in st["reason"]
     code, reply = rig.call("engage")
     assert code == 409 and "no valid heading" in reply["message"]
-    assert rig.helm.mode == "STANDBY" and rig.helm.modes.pending is None  # not left pending
+    assert rig.helm.modes.mode == "STANDBY" and rig.helm.modes.pending is None  # not left pending
     rig.feed = True
     rig.run(1.0)
     code, reply = rig.call("engage")
-    assert code == 200 and reply["status"]["state"] == "enabled" and rig.helm.mode == "AUTO"
+    assert code == 200 and reply["status"]["state"] == "enabled" and rig.helm.modes.mode == "AUTO"
     # the target is the heading held at engage (radians)
-    assert abs(wrap_pi(reply["status"]["target"] - rig.helm.meas.psi)) < 0.5 * DEG
+    assert abs(wrap_pi(reply["status"]["target"] - rig.helm.estimator.meas.psi)) < 0.5 * DEG
     events = [e for _, e in rig.helm.log if "signalk command" in e]
     assert "refused: no valid heading" in events[0] and events[1].endswith("done")
 
@@ -228,10 +228,10 @@ def test_target_adjust_dodge_and_refusals_steer_the_ship(rig):
         assert c == code and reply["state"] == "FAILED" and reply["message"], method
     assert "motor ships" in rig.call("tack", "port")[1]["message"]
     assert rig.call("setMode", "compass")[0] == 200
-    assert abs(rig.helm.psi_set - 40 * DEG) < 1e-9 and rig.helm.mode == "AUTO"
+    assert abs(rig.helm.modes.psi_set - 40 * DEG) < 1e-9 and rig.helm.modes.mode == "AUTO"
     # no order ever beyond the rudder limit, whatever was commanded
-    assert max(abs(d) for d in rig.orders) <= rig.helm.rudder_limit + 1e-12
-    assert rig.call("disengage")[0] == 200 and rig.helm.mode == "STANDBY"
+    assert max(abs(d) for d in rig.orders) <= rig.helm.limit.value + 1e-12
+    assert rig.call("disengage")[0] == 200 and rig.helm.modes.mode == "STANDBY"
     st = request(rig.ctl, "GET", "/state")[1]
     assert st["state"] == "disabled" and st["engaged"] is False and st["target"] is None
 
@@ -239,13 +239,13 @@ def test_target_adjust_dodge_and_refusals_steer_the_ship(rig):
 def test_big_dodge_refused_and_a_new_target_ends_the_dodge(rig):
     rig.run(1.0)
     rig.call("engage")
-    psi0 = rig.helm.psi_set
+    psi0 = rig.helm.modes.psi_set
     for _ in range(4):
         assert rig.call("dodge", 20 * DEG)[0] == 200
     assert rig.call("dodge", 20 * DEG)[0] == 409  # 100 deg: beyond the dodge limit
-    assert abs(wrap_pi(rig.helm.psi_set - psi0 - 80 * DEG)) < 1e-9
+    assert abs(wrap_pi(rig.helm.modes.psi_set - psi0 - 80 * DEG)) < 1e-9
     assert rig.call("setState", "enabled")[0] == 200  # engaged already: the dodge goes on
-    assert rig.helm.modes.dodging and abs(wrap_pi(rig.helm.psi_set - psi0 - 80 * DEG)) < 1e-9
+    assert rig.helm.modes.dodging and abs(wrap_pi(rig.helm.modes.psi_set - psi0 - 80 * DEG)) < 1e-9
     assert rig.call("setTarget", 10 * DEG)[0] == 200
     assert not rig.helm.modes.dodging and rig.call("dodge", None)[0] == 409
 
@@ -364,7 +364,7 @@ def test_idle_and_trickling_clients_cannot_delay_a_state_read():
         code, st = request(rig.ctl, "GET", "/state")
         assert code == 200 and st["engaged"] is True
         assert st["t"] == pytest.approx(rig.helm.t_last)  # the last tick's state
-        assert len(rig.orders) - n0 == 20 and rig.helm.mode == "AUTO"
+        assert len(rig.orders) - n0 == 20 and rig.helm.modes.mode == "AUTO"
         c = rig.ctl.counts
         assert c["dropped_idle"] == 0 and c["timeouts"] == 0
         assert c["evicted"] == 110 + 1 - skcontrol.MAX_CONNECTIONS  # the read got in too
@@ -444,7 +444,7 @@ def test_a_request_in_progress_is_never_the_one_dropped_at_the_limit():
         assert rig.ctl.counts["evicted"] == 70 + 1 + 1 - skcontrol.MAX_CONNECTIONS
         rig.step()  # the loop serves the command
         th.join(10)
-        assert out["r"][0] == 200 and rig.helm.mode == "AUTO"
+        assert out["r"][0] == 200 and rig.helm.modes.mode == "AUTO"
     finally:
         for s in idle:
             s.close()

@@ -142,7 +142,7 @@ def test_one_source_is_steered_on_the_others_are_counted_and_ignored():
             for ln in r.lines(delta(src, ("navigation.headingTrue", psi))):
                 h.feed(ln, t)
         h.tick(t + 0.01)
-    assert h.meas.psi == pytest.approx(0.5)
+    assert h.estimator.meas.psi == pytest.approx(0.5)
     s = h.summary()["heading_source"]
     assert s["selected"] == "sim.HEHDT" and s["monitor"] == "sim.HCHDT"
     assert s["ignored"] == {"sim.VW:HDT": 5}
@@ -156,9 +156,9 @@ def test_without_a_named_source_the_first_heard_is_latched():
             for ln in r.lines(delta(src, ("navigation.headingTrue", psi))):
                 h.feed(ln, 0.1 * k)
         h.tick(0.1 * k + 0.01)
-    assert h.heading_source == "b.HEHDT"
+    assert h.inputs.primary.name == "b.HEHDT"
     assert h.summary()["heading_source"]["ignored"] == {"a.HE:HDT": 4}
-    assert h.meas.psi == pytest.approx(0.3)
+    assert h.estimator.meas.psi == pytest.approx(0.3)
 
 
 def test_track_readings_are_kept_with_their_first_source():

@@ -71,7 +71,7 @@ def run(duration: float, current_kn: float = 1.0, cut: float | None = None,
             helm.feed(ln, t)
         if abs(t - 2.0) < 1e-9:
             replies.append(helm.command(t, "track"))
-        if helm.tracking.alarms.wheel_over_pending and t > helm.am.alerts[
+        if helm.tracking.alarms.wheel_over_pending and t > helm.alarms.am.alerts[
                 al.WHEEL_OVER].t_raised + 5.0:
             replies.append(helm.command(t, "confirm"))
         for ln in helm.tick(t):
@@ -79,7 +79,7 @@ def run(duration: float, current_kn: float = 1.0, cut: float | None = None,
         a, b = plotter.wps[plotter.leg], plotter.wps[plotter.leg + 1]
         u = (b - a) / np.hypot(*(b - a))
         xte = (np.array([sim.north, sim.east]) - a) @ np.array([-u[1], u[0]])
-        log.append((t, plotter.leg, xte, sim.psi, helm.mode))
+        log.append((t, plotter.leg, xte, sim.psi, helm.modes.mode))
     return helm, log, replies
 
 
@@ -144,7 +144,7 @@ def test_engage_refused_far_from_the_track_and_pending_without_data():
     far = nmea.apb(900.0, 0.0, "WP2", 0.0, 0.0)  # 900 m to starboard of the plotter's leg
     h.feed(far, 4.1)
     r = h.command(4.2, "track")
-    assert r.startswith("refused:") and "900 m starboard" in r and h.mode == "STANDBY"
+    assert r.startswith("refused:") and "900 m starboard" in r and h.modes.mode == "STANDBY"
     assert h.operator.track_pending is None  # refused for good, not retried
 
 
@@ -176,7 +176,7 @@ def test_fuzzed_position_and_track_sentences_never_stop_track_control(monkeypatc
             helm.feed(ln, t)
         helm.feed(nmea.apb(3.0, 0.0, "WP2", 0.0, 0.0), t)
         if k == 5:
-            assert helm.command(t, "track") == "ok" and helm.mode == "TRACK"
+            assert helm.command(t, "track") == "ok" and helm.modes.mode == "TRACK"
         for _ in range(10):
             helm.feed(fz.mutate(rng), t)
         out = helm.tick(t)
@@ -188,4 +188,4 @@ def test_fuzzed_position_and_track_sentences_never_stop_track_control(monkeypatc
     assert helm.rejected["internal"] == 0 and helm.rejected["field"] > 500
     first = with_order.index(True)  # the first heading is confirmed by three samples
     assert first <= 3 and all(with_order[first:])
-    assert helm.mode == "TRACK"  # the good plotter data kept it in track control
+    assert helm.modes.mode == "TRACK"  # the good plotter data kept it in track control

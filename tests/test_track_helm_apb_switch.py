@@ -70,7 +70,7 @@ def run(change_deg: float, arrival: float, duration: float = 480.0,
             helm.feed(ln, t)
         if k == int(3 * RATE):
             assert helm.command(t, "track") == "ok"
-        if helm.tracking.alarms.wheel_over_pending and t > helm.am.alerts[
+        if helm.tracking.alarms.wheel_over_pending and t > helm.alarms.am.alerts[
                 al.WHEEL_OVER].t_raised + 5.0:
             helm.command(t, "confirm")
         for ln in helm.tick(t):

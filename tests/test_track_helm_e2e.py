@@ -91,12 +91,12 @@ def run(tmp: Path, route: Path, duration: float, sim_flags: list[str],
         while ls.now < duration:
             ls.wait([], 0.5)
             t = ls.now
-            truth.append((t, sim.north, sim.east, sim.psi, helm.mode))
-            for n, a in list(helm.am.alerts.items()):
+            truth.append((t, sim.north, sim.east, sim.psi, helm.modes.mode))
+            for n, a in list(helm.alarms.am.alerts.items()):
                 if n not in (al.WHEEL_OVER, al.BACKUP) and not a.acknowledged \
                         and t >= a.t_raised + 10.0:
                     command(t, f"ack {n}")
-            a = helm.am.alerts.get(al.WHEEL_OVER)
+            a = helm.alarms.am.alerts.get(al.WHEEL_OVER)
             if a is not None and a.active and (not seen or seen[-1] != a.t_raised):
                 seen.append(a.t_raised)
             if seen and helm.tracking.alarms.wheel_over_pending:

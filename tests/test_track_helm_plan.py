@@ -48,7 +48,7 @@ def test_new_plan_staged_then_followed_with_next(tmp_path: Path) -> None:
             sim.handle(ln)
         if t > 150:
             course_after.append(helm.tracking.cmd.track_course)
-    assert replies["track"] == "ok" and helm.mode == "TRACK"
+    assert replies["track"] == "ok" and helm.modes.mode == "TRACK"
     assert replies["next0"].startswith("refused: the waypoints cannot change")
     assert replies["bad"].startswith("refused:") and "nothere.csv" in replies["bad"]
     assert replies["plan"] == "ok" and replies["next"] == "ok"

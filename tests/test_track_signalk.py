@@ -73,7 +73,7 @@ def twins(tmp_path_factory):
         out_a, out_b = a.tick(t), b.tick(t)
         for ln in out_a:
             sim.handle(ln)
-        rows.append((t, a.tracking.cmd, b.tracking.cmd, a.mode, b.mode))
+        rows.append((t, a.tracking.cmd, b.tracking.cmd, a.modes.mode, b.modes.mode))
         del out_b
     return a, b, rows
 
@@ -100,9 +100,9 @@ def test_a_signal_k_position_cut_is_a_position_sensor_failure(twins):
     raised = [t for t, n, e in b.alarms.am.history if n == POSITION_FAIL and e == "raised"]
     # the last fix came at CUT - 1 s (1 Hz); the timeout is 3 s
     assert raised == [pytest.approx(CUT - 1.0 + 3.0, abs=1.0 / RATE + 1e-9)]
-    assert b.mode == "AUTO" and a.mode == "TRACK"          # safe heading mode
+    assert b.modes.mode == "AUTO" and a.modes.mode == "TRACK"          # safe heading mode
     c_last = [cb.course for t, _, cb, _, _ in rows if t < raised[0] and cb][-1]
-    assert abs(wrap_pi(b.psi_set - c_last)) < 0.1 * DEG   # on the last commanded course
+    assert abs(wrap_pi(b.modes.psi_set - c_last)) < 0.1 * DEG   # on the last commanded course
 
 
 def test_a_signal_k_position_source_is_named_by_its_source():

@@ -299,9 +299,9 @@ class Commissioning:
             if back is not None:
                 h.command(t, back)
         inp = h.inputs
-        active = [n for n, act, _, _ in h.am.current() if act]
-        cmd = pr.step(t, h.meas, h.mode, h.psi_set, active, inp.rudder_value(t),
-                      inp.rot_value(t), inp.speed_value(t), h.delta_c)
+        active = [n for n, act, _, _ in h.alarms.am.current() if act]
+        cmd = pr.step(t, h.estimator.meas, h.modes.mode, h.modes.psi_set, active,
+                      inp.rudder_value(t), inp.rot_value(t), inp.speed_value(t), h.steering.order)
         if cmd is not None:
             h.command(t, cmd)
         order = h.decide(t)

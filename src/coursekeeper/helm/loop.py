@@ -278,18 +278,18 @@ class Helm:
     def outputs(self, t: float) -> list[bytes]:
         """Sentences of this tick: ROR (when steering), HTD (every ``htd_period``), ALR/ALF
         (on a change and every ``alr_repeat`` while an alarm is present)."""
-        m = self.meas
-        trk, tracking = self.tracking, self.mode == "TRACK"
+        m, md = self.estimator.meas, self.modes
+        trk, tracking = self.tracking, md.mode == "TRACK"
         cmd = trk.cmd if trk is not None and tracking else None
-        st = Status(HTD_MODE[self.mode], self.modes.track_course if tracking else self.psi_set,
+        st = Status(HTD_MODE[md.mode], md.track_course if tracking else md.psi_set,
                     None if m is None else m.psi,
-                    self.at_limit, self.alarms.off.active, self.limit.value,
-                    self.settings.off_heading_limit, self.steering.setpoint.turn_rate,
+                    self.steering.at_limit, self.alarms.off.active, self.limit.value,
+                    self.alarms.off.s.off_heading_limit, self.steering.setpoint.turn_rate,
                     off_track_limit_m=None if trk is None or not tracking else trk.limit(),
                     track=None if cmd is None else cmd.track_course,
                     off_track=None if trk is None or not tracking else trk.alarms.xte_active,
                     xte_m=None if cmd is None else cmd.xte_m)
-        out = self.output.sentences(t, self.delta_c, st, self.alarms.am)
+        out = self.output.sentences(t, self.steering.order, st, self.alarms.am)
         self.t_last = t
         return out
 
@@ -298,94 +298,48 @@ class Helm:
         the rudder ordered amidships (ROR 0, the safe order whatever the mode was) and HTD in
         standby, after which nothing more is sent; the Helm is left in STANDBY, the event
         logged.  Nothing (``[]``) when it was not steering."""
-        if self.mode == "STANDBY":
+        if self.modes.mode == "STANDBY":
             return []
-        self.log.append((t, f"{self.mode} -> STANDBY: the pilot stopped ({why}); "
+        self.log.append((t, f"{self.modes.mode} -> STANDBY: the pilot stopped ({why}); "
                                   "rudder ordered amidships"))
         self.command(t, "standby")
-        m = self.meas
+        m = self.estimator.meas
         tk = self.cfg.talker_out
         return [nmea.ror(0.0, tk),
                 nmea.htd(None, "M", None if m is None else m.psi, talker=tk,
                          rudder_limit=self.limit.value,
-                         off_heading_limit=self.settings.off_heading_limit)]
+                         off_heading_limit=self.alarms.off.s.off_heading_limit)]
 
     # ------------------------------------------------------------------ state, for people
-    # read-only views of the parts' state that operators' tools and the tests read; the
-    # parts themselves are reached directly (``helm.modes``, ``helm.steering``, ...)
-    @property
-    def mode(self) -> str:
-        return self.modes.mode
-
-    @property
-    def psi_set(self) -> float | None:
-        """The preset heading (rad): changed only by operator commands."""
-        return self.modes.psi_set
-
-    @property
-    def psi_ref(self) -> float | None:
-        """The set point fed to the autopilot (moves at a preset rate of turn if given)."""
-        return self.steering.setpoint.psi_ref
-
-    @property
-    def delta_c(self) -> float | None:
-        """The last order (rad; None in standby)."""
-        return self.steering.order
-
-    @property
-    def at_limit(self) -> bool:
-        return self.steering.at_limit
-
-    @property
-    def rudder_limit(self) -> float:
-        return self.limit.value
-
-    @property
-    def meas(self) -> Measurement | None:
-        return self.estimator.meas
-
-    @property
-    def settings(self) -> al.AlarmSettings:
-        return self.alarms.off.s
-
-    @property
-    def hs(self) -> al.HeadingSensor:
-        return self.alarms.hs
-
-    @property
-    def am(self) -> al.AlertManager:
-        return self.alarms.am
-
-    @property
-    def mon(self) -> al.HeadingMonitor:
-        return self.alarms.mon
-
+    # the parts own their state and are read directly: ``helm.modes.mode``, ``.psi_set``;
+    # ``helm.steering.order``, ``.at_limit``, ``.setpoint.psi_ref``; ``helm.limit.value``;
+    # ``helm.estimator.meas``; ``helm.alarms.hs``, ``.am``, ``.mon``, ``.off.s`` (the alarm
+    # settings); ``helm.inputs.primary.name`` (the selected heading source)
     @property
     def mode_text(self) -> str:
-        if self.mode in ("AUTO", "TRACK") and (self.hs.failed or self.meas is None):
-            return self.mode + "-FAIL"
-        return self.mode
-
-    @property
-    def heading_source(self) -> str | None:
-        """The selected heading source, e.g. ``HEHDT`` (``HDT?`` before one is latched)."""
-        return self.inputs.primary.name
+        """The mode as the operator sees it, ``AUTO-FAIL`` / ``TRACK-FAIL`` without a valid
+        heading (kept on the Helm: no part knows it, it joins the modes, the heading sensor's
+        failure and the estimate)."""
+        mode = self.modes.mode
+        if mode in ("AUTO", "TRACK") and (self.alarms.hs.failed or self.estimator.meas is None):
+            return mode + "-FAIL"
+        return mode
 
     def status_line(self, t: float) -> str:
-        m = self.meas
+        m = self.estimator.meas
 
         def f(x: float | None, w: int = 6, p: int = 1) -> str:
             return "---".rjust(w) if x is None else f"{x / DEG:{w}.{p}f}"
 
         rej = sum(self.rejected.values())
-        counts, ap = self.inputs.counts, self._reports
+        counts, ap, md, st = self.inputs.counts, self._reports, self.modes, self.steering
         return (f"t={t:8.1f}s {self.mode_text:<9} HDG {f(None if m is None else m.psi)} "
-                f"{self.heading_source} SET "
-                f"{f(self.modes.track_course if self.mode == 'TRACK' else self.psi_set)} "
+                f"{self.inputs.primary.name} SET "
+                f"{f(md.track_course if md.mode == 'TRACK' else md.psi_set)} "
                 f"ERR {f(self.e, 5)} ROT "
                 f"{f(None if m is None else m.r * 60, 6)}/min RUD "
-                f"{f(None if m is None else m.delta, 5)} ORD {f(self.delta_c, 5)}"
-                f"{' LIMIT' if self.at_limit else ''} deg | alarms {self.am.summary()} | "
+                f"{f(None if m is None else m.delta, 5)} ORD {f(st.order, 5)}"
+                f"{' LIMIT' if st.at_limit else ''} deg | alarms {self.alarms.am.summary()} | "
                 f"rx {counts['rx']} rej {rej}"
                 + (f" drop {counts['input_dropped']}" if counts["input_dropped"] else "")
                 + (f" | {ap.adaptation_text()}" if _adapts(ap) else "")
@@ -398,7 +352,7 @@ class Helm:
         assert trk is not None
         pos = "POS FAIL" if trk.failed else ("POS ok" if trk.alarms.pos.ne is not None
                                             else "POS -")
-        if self.mode != "TRACK" or trk.cmd is None:
+        if self.modes.mode != "TRACK" or trk.cmd is None:
             return f"TRK off {pos}"
         c = trk.cmd
         wop = f" WOP {c.time_to_wop_s:.0f} s" if math.isfinite(c.time_to_wop_s) else ""
@@ -408,22 +362,21 @@ class Helm:
 
     def summary(self) -> dict[str, Any]:
         """Counts, state and the kept events and alarm history (with their totals)."""
-        inp, ap = self.inputs, self._reports
-        return {"mode": self.mode_text, "psi_set_deg": None if self.psi_set is None
-                else self.psi_set / DEG,
-                "heading_deg": None if self.meas is None else self.meas.psi / DEG,
+        inp, ap, psi_set, m = self.inputs, self._reports, self.modes.psi_set, self.estimator.meas
+        return {"mode": self.mode_text, "psi_set_deg": None if psi_set is None else psi_set / DEG,
+                "heading_deg": None if m is None else m.psi / DEG,
                 "heading_source": {"configured": self.cfg.heading_source,
-                                   "selected": self.heading_source,
+                                   "selected": self.inputs.primary.name,
                                    "monitor": inp.monitor_source.name,
                                    "ignored": dict(inp.ignored_sources)},
                 "accept_commands": self.cfg.accept_commands,
                 "rudder_limit_deg": self.limit.value / DEG,
                 "link": self.link or None,
                 "counts": dict(self.counts), "rejected": dict(self.rejected),
-                "heading_samples": dict(self.hs.counts),
-                "alarm_history": [(t, n, e) for t, n, e in self.am.history],
-                "alarm_history_total": self.am.history.total,
-                "alarms": self.am.current(), "events": list(self.log),
+                "heading_samples": dict(self.alarms.hs.counts),
+                "alarm_history": [(t, n, e) for t, n, e in self.alarms.am.history],
+                "alarm_history_total": self.alarms.am.history.total,
+                "alarms": self.alarms.am.current(), "events": list(self.log),
                 "adaptation": ap.adaptation() if _adapts(ap) else None,
                 "track": None if self.tracking is None else {
                     **self.tracking.summary(),
