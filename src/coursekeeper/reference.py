@@ -11,11 +11,14 @@ Works on floats and on arrays over runs.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 from .errors import ConfigError
 from .ops import SCALAR
 from .units import DEG, wrap_pi
+
+if TYPE_CHECKING:
+    from .ops import Ops
 
 #: a schedule entry is in force from ``t_i - SCHEDULE_EPS`` on (sample times are k * dt)
 SCHEDULE_EPS = 1e-9
@@ -81,12 +84,12 @@ class ReferenceModel3:
         self.ops = SCALAR
         self.psi_d = self.r_d = self.a_d = 0.0
 
-    def reset(self, psi, r=0.0, a=0.0, ops=SCALAR):
+    def reset(self, psi: Any, r: Any = 0.0, a: Any = 0.0, ops: Ops = SCALAR) -> None:
         """Re-initialise at the ship's state (bumpless start of a manoeuvre)."""
         self.ops = ops
         self.psi_d, self.r_d, self.a_d = psi, r, a
 
-    def step(self, psi_ref, dt):
+    def step(self, psi_ref: Any, dt: float) -> tuple[Any, Any, Any]:
         """Advance by ``dt`` towards ``psi_ref``; returns ``(psi_d, r_d, a_d)``."""
         ops, w, z2 = self.ops, self.omega, 2.0 * self.zeta + 1.0
         jerk = w * w * w * wrap_pi(psi_ref - self.psi_d) - z2 * w * w * self.r_d - z2 * w * self.a_d

@@ -21,15 +21,16 @@ equals its single run (``tests/test_seaway.py``).
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
-from ..models.base import Env
+from ..models.base import Env, ShipModel
 from ..ops import ARRAY, SCALAR
 from ..reference import course_at
 from ..units import DEG
 from .current import Current
-from .waves import WaveField, WaveYaw
+from .waves import ShapingFilter, WaveField, WaveYaw
 from .wind import Wind, WindAreas, apparent_wind, blendermann, rudder_moment_per_rad
 
 _OPS = {False: SCALAR, True: ARRAY}
@@ -53,8 +54,9 @@ class Seaway:
         scenario file's ``[environment]``).
     """
 
-    def __init__(self, ship, waves: WaveField | None = None, wind: Wind | None = None,
-                 current: Current | None = None, course=0.0, wave_method: str = "sinusoids",
+    def __init__(self, ship: ShipModel, waves: WaveField | None = None, wind: Wind | None = None,
+                 current: Current | None = None, course: Any = 0.0,
+                 wave_method: str = "sinusoids",
                  wind_areas: WindAreas | None = None, wave_kw: dict | None = None,
                  delta_w: float = 0.0):
         self.ship, self.waves, self.wind, self.current = ship, waves, wind, current
@@ -71,7 +73,7 @@ class Seaway:
                                     T_yaw=float(np.mean(T)), method=wave_method, **(wave_kw or {}))
 
     @property
-    def wave_filter(self):
+    def wave_filter(self) -> ShapingFilter | None:
         """The shaping filter fitted to the wave-yaw spectrum on the first set course (None
         in calm water): what a wave-filter autopilot would be tuned to."""
         if self.wave_yaw is None:
@@ -90,7 +92,7 @@ class Seaway:
     def course_at(self, t: float) -> float:
         return course_at(self.schedule, t)
 
-    def reset(self, seeds, dt: float, n_steps: int):
+    def reset(self, seeds: Any, dt: float, n_steps: int) -> None:
         self.batch = np.ndim(seeds) != 0
         self.n = len(seeds) if self.batch else 1   # runs
         for part in (self.wave_yaw, self.wind, self.current):
@@ -98,7 +100,7 @@ class Seaway:
                 part.start(seeds, dt)
         self._wave_course = self.schedule[0][1]
 
-    def wind_loads(self, V, psi):
+    def wind_loads(self, V: Any, psi: Any) -> Any:
         """``(X, Y, N)`` (N, N m) of wind speed ``V`` on a ship on course ``psi`` at ``U0``."""
         assert self.wind is not None        # called only with a wind
         gamma, Vr = apparent_wind(V, self.wind.dir_from, psi, self.ship.U0)
@@ -107,7 +109,7 @@ class Seaway:
     #: the engine passes the plant state to env() (see Scenario.disturbance)
     uses_state = True
 
-    def env(self, k: int, t: float, x=None) -> Env:
+    def env(self, k: int, t: float, x: Any = None) -> Env:
         """The environment at plant step ``k``; with the plant state ``x`` the wind is taken
         on the ship's actual heading and speed (in a turn the apparent wind turns with the
         ship), else on the set course at the nominal speed."""
@@ -141,7 +143,7 @@ class Seaway:
         return Env(dw, cx, cy, X, Y, N, psi_w, r_w)
 
     @classmethod
-    def from_spec(cls, ship, spec: dict, course=0.0) -> "Seaway":
+    def from_spec(cls, ship: ShipModel, spec: dict, course: Any = 0.0) -> "Seaway":
         """A seaway from the SI description of :func:`coursekeeper.config.seaway_spec` (the
         scenario file's ``[environment]`` and the ``simulate`` flags).  Waves from
         ``wave_dir`` (default: from ahead on the initial course), wind from ``wind_dir``

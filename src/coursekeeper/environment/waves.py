@@ -53,7 +53,9 @@ use its RAO table (MSS ``waveForceRAO``) through :class:`WaveYaw` with ``rao=``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +109,7 @@ def sea_state_of(Hs: float) -> int:
     return 9
 
 
-def pierson_moskowitz(w, Hs: float, Tp: float):
+def pierson_moskowitz(w: Any, Hs: float, Tp: float) -> np.ndarray:
     """Modified Pierson-Moskowitz spectrum ``S(w)`` (m^2 s/rad), one-sided, ``w`` in rad/s.
 
     ``S = 5/16 Hs^2 wp^4 w^-5 exp(-5/4 (wp/w)^4)``, ``wp = 2 pi / Tp``; integrates to
@@ -120,7 +122,8 @@ def pierson_moskowitz(w, Hs: float, Tp: float):
     return np.where(w > 0, S, 0.0)
 
 
-def jonswap(w, Hs: float, Tp: float, gamma: float = 3.3, exact_norm: bool = False):
+def jonswap(w: Any, Hs: float, Tp: float, gamma: float = 3.3,
+            exact_norm: bool = False) -> np.ndarray:
     """JONSWAP spectrum (m^2 s/rad): ``A_gamma S_PM(w) gamma^exp(-(w-wp)^2/(2 sigma^2 wp^2))``.
 
     ``A_gamma = 1 - 0.287 ln(gamma)`` (DNV-RP-C205 eq 3.5.5.3) makes the area ``Hs^2/16`` to
@@ -144,7 +147,7 @@ def jonswap(w, Hs: float, Tp: float, gamma: float = 3.3, exact_norm: bool = Fals
     return (1.0 - 0.287 * math.log(gamma)) * S
 
 
-def spectrum(kind: str, w, Hs: float, Tp: float, gamma: float = 3.3):
+def spectrum(kind: str, w: Any, Hs: float, Tp: float, gamma: float = 3.3) -> np.ndarray:
     """``kind`` = ``"pm"`` or ``"jonswap"``."""
     if kind == "pm":
         return pierson_moskowitz(w, Hs, Tp)
@@ -153,7 +156,7 @@ def spectrum(kind: str, w, Hs: float, Tp: float, gamma: float = 3.3):
     raise ConfigError(f"wave spectrum {kind!r}: accepted 'pm' or 'jonswap'")
 
 
-def encounter_frequency(w, U: float, beta: float):
+def encounter_frequency(w: Any, U: float, beta: float) -> Any:
     """``w_e = w - w^2 U cos(beta) / g`` (rad/s), deep water; ``beta = 0`` following seas,
     ``pi`` head seas (Fossen 2021 eq 10.67).  May be negative in following seas (a wave
     overtaken by the ship)."""
@@ -161,8 +164,9 @@ def encounter_frequency(w, U: float, beta: float):
     return w - w * w * U * np.cos(beta) / G
 
 
-def yaw_rao(w, beta: float, L: float, U: float, T_yaw: float | None = None,
-            r_z: float = 0.25, a66: float = 1.0, draft: float = 0.055, w_min: float = 0.2):
+def yaw_rao(w: Any, beta: float, L: float, U: float, T_yaw: float | None = None,
+            r_z: float = 0.25, a66: float = 1.0, draft: float = 0.055,
+            w_min: float = 0.2) -> np.ndarray:
     """Amplitude of first-order wave yaw per metre of wave amplitude (rad/m) - see the module
     docstring for the model.  ``w`` wave frequency (rad/s), ``beta`` encounter angle (rad),
     ``L`` (m), ``U`` (m/s), ``T_yaw`` the Nomoto time constant (s, None: no damping), ``r_z``
@@ -203,18 +207,18 @@ class ShapingFilter:
     def variance(self) -> float:
         return self.K_w ** 2 / (4.0 * self.lam * self.w0)
 
-    def psd(self, w):
+    def psd(self, w: Any) -> np.ndarray:
         """One-sided output spectrum ``|h(jw)|^2 / pi`` (unit^2 s/rad)."""
         w = np.asarray(w, dtype=float)
         den = (self.w0 ** 2 - w * w) ** 2 + (2 * self.lam * self.w0 * w) ** 2
         return (self.K_w * w) ** 2 / den / math.pi
 
-    def state_space(self):
+    def state_space(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         A = np.array([[0.0, 1.0], [-self.w0 ** 2, -2.0 * self.lam * self.w0]])
         B = np.array([[0.0], [self.K_w]])
         return A, B, np.array([[0.0, 1.0]])
 
-    def discrete(self, dt: float):
+    def discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact discretisation for white noise: ``x_(k+1) = Phi x_k + chol(Qd) n_k``,
         ``n_k ~ N(0, I)``; returns ``(Phi, Lq)`` with ``Lq Lq' = Qd`` (Van Loan)."""
         A, B, _ = self.state_space()
@@ -222,7 +226,7 @@ class ShapingFilter:
         return Phi, np.linalg.cholesky(Qd + 1e-30 * np.eye(2))
 
 
-def fit_shaping_filter(w, S) -> ShapingFilter:
+def fit_shaping_filter(w: Any, S: Any) -> ShapingFilter:
     """Fit :class:`ShapingFilter` to a one-sided spectrum sampled at ``w`` (rad/s).
 
     ``w0`` at the spectrum's peak, ``K_w`` from the variance ``m0 = int S dw``, ``lam`` by
@@ -314,7 +318,7 @@ class WaveField:
         hs, tp = sea_state(code)
         return cls(hs, tp if hs > 0 else 10.0, kind, gamma, dir_from)
 
-    def S(self, w):
+    def S(self, w: Any) -> np.ndarray:
         return spectrum(self.kind, w, self.Hs, self.Tp, self.gamma)
 
     def beta(self, psi: float) -> float:
@@ -354,7 +358,8 @@ class WaveYaw:
 
     def __init__(self, field: WaveField, L: float, U: float, psi: float = 0.0,
                  T_yaw: float | None = None, method: str = "sinusoids", n_components: int = 100,
-                 rao=None, gain: float = 1.0, w_range=(0.2, 3.5), spreading: bool = True):
+                 rao: Callable[[Any, float], Any] | None = None, gain: float = 1.0,
+                 w_range: tuple[float, float] = (0.2, 3.5), spreading: bool = True):
         if method not in ("sinusoids", "filter"):
             raise ConfigError(f"wave method {method!r}: accepted 'sinusoids' or 'filter'")
         if not (isinstance(n_components, int) and 1 <= n_components <= 10000):
@@ -372,7 +377,8 @@ class WaveYaw:
         self.filter = self._fit() if field.Hs > 0 else None
         self._beta0, self._filter0 = self.beta, self.filter   # restored by start()
 
-    def yaw_spectrum(self, n_bins: int = 400, n_w: int = 20000):
+    def yaw_spectrum(self, n_bins: int = 400,
+                     n_w: int = 20000) -> tuple[np.ndarray, np.ndarray]:
         """Spectrum of ``psi_w`` in encounter frequency: ``(w_e grid [rad/s], S [rad^2 s])``,
         mapped from the wave spectrum by energy conservation (bins over ``|w_e|``)."""
         w = np.linspace(self.w_lo, self.w_hi, n_w)
@@ -425,13 +431,13 @@ class WaveYaw:
         amp = self.gain * self._rao(w, b) * np.sqrt(2.0 * self.field.S(w) * dw)
         return encounter_frequency(w, self.U, b), amp
 
-    def components(self, seed: int):
+    def components(self, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(w_e [rad/s], amplitude [rad], phase [rad])`` of the sinusoids of run ``seed``."""
         draw = self._draw(seed)
         we, amp = self._encounter(draw, self.beta)
         return we, amp, draw[1]
 
-    def start(self, seeds, dt: float):
+    def start(self, seeds: Any, dt: float) -> None:
         """Prepare a run (``seeds`` an int) or a batch (a list), on the initial heading."""
         self.dt = float(dt)
         self.batch = np.ndim(seeds) != 0
@@ -462,7 +468,7 @@ class WaveYaw:
             self._x1 = Lp[0, 0] * z[0]
             self._x2 = Lp[1, 0] * z[0] + Lp[1, 1] * z[1]
 
-    def set_heading(self, psi: float, k: int):
+    def set_heading(self, psi: float, k: int) -> None:
         """The ship is on heading ``psi`` (rad) from plant step ``k`` on: new encounter angle,
         frequencies and amplitudes.  The sum of sinusoids cross-fades linearly from the old
         to the new components over ``blend_s`` (60 s: about the time of a turn), so the
@@ -495,7 +501,7 @@ class WaveYaw:
         A, B, _ = self.filter.state_space()
         return sla.solve_continuous_lyapunov(A, -B @ B.T)
 
-    def at(self, k: int):
+    def at(self, k: int) -> tuple[Any, Any]:
         """``(psi_w, r_w)`` at plant step ``k`` (steps must be visited in order for the
         filter method); floats for one run, arrays over runs in a batch."""
         if self._mode == "calm":

@@ -38,6 +38,7 @@ from .model import (
     PEIdentifier,
     RBFYaw,
     ScaleIdentifier,
+    YawModel,
     at_speed_ratio,
     project,
 )
@@ -131,16 +132,18 @@ class HeadingObserver:
         Observer gains per step.
     """
 
-    def __init__(self, model, h, l_psi=0.3, l_rpsi=0.01, l_r=0.2, l_d=0.0):
+    def __init__(self, model: YawModel, h: float, l_psi: float = 0.3, l_rpsi: float = 0.01,
+                 l_r: float = 0.2, l_d: float = 0.0):
         self.model, self.h = model, float(h)
         self.l_psi, self.l_rpsi, self.l_r = float(l_psi), float(l_rpsi), float(l_r)
         self.l_d = float(l_d)
         self.psi = self.r = self.d = 0.0
 
-    def reset(self, psi, r):
+    def reset(self, psi: float, r: float) -> None:
         self.psi, self.r, self.d = float(psi), float(r), 0.0
 
-    def update(self, psi_m, r_m, delta, learn_bias=True):
+    def update(self, psi_m: float, r_m: float, delta: float,
+               learn_bias: bool = True) -> tuple[float, float]:
         h = self.h
         self.psi += h * self.r
         self.r += h * float(self.model.rdot(self.r, delta + self.d))
@@ -186,13 +189,13 @@ class FLAutopilot(Autopilot):
         _single_run_reset(self, ops, n_runs, meas0, psi_set0)
         self._set = psi_set0
 
-    def step(self, t, meas, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         if psi_set != self._set:              # new set course: restart the reference bumplessly
             self.law.reinit(meas.psi, meas.r, meas.delta)
             self._set = psi_set
-        return self.law.command(meas.psi, meas.r, meas.delta, psi_set)
+        return self.law.command(meas.psi, meas.r, meas.delta, float(psi_set))
 
-    def internal_values(self):
+    def internal_values(self) -> tuple[float, ...]:
         L = self.law
         return (L.e, L.psi_d, L.r_d, L.f_hat, L.b_hat, L.s)
 
@@ -445,7 +448,7 @@ class KBHybrid(Autopilot):
         self.rebuild_t: list[float] = []    # ship times of the rebuilds (s)
         self.rebuild_errors: list[str] = []  # builds that failed (the old tables kept)
         self._u_tab = self.U0               # speed (m/s) the tables are built for
-        self._u_on = None                   # filtered speed measured on a steady course
+        self._u_on: float | None = None     # filtered speed measured on a steady course
         self.sched_log: list[tuple] = []    # (t, speed of the new tables m/s) per reschedule
         if self.identify:
             assert self.prior is not None, "identification starts from a prior model"
@@ -461,6 +464,7 @@ class KBHybrid(Autopilot):
         self._dither_rng = stream(self.dither_seed, "kb-dither")
         self._dither_v, self._dither_next, self._dither_x = 0.0, 0.0, 0.0
         if self.obs is not None:
+            assert self.prior is not None       # an observer is built on a prior only
             self.obs.model = self.prior
             self.obs.reset(self.law.psi_d, 0.0 if meas0 is None else meas0.r)
 
@@ -613,8 +617,9 @@ class KBHybrid(Autopilot):
         no_carry = self.ctl.decide(r_k, e, d_kb + bias_old).order - bias_old
         self.swaps.append((t, held, new, no_carry, would, self.mode == KB))
 
-    def step(self, t, meas, psi_set):
+    def step(self, t: float, meas: Measurement, psi_set: Value) -> Value:
         psi, r, d = meas.psi, meas.r, meas.delta
+        psi_set = float(psi_set)                # one ship at a time (not vectorised)
         self._dither_share()
         if psi_set != self._set:
             self.law.reinit(psi, r, d)
@@ -701,7 +706,7 @@ class KBHybrid(Autopilot):
             self._dither_x += self.dt * float(self.gear.rate(self._dither_v, self._dither_x,
                                                              SCALAR))
 
-    def internal_values(self):
+    def internal_values(self) -> tuple[float, ...]:
         L = self.law
         k = float(self.k_now) if self.k_now < INF else float("nan")
         km = float(self.kmin) if self.kmin < INF else float("nan")

@@ -50,12 +50,16 @@ Orders near the zero region (``orders``):
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from ..errors import ConfigError
+from ..steering import SteeringGear
 from ..units import DEG, wrap_pi
+from .model import YawModel
 from .region import INF, KnowledgeBase
 from .tables import FAR_MARGIN, _rk4_tables
 
@@ -240,7 +244,7 @@ class KBController:
         return ((1.0 - wr) * (1.0 - wd)) * B[0, 0] + (wr * (1.0 - wd)) * B[1, 0] + \
             ((1.0 - wr) * wd) * B[0, 1] + (wr * wd) * B[1, 1]
 
-    def region_of(self, r, e, delta) -> int:
+    def region_of(self, r: float, e: float, delta: float) -> int:
         """Region index of a measured state (nearest node; INF off the grid)."""
         e = wrap_pi(e)
         return int(self._lookup(np.array([r, e, delta]), self._cube(e)))
@@ -333,8 +337,11 @@ class KBController:
         return Decision(i, float(order), K, J, Kstar, kmin, rule)
 
 
-def walk_check(kb: KnowledgeBase, model, gear, n: int = 50, rng: np.random.Generator | None = None,
-               max_steps: int | None = None, decide=None) -> dict:
+def walk_check(kb: KnowledgeBase, model: YawModel, gear: SteeringGear, n: int = 50,
+               rng: np.random.Generator | None = None,
+               max_steps: int | None = None,
+               decide: Callable[[float, float, float], Decision] | None = None
+               ) -> dict[str, Any]:
     """Drive the internal model from random finite nodes with the decision rule.
 
     See docs/borkowski.md §2.

@@ -160,7 +160,7 @@ class FLAdaptive:
     """
 
     def __init__(self, delta_max: float, h: float, gains: FLGains = FLGains(),
-                 ref: ReferenceModel3 | None = None, theta0=None):
+                 ref: ReferenceModel3 | None = None, theta0: np.ndarray | None = None):
         if not (h > 0 and delta_max > 0):
             raise ConfigError(f"fl h = {h}, delta_max = {delta_max}: must be > 0")
         self.g = gains

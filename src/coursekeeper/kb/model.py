@@ -25,10 +25,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 
+from ..autopilots.base import Value
 from ..errors import ConfigError, DataError
 from ..models.norrbin import norrbin_H
 from ..units import DEG
@@ -42,15 +43,15 @@ class YawModel:
 
     b: float = 0.0
 
-    def f(self, r):
+    def f(self, r: Value) -> Any:
         """Drift term ``f(r)`` (rad/s^2) for yaw rate ``r`` (rad/s)."""
         raise NotImplementedError
 
-    def rdot(self, r, delta):
+    def rdot(self, r: Value, delta: Value) -> Any:
         """Yaw acceleration (rad/s^2) for yaw rate ``r`` (rad/s) and rudder ``delta`` (rad)."""
         return self.f(r) + self.b * delta
 
-    def steady_rate(self, delta, r_max=2 * DEG, n=4001):
+    def steady_rate(self, delta: float, r_max: float = 2 * DEG, n: int = 4001) -> float:
         """Steady turn rate (rad/s) at rudder ``delta`` (rad): the root of ``f(r) + b delta`` on
         the rudder's side nearest to zero within ``[-r_max, r_max]`` (nan if none)."""
         r = np.linspace(-r_max, r_max, n)
@@ -87,7 +88,7 @@ class NorrbinYaw(YawModel):
             raise ConfigError(f"Norrbin yaw model K={self.K}, T={self.T}: need K > 0, T > 0")
         self.b = self.K / self.T
 
-    def f(self, r):
+    def f(self, r: Value) -> Any:
         return -norrbin_H(r, self.n1, self.n3) / self.T
 
 
@@ -98,7 +99,7 @@ def rbf_centres(r_span: float = 1.0 * DEG, m: int = 11) -> np.ndarray:
     return np.linspace(-r_span, r_span, m)
 
 
-def rbf_features(r, centres, sigma):
+def rbf_features(r: Value, centres: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian base functions ``xi_m(r) = exp(-(r - c_m)^2 / (2 sigma^2))``.
 
     Parameters
@@ -151,7 +152,7 @@ class RBFYaw(YawModel):
     def _core(self, r):
         return rbf_features(r, self.centres, self.sigma) @ self.theta
 
-    def f(self, r):
+    def f(self, r: Value) -> Any:
         r = np.asarray(r, dtype=float)
         lo, hi = self.centres[0], self.centres[-1]
         rc = np.clip(r, lo, hi)
@@ -172,7 +173,7 @@ class RBFYaw(YawModel):
         return RBFYaw(self.centres.copy(), self.sigma, self.theta.copy(), self.b)
 
 
-def yaw_model_of(ship) -> YawModel:
+def yaw_model_of(ship: Any) -> YawModel:
     """The exact ``f(r) + b delta`` form of a 1-DOF library ship (Norrbin or Nomoto 1).
 
     Raises
@@ -190,7 +191,8 @@ def yaw_model_of(ship) -> YawModel:
                       "knowledge base from a trial log (fit_rbf / --from-log)")
 
 
-def window_regressors(r, delta, h: float, n_win: int, centres, sigma):
+def window_regressors(r: np.ndarray, delta: np.ndarray, h: float, n_win: int,
+                      centres: np.ndarray, sigma: float) -> tuple[np.ndarray, np.ndarray]:
     """Regression rows of ``(r(t+T) - r(t))/T = theta^T mean(xi(r)) + b mean(delta)``.
 
     Differencing over a window ``T = n_win h`` instead of one step keeps rate-sensor noise
@@ -218,7 +220,7 @@ def window_regressors(r, delta, h: float, n_win: int, centres, sigma):
     return X, y
 
 
-def window_means(a, n_win: int):
+def window_means(a: np.ndarray, n_win: int) -> np.ndarray:
     """Trapezoidal means of ``a`` (shape (n,) or (n, k)) over every window of ``n_win`` sample
     intervals (the regressors of :func:`window_regressors`), via cumulative sums."""
     a = np.asarray(a, float)
@@ -226,7 +228,7 @@ def window_means(a, n_win: int):
     return (c[n_win:] - c[:-n_win]) / n_win
 
 
-def ridge_ls(X, y, ridge: float = 1e-6):
+def ridge_ls(X: np.ndarray, y: np.ndarray, ridge: float = 1e-6) -> np.ndarray:
     """Least squares ``X w ~ y`` on column-scaled regressors with a Tikhonov weight ``ridge``
     relative to the data scale (keeps directions without data at 0)."""
     scale = np.sqrt(np.mean(X * X, axis=0)) + 1e-30
@@ -235,7 +237,8 @@ def ridge_ls(X, y, ridge: float = 1e-6):
     return np.linalg.solve(A, Xs.T @ y) / scale
 
 
-def fit_rbf(r, delta, h: float, window_s: float = 2.0, r_span: float = 1.0 * DEG, m: int = 11,
+def fit_rbf(r: np.ndarray, delta: np.ndarray, h: float, window_s: float = 2.0,
+            r_span: float = 1.0 * DEG, m: int = 11,
             ridge: float = 1e-6) -> RBFYaw:
     """Least-squares fit of ``r' = theta^T xi(r) + b delta`` to a recorded log.
 
@@ -365,7 +368,7 @@ class WindowRLS(_Windows):
         self._setup()
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._clear()
         self._w = self.model.params()
         self._P = self.p0 * np.eye(self.prior.centres.size + 1)
@@ -460,7 +463,7 @@ class PEIdentifier(_Windows):
             raise ConfigError(f"identifier pe_min = {self.pe_min}: must be > 0")
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._clear()               # n_updates: windows that moved the model
         self._reset_info(self.prior.centres.size + 1)
 
@@ -480,7 +483,7 @@ class PEIdentifier(_Windows):
         relative standard error <= ``b_sd_max``."""
         return self.b_info >= self.pe_min and self.b_sd <= self.b_sd_max
 
-    def f_info(self, r) -> np.ndarray:
+    def f_info(self, r: np.ndarray) -> np.ndarray:
         """Information on ``f(r)`` (``1 / (u^T R^-1 u)``, ``u = [xi(r), 0]``) at the rates ``r``
         (rad/s, array): how well the data in memory determine the drift term there."""
         n = self._R.shape[0]
@@ -490,7 +493,7 @@ class PEIdentifier(_Windows):
         q = np.einsum("ij,ij->i", U @ V, (U @ V) / (ev + 1e-9))
         return 1.0 / q
 
-    def determines_f(self, r, info_min: float) -> bool:
+    def determines_f(self, r: np.ndarray, info_min: float) -> bool:
         """The data in memory determine ``b``, and ``f`` at every rate of ``r`` (rad/s) with
         information >= ``info_min``: e.g. turns to both sides before the tables for both
         sides are rebuilt."""
@@ -595,7 +598,7 @@ class ScaleIdentifier(_Windows):
                               "both must be > 0")
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._clear()
         self._p0 = self.prior.params().copy()
         self._x_unit = (0.1 * self.prior.b) ** 2     # a full-scale (0.1 rad) rudder's slope^2
@@ -614,7 +617,7 @@ class ScaleIdentifier(_Windows):
         return (self._n >= self.n_min and self.b_info >= self.pe_min
                 and self.b_sd <= self.b_sd_max)
 
-    def determines_f(self, r, info_min: float) -> bool:
+    def determines_f(self, r: np.ndarray, info_min: float) -> bool:
         """``f`` is the prior's shape times ``c``: determined wherever ``c`` is."""
         return self.b_determined
 
@@ -707,7 +710,7 @@ class PolyYaw(YawModel):
         if self.a.shape != (3,):
             raise ConfigError(f"PolyYaw a shape {self.a.shape}: expected (3,)")
 
-    def f(self, r):
+    def f(self, r: Value) -> Any:
         r = np.asarray(r, dtype=float)
         return self.a[0] + self.a[1] * r + self.a[2] * r * np.abs(r) / R_REF
 
@@ -718,7 +721,7 @@ class PolyYaw(YawModel):
         return PolyYaw(self.a.copy(), self.b)
 
     @staticmethod
-    def features(r) -> np.ndarray:
+    def features(r: Value) -> np.ndarray:
         """``[1, r, r|r| / R_REF]`` per rate (shape (n, 3) for an array ``r``)."""
         r = np.asarray(r, dtype=float)
         return np.stack([np.ones_like(r), r, r * np.abs(r) / R_REF], axis=-1)
@@ -759,7 +762,9 @@ def at_speed_ratio(model: YawModel, q: float) -> YawModel:
     return _AtSpeed(model, q)
 
 
-def froude_rows(r, delta, q, h: float, n_win: int, centres=None, sigma=None):
+def froude_rows(r: np.ndarray, delta: np.ndarray, q: np.ndarray, h: float, n_win: int,
+                centres: np.ndarray | None = None,
+                sigma: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """Window rows of the speed-normalised model ``r' = q^2 (F(r / q) + b delta)``, ``q = U /
     U0`` (Froude scaling at constant length: ``K ~ U/L, T ~ L/U``, so ``f`` and ``b`` scale
     with ``q^2`` and rates with ``q``; Fossen 2021, §7.1).  With ``centres`` the RBF form,
@@ -776,7 +781,8 @@ def froude_rows(r, delta, q, h: float, n_win: int, centres=None, sigma=None):
     return X, (r[n_win:] - r[:-n_win]) / (n_win * h)
 
 
-def fit_froude(r, delta, u, h: float, U0: float, window_s: float = 2.0,
+def fit_froude(r: np.ndarray, delta: np.ndarray, u: np.ndarray, h: float, U0: float,
+               window_s: float = 2.0,
                r_span: float = 1.0 * DEG, m: int = 11, ridge: float = 1e-6) -> RBFYaw:
     """Least-squares fit of the speed-normalised :class:`PolyYaw` model (:func:`froude_rows`) to
     a log with speed ``u`` (m/s), the model at ``U0``, as an RBF model on ``m`` centres over
@@ -816,7 +822,7 @@ class FroudeIdentifier(PEIdentifier):
         self.r_span = float(max(abs(self.prior.centres[0]), abs(self.prior.centres[-1])))
         super().__post_init__()
 
-    def reset(self):
+    def reset(self) -> None:
         self._clear()
         self.poly = project(self.prior, PolyYaw(np.zeros(3), self.prior.b), self.r_span)
         self._sc = np.array([1.0, R_REF, R_REF, 0.1])      # regressors O(1), rudder per 0.1 rad
@@ -851,9 +857,9 @@ class FroudeIdentifier(PEIdentifier):
             return
         ra, da, qa = (np.asarray(b) for b in (self._buf_r, self._buf_d, self._buf_q))
         self._buf_r, self._buf_d, self._buf_q = [float(r)], [float(delta)], [q]
-        X, y = froude_rows(ra, da, qa, self.h, self.n_win)
+        X, ys = froude_rows(ra, da, qa, self.h, self.n_win)
         Xr, _ = froude_rows(ra, da, qa, self.h, self.n_win, self.model.centres, self.model.sigma)
-        y = float(y[0])
+        y = float(ys[0])
         self._keep((Xr[0], y))
         # the data's mean speed ratio, forgotten as the information is (before the step: the
         # tables' model is F at it)
@@ -863,7 +869,8 @@ class FroudeIdentifier(PEIdentifier):
         self._absorb(X[0] / self._sc, y)
 
 
-def window_row(r, delta, h: float, centres, sigma):
+def window_row(r: np.ndarray, delta: np.ndarray, h: float, centres: np.ndarray,
+               sigma: float) -> tuple[np.ndarray, float]:
     """One regression row of a window of samples ``r`` (rad/s), ``delta`` (rad) at period
     ``h`` (s): trapezoidal means of ``[xi(r), delta]`` and the slope ``(r_end - r_0)/T``."""
     xi = rbf_features(r, centres, sigma)

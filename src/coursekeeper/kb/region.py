@@ -24,11 +24,13 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from ..autopilots.base import Value
 from ..errors import DataError
 from .tables import Grid, Tables
 
@@ -76,7 +78,8 @@ def zero_region(grid: Grid) -> np.ndarray:
     return mr[:, None, None] & me[None, :, None] & md[None, None, :]
 
 
-def build_region_plain(tables: Tables, k_max: int | None = None, return_sweeps: bool = False):
+def build_region_plain(tables: Tables, k_max: int | None = None, return_sweeps: bool = False
+                       ) -> np.ndarray | tuple[np.ndarray, int]:
     """Region cube by plain value iteration (the reference builder, docs/borkowski.md §2).
 
     ``Region <- min(Region, 1 + min_i Region[succ(n, i)])`` over the full cube until nothing
@@ -222,7 +225,8 @@ class KnowledgeBase:
         return self.tables.grid
 
     @classmethod
-    def build(cls, tables: Tables, meta: dict | None = None, clock=time.perf_counter):
+    def build(cls, tables: Tables, meta: dict | None = None,
+              clock: Callable[[], float] = time.perf_counter) -> "KnowledgeBase":
         t0 = clock()
         cube = build_region(tables)
         far = cls.far_tables(tables)
@@ -246,7 +250,8 @@ class KnowledgeBase:
     def finite_fraction(self) -> float:
         return float(np.mean(self.region < INF))
 
-    def index(self, r, e, delta):
+    def index(self, r: Value, e: Value, delta: Value
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Nearest-node indices ``(j, k, l)`` and an on-grid flag (rad/s, rad, rad)."""
         g = self.grid
         j = np.rint((np.asarray(r) + g.r_max) / g.dr).astype(np.intp)
@@ -255,7 +260,7 @@ class KnowledgeBase:
         on = (j >= 0) & (j < g.n_r) & (k >= 0) & (k < g.n_e) & (l >= 0) & (l < g.n_d)
         return j, k, l, on
 
-    def lookup(self, r, e, delta):
+    def lookup(self, r: Value, e: Value, delta: Value) -> np.ndarray:
         """Region index of the nearest node of ``(r, e, delta)``; INF off the grid."""
         j, k, l, on = self.index(r, e, delta)
         g = self.grid
@@ -273,7 +278,7 @@ class KnowledgeBase:
         return out
 
     # ---- save / load ------------------------------------------------------------------
-    def save(self, path) -> Path:
+    def save(self, path: str | Path) -> Path:
         """Write grid, tables, cube and provenance to ``.npz`` (SI units)."""
         path = Path(path)
         arrays: dict = dict(self.tables.save_arrays())
@@ -285,7 +290,7 @@ class KnowledgeBase:
         return path
 
     @classmethod
-    def load(cls, path) -> "KnowledgeBase":
+    def load(cls, path: str | Path) -> "KnowledgeBase":
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as z:

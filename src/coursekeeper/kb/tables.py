@@ -19,14 +19,17 @@ typo corrected, :func:`inter` / :func:`paper_inter`).
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
+from typing import Any
 
 import numpy as np
 
+from ..autopilots.base import Value
 from ..errors import ConfigError, DataError
 from ..integrate import rk4_step
 from ..ops import ARRAY
 from ..steering import SteeringGear
 from ..units import DEG
+from .model import YawModel
 
 _TOL = 1e-12
 #: with a far cube (Grid.far_de), the far cube decides where |e| > e_max - FAR_MARGIN (rad)
@@ -150,21 +153,21 @@ class Grid:
     def step_dec(self) -> float:
         return self.ddelta if self.ddelta_dec is None else self.ddelta_dec
 
-    def r_nodes(self):
+    def r_nodes(self) -> np.ndarray:
         return -self.r_max + self.dr * np.arange(self.n_r)
 
-    def e_nodes(self):
+    def e_nodes(self) -> np.ndarray:
         return -self.e_max + self.de * np.arange(self.n_e)
 
-    def d_nodes(self):
+    def d_nodes(self) -> np.ndarray:
         return -self.delta_max + self.ddelta * np.arange(self.n_d)
 
-    def orders(self, delta):
+    def orders(self, delta: Value) -> np.ndarray:
         """Rudder orders of the decisions at rudder angle ``delta`` (rad), eq (3), clipped."""
         return np.clip(np.asarray(delta, float)[..., None] + self.step_dec * np.asarray(self.m),
                        -self.delta_max, self.delta_max)
 
-    def zero_mask(self):
+    def zero_mask(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Boolean masks of O_0 on each axis ``(r, e, delta)`` (eq 8)."""
         return (np.abs(self.r_nodes()) <= self.r0 + _TOL, np.abs(self.e_nodes()) <= self.e0 + _TOL,
                 np.abs(self.d_nodes()) <= self.delta0 + _TOL)
@@ -194,7 +197,7 @@ class Grid:
         return cls(**d)
 
     @classmethod
-    def parse(cls, spec: str, **base) -> "Grid":
+    def parse(cls, spec: str, **base: Any) -> "Grid":
         """Grid from ``"key=value,..."`` with values in degrees/seconds at this edge.
 
         Keys: ``dt, r_max_deg_s, dr_deg_s, e_max_deg, de_deg, delta_max_deg, ddelta_deg,
@@ -222,12 +225,12 @@ class Grid:
 
 
 # ---- interpolation (eqs 5-7) -------------------------------------------------------------
-def inter(x, xa, xb, ya, yb):
+def inter(x: Value, xa: Value, xb: Value, ya: Value, yb: Value) -> Value:
     """Linear interpolation ``ya + (yb - ya) (x - xa) / (xb - xa)`` (the intended ``inter``)."""
     return ya + (yb - ya) * (x - xa) / (xb - xa)
 
 
-def paper_inter(x1, x2, x3, x4, x5, x6):
+def paper_inter(x1: Value, x2: Value, x3: Value, x4: Value, x5: Value, x6: Value) -> Value:
     """The paper's ``inter(x1..x6)`` with the misplaced bracket corrected (docs/borkowski.md §1).
 
     ``x1, x2``: table values at the lower and the next node; ``x3``: the measured value;
@@ -272,7 +275,7 @@ class Tables:
                 raise DataError(f"table {nm} has shape {getattr(self, nm).shape}, grid needs {shp}")
         self._stack = np.ascontiguousarray(np.stack([self.R, self.Psi, self.Delta], axis=-1))
 
-    def predict(self, r, delta):
+    def predict(self, r: Value, delta: Value) -> np.ndarray:
         """State one period ahead for every decision, by bilinear interpolation (eqs 5-7).
 
         Parameters
@@ -301,7 +304,7 @@ class Tables:
         hi = c + wr * (d - c)      # ... and at the next one (n4 = n3 + n_delta)
         return lo + wd * (hi - lo)  # inter along delta (eq 5)
 
-    def save_arrays(self, prefix="t_") -> dict:
+    def save_arrays(self, prefix: str = "t_") -> dict[str, np.ndarray]:
         return {prefix + "R": self.R, prefix + "Psi": self.Psi, prefix + "Delta": self.Delta,
                 prefix + "valid": self.valid}
 
@@ -322,7 +325,7 @@ def _rk4_tables(model, grid: Grid, gear: SteeringGear, r0, d0, order):
     return r, psi, d
 
 
-def build_tables(model, grid: Grid = Grid(), gear: SteeringGear = SteeringGear(),
+def build_tables(model: YawModel, grid: Grid = Grid(), gear: SteeringGear = SteeringGear(),
                  source: str = "model") -> Tables:
     """Fill R, Psi, Delta from an internal model (docs/borkowski.md §1).
 
@@ -345,8 +348,10 @@ def build_tables(model, grid: Grid = Grid(), gear: SteeringGear = SteeringGear()
     return Tables(grid, R, P, D, valid, source)
 
 
-def tables_from_log(t, psi, r, delta, order, grid: Grid = Grid(),
-                    gear: SteeringGear = SteeringGear(), fill_model=None, min_count: int = 1,
+def tables_from_log(t: np.ndarray, psi: np.ndarray, r: np.ndarray, delta: np.ndarray,
+                    order: np.ndarray, grid: Grid = Grid(),
+                    gear: SteeringGear = SteeringGear(), fill_model: YawModel | None = None,
+                    min_count: int = 1,
                     snap_tol: float = 0.5, source: str = "log") -> Tables:
     """Tables from recorded signals (docs/borkowski.md §1; Borkowski 2017's inference engine).
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +28,7 @@ from ..kb.tables import Grid, build_tables
 from ..kb.trial import identified_model
 from ..metrics import REVERSAL_DEG, _reversals, compute_metrics
 from ..models import get_ship
-from ..models.base import Env
+from ..models.base import Env, ShipModel
 from ..ops import SCALAR
 from ..reference import ReferenceModel3
 from ..rng import stream
@@ -114,10 +115,10 @@ class WaveYaw:
         Damping of the filter.
     """
 
-    def __init__(self, sigma=1.0 * DEG, omega0=0.5, zeta=0.1):
+    def __init__(self, sigma: float = 1.0 * DEG, omega0: float = 0.5, zeta: float = 0.1):
         self.sigma, self.omega0, self.zeta = float(sigma), float(omega0), float(zeta)
 
-    def reset(self, seeds, dt, n_steps):
+    def reset(self, seeds: Any, dt: float, n_steps: int) -> None:
         seed = int(np.atleast_1d(seeds)[0])
         w = stream(seed, "wave-yaw").standard_normal(n_steps + 1)
         x = v = 0.0
@@ -131,7 +132,7 @@ class WaveYaw:
         out *= self.sigma / (np.std(out) + 1e-30)
         self._d = out
 
-    def env(self, k, t):
+    def env(self, k: int, t: float) -> Env:
         return Env(delta_w=float(self._d[k]))
 
 
@@ -251,7 +252,8 @@ def _disturbed(gear):
              _scenario(gear, disturbance=WaveYaw(1.0 * DEG))))
 
 
-def run_fl_on(ship, gear, setting, sc):
+def run_fl_on(ship: ShipModel, gear: SteeringGear, setting: dict,
+              sc: Scenario) -> dict:
     """The row of the FL with the reference model ``setting`` on scenario ``sc``."""
     return _row(simulate(ship, make_fl_adaptive(ship, {"gear": gear,
                                                        **_fl_setting_opts(setting)}), sc))
@@ -360,7 +362,9 @@ def _pair(xs, nd=1):
     return " / ".join(_fmt(x, nd) for x in xs)
 
 
-def run(out_dir, quick: bool = False, clock=time.perf_counter, progress=None) -> dict:
+def run(out_dir: str | Path, quick: bool = False,
+        clock: Callable[[], float] = time.perf_counter,
+        progress: Callable[[str], Any] | None = None) -> dict:
     """Run the experiment; write ``report.md``, ``fig3.png``, ``results.json`` into ``out_dir``.
 
     ``progress``: optional callable taking one line of text, called as each stage starts

@@ -26,10 +26,13 @@ excitation check relaxed (what happens when the identifier is let move there).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from ..autopilots.base import Value
 from ..engine import Scenario, simulate
 from ..kb.autopilots import KBHybrid, default_reference
 from ..kb.factories import make_fl_adaptive, make_kb_hybrid
@@ -38,9 +41,11 @@ from ..kb.region import KnowledgeBase
 from ..kb.tables import Grid, build_tables
 from ..kb.trial import identified_model, trial_log
 from ..models import get_ship
-from ..models.base import ShipModel, SteeringLimits
+from ..models.base import Env, ShipModel, SteeringLimits
 from ..models.norrbin import Norrbin
+from ..ops import Ops
 from ..results import SimResult
+from ..steering import SteeringGear
 from ..units import DEG, KNOT
 from .numbers import fmt
 
@@ -77,18 +82,19 @@ class ScheduledSwitch(ShipModel):
         self._i_t = len(a.state_names)
         self.i_psi, self.i_r, self.i_u, self.i_x, self.i_y = a.i_psi, a.i_r, a.i_u, a.i_x, a.i_y
 
-    def rhs(self, x, delta, env, ops):
+    def rhs(self, x: Sequence[Value], delta: Value, env: Env, ops: Ops) -> list:
         i = self._i_t          # the engine appends the rudder angle after the ship's states
         ship = self.a if x[i] < self.t_switch else self.b
         return list(ship.rhs(x[:i], delta, env, ops)) + [1.0]
 
-    def initial_state(self, psi=0.0, r=0.0, u=None, x=0.0, y=0.0):
+    def initial_state(self, psi: float = 0.0, r: float = 0.0, u: float | None = None,
+                      x: float = 0.0, y: float = 0.0) -> list:
         return list(self.a.initial_state(psi, r, u, x, y)) + [0.0]
 
-    def speed(self, x, ops):
+    def speed(self, x: Sequence[Value], ops: Ops) -> Value:
         return self.a.speed(x[:self._i_t], ops)
 
-    def nomoto2(self):
+    def nomoto2(self) -> tuple[Any, Any, Any, Any]:
         return self.a.nomoto2()
 
 
@@ -296,7 +302,8 @@ SPIRAL_DEG = (5.0, 10.0, 15.0, 20.0)
 TARGET_RATE_PCT, TARGET_NEUTRAL_DEG, TARGET_IAE_PCT, TARGET_OVERSHOOT_DEG = 10.0, 0.2, 5.0, 1.0
 
 
-def neutral_rudder(rate_of, lo: float = -5 * DEG, hi: float = 5 * DEG, n: int = 30) -> float:
+def neutral_rudder(rate_of: Callable[[float], float], lo: float = -5 * DEG, hi: float = 5 * DEG,
+                   n: int = 30) -> float:
     """The rudder (rad) of zero steady turn rate, by bisection on ``rate_of(delta)``."""
     a, b = lo, hi
     fa = rate_of(a)
@@ -310,7 +317,7 @@ def neutral_rudder(rate_of, lo: float = -5 * DEG, hi: float = 5 * DEG, n: int = 
     return 0.5 * (a + b)
 
 
-def spiral(ship) -> dict:
+def spiral(ship: ShipModel) -> dict:
     """The ship's spiral test: steady turn rate (deg/s) at :data:`SPIRAL_DEG` to starboard and
     port, and its neutral rudder (deg)."""
     rates = {f"{sg * d:g}": ship.steady_turn_rate(sg * d * DEG) / DEG
@@ -333,7 +340,8 @@ def spiral_error(m: dict, ship_sp: dict) -> tuple[float, float]:
     return max(errs), m["neutral_deg"] - ship_sp["neutral_deg"]
 
 
-def trial_scatter(ship, gear, seeds=range(6)) -> list:
+def trial_scatter(ship: ShipModel, gear: SteeringGear,
+                  seeds: Iterable[int] = range(6)) -> list:
     """The random-step trial fit (:func:`identified_model`) for each seed: b relative to seed
     0's, f's error against seed 0's, and its spiral against the ship's."""
     fits = [identified_model(ship, gear, seed=s) for s in seeds]
@@ -349,7 +357,8 @@ def trial_scatter(ship, gear, seeds=range(6)) -> list:
     return out
 
 
-def closed_loop_fit(ship, gear, trial: RBFYaw, fl_opts, n_legs, dither_deg) -> RBFYaw:
+def closed_loop_fit(ship: ShipModel, gear: SteeringGear, trial: RBFYaw, fl_opts: dict,
+                    n_legs: int, dither_deg: float) -> RBFYaw:
     """The RBF fit (:func:`fit_rbf`, as for the trial) to the log of the correct-model KB's own
     run of the experiment (identification off, with the dither): the model of the data the
     identifier sees, which on a nonlinear ship is not the trial's."""
@@ -359,8 +368,10 @@ def closed_loop_fit(ship, gear, trial: RBFYaw, fl_opts, n_legs, dither_deg) -> R
     return fit_rbf(res["r"], res["delta"], float(res.t[1] - res.t[0]))
 
 
-def wrong_model(ship, gear, trial: RBFYaw, fl_opts, n_legs=4, dither_deg=0.0,
-                closed_loop=False, probe=False, full=False, froude=False) -> dict:
+def wrong_model(ship: ShipModel, gear: SteeringGear, trial: RBFYaw, fl_opts: dict,
+                n_legs: int = 4, dither_deg: float = 0.0,
+                closed_loop: bool = False, probe: bool = False, full: bool = False,
+                froude: bool = False) -> dict:
     """Experiments 1/2 on ``ship``: KBs on the trial fit scaled by 0.5 and 2, identification
     on (the default identifier, time-scale, with the default rebuild policy, ``steady``, and
     the paper's ``fl``, and with the dither if ``dither_deg``); the correct-model KB with
@@ -427,7 +438,8 @@ def wrong_model(ship, gear, trial: RBFYaw, fl_opts, n_legs=4, dither_deg=0.0,
     return out
 
 
-def speed_change(gear, fl_opts, t_switch=2 * LEG_S, n_legs=6) -> dict:
+def speed_change(gear: SteeringGear, fl_opts: dict, t_switch: float = 2 * LEG_S,
+                 n_legs: int = 6) -> dict:
     """Experiment 3: the stand-in slows from 15 to 10 kn at ``t_switch`` (s)."""
     fast, slow = standin(_U15, "standin-15kn"), standin(10 * KNOT, "standin-10kn")
     ship = ScheduledSwitch(fast, slow, t_switch)
@@ -453,7 +465,8 @@ def speed_change(gear, fl_opts, t_switch=2 * LEG_S, n_legs=6) -> dict:
             "b_15kn": m15.b, "b_10kn": m10.b}
 
 
-def extend(out_dir, res: dict, gear, prior: RBFYaw, fl_opts: dict, progress=None) -> dict:
+def extend(out_dir: str | Path, res: dict, gear: SteeringGear, prior: RBFYaw, fl_opts: dict,
+           progress: Callable[[str], Any] | None = None) -> dict:
     """Run the adaptation experiments; add ``res["adaptation"]``, rewrite ``results.json``
     and append the section to ``report.md`` in ``out_dir``."""
     from ..results import write_json
@@ -867,7 +880,8 @@ def _lowpass(u, tau: float, h: float, n: int = 1):
     return u
 
 
-def svf_fit(r, d, h, basis: RBFYaw, tau: float, n: int) -> RBFYaw:
+def svf_fit(r: np.ndarray, d: np.ndarray, h: float, basis: RBFYaw, tau: float,
+            n: int) -> RBFYaw:
     """Idea (a): the state-variable-filter fit, ``L r' = theta^T L xi(r) + b L delta`` with
     ``L = 1/(1 + tau s)^n`` on every signal (``L r' = (L_{n-1} r - L_n r)/tau``): the
     equation error weighted towards the frequencies below ``1/tau``."""

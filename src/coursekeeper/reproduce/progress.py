@@ -2,9 +2,12 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from typing import Any
 
 
-def stages(progress, n: int, clock=time.perf_counter):
+def stages(progress: Callable[[str], Any] | None, n: int,
+           clock: Callable[[], float] = time.perf_counter) -> Callable[[str], None]:
     """``stage(text)``: announce the start of the next of ``n`` stages as one line
     ``"[i/n] text"`` (with the time the previous stage took) through ``progress(line)``;
     nothing if ``progress`` is None."""
