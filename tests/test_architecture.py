@@ -2,6 +2,7 @@
 section the code cites exists, the interfaces are abstract where they should be, and the
 doctested Examples of the entry points hold."""
 import doctest
+import importlib
 import re
 from pathlib import Path
 
@@ -36,8 +37,11 @@ DOC = ROOT / "docs" / "architecture.md"
 DOCTEST_MODULES = (registry, base, engine, integrate, reference, scenario, geo, numbers)
 #: and those of part 23b (the entry points' Returns and Examples; units: show_fields)
 DOCTEST_MODULES += (metrics, results, units, models_base, maneuvers, trials, checks)
-#: and of issue 23 (part 23d): the KB's trial builders
-DOCTEST_MODULES += (kb_trial,)
+#: and of issue 23 (part 23d): the KB's trial builders, the design functions (imported by
+#: name: ``coursekeeper.design.lqr`` is also the function the package exports) and the
+#: package's entry points in config, sensors and models
+DOCTEST_MODULES += (kb_trial,) + tuple(importlib.import_module(f"coursekeeper.{m}") for m in (
+    "design.lqr", "design.kalman", "design.observers", "config", "sensors", "models"))
 
 
 def test_architecture_examples_run():

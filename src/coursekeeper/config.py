@@ -173,6 +173,16 @@ def load_ship(path: str | Path) -> ShipModel:
     ShipModel
         A fresh model; a bad file raises :class:`~coursekeeper.errors.ConfigError` naming the
         file and the field.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "myship.toml"
+    >>> _ = f.write_text('name = "slow"\\nmodel = "nomoto1"\\nL_m = 100.0\\nU_kn = 12.0\\n'
+    ...                  'K_1_s = 0.05\\nT_s = 20.0\\n')
+    >>> s = load_ship(f)
+    >>> s.name, s.nomoto1()
+    ('slow', (0.05, 20.0))
     """
     from .models import PARAMETRIC_MODELS, builtin_names
 
@@ -192,6 +202,11 @@ def get_ship(name: str | Path) -> ShipModel:
     """A fresh ship: a built-in by name (:func:`coursekeeper.models.get_ship`), or a user ship
     from a ``.toml`` path (:func:`load_ship`).  What every ``--ship`` flag, scenario file and
     sweep grid takes (``coursekeeper.get_ship``).
+
+    Returns
+    -------
+    ShipModel
+        A fresh model (changing it changes no other caller's ship).
 
     Examples
     --------

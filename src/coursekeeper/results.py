@@ -355,7 +355,25 @@ class SimResult:
 def load_csv(path: str | Path) -> SimResult:
     """Read a trajectory CSV (``t_s`` plus columns with unit suffixes) back into SI.
 
-    Raises :class:`DataError` naming the file and line for any malformed row.
+    Returns
+    -------
+    SimResult
+        The signals in SI (``psi_deg`` is read back as ``psi`` in rad) and the run's
+        metadata from the file's ``# meta:`` line.
+
+    Raises
+    ------
+    DataError
+        Naming the file and line for any malformed row.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> f = pathlib.Path(tempfile.mkdtemp()) / "log.csv"
+    >>> _ = f.write_text("t_s,psi_deg\\n0.0,90.0\\n0.1,91.0\\n")
+    >>> res = load_csv(f)
+    >>> res.t.tolist(), [round(float(p / DEG), 9) for p in res["psi"]]
+    ([0.0, 0.1], [90.0, 91.0])
     """
     path = Path(path)
     try:

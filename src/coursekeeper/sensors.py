@@ -150,11 +150,35 @@ class Readout:
 
 def heading_sensor(sigma_deg: float = 0.0, bias_deg: float = 0.0, quantum_deg: float = 0.0,
                    period: float = 0.0) -> Sensor:
-    """A gyro compass, parameters at the edge in degrees."""
+    """A gyro compass, parameters at the edge in degrees.
+
+    Returns
+    -------
+    Sensor
+        The same sensor in SI (rad).
+
+    Examples
+    --------
+    >>> s = heading_sensor(sigma_deg=0.1, period=1.0)
+    >>> round(s.sigma / DEG, 12), s.period, s.noisy
+    (0.1, 1.0, True)
+    """
     return Sensor(sigma_deg * DEG, bias_deg * DEG, quantum_deg * DEG, period)
 
 
 def rate_sensor(sigma_deg_s: float = 0.0, bias_deg_s: float = 0.0, quantum_deg_s: float = 0.0,
                 period: float = 0.0) -> Sensor:
-    """A rate-of-turn indicator, parameters at the edge in deg/s."""
+    """A rate-of-turn indicator, parameters at the edge in deg/s.
+
+    Returns
+    -------
+    Sensor
+        The same sensor in SI (rad/s).
+
+    Examples
+    --------
+    >>> s = rate_sensor(sigma_deg_s=0.01, quantum_deg_s=0.1)
+    >>> round(s.sigma / DEG, 12), round(s.quantum / DEG, 12)
+    (0.01, 0.1)
+    """
     return Sensor(sigma_deg_s * DEG, bias_deg_s * DEG, quantum_deg_s * DEG, period)

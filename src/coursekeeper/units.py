@@ -46,6 +46,19 @@ def wrap_pi(a: Any) -> Any:
     The formula ``a - 2 pi floor((a + pi) / (2 pi))`` is evaluated with the same IEEE
     operations for floats and arrays (so a batch member equals its single run bit for bit) and
     is ~8x cheaper than ``np.mod`` on arrays.
+
+    Returns
+    -------
+    float or ndarray
+        ``a`` plus the multiple of ``2 pi`` that brings it into ``[-pi, pi)``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> round(wrap_pi(1 * DEG - 359 * DEG) / DEG, 9)          # +2 deg, never -358 deg
+    2.0
+    >>> (wrap_pi(np.array([3 * np.pi, -np.pi, np.pi])) / np.pi).tolist()
+    [-1.0, -1.0, -1.0]
     """
     if isinstance(a, np.ndarray):
         return a - TWO_PI * np.floor((a + math.pi) * _INV_2PI)
@@ -53,7 +66,18 @@ def wrap_pi(a: Any) -> Any:
 
 
 def wrap_2pi(a: Any) -> Any:
-    """Wrap a heading (rad) into ``[0, 2 pi)`` as a compass shows it."""
+    """Wrap a heading (rad) into ``[0, 2 pi)`` as a compass shows it.
+
+    Returns
+    -------
+    float or ndarray
+        ``a`` plus the multiple of ``2 pi`` that brings it into ``[0, 2 pi)``.
+
+    Examples
+    --------
+    >>> round(wrap_2pi(-10 * DEG) / DEG, 9), wrap_2pi(2 * math.pi)
+    (350.0, 0.0)
+    """
     if isinstance(a, np.ndarray):
         return a - TWO_PI * np.floor(a * _INV_2PI)
     return a - TWO_PI * math.floor(a * _INV_2PI)

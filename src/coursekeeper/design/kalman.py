@@ -83,6 +83,38 @@ def kalman_discrete(A: ArrayLike, B: ArrayLike, C: ArrayLike, dt: float, sigma_w
     sigma_w : rad
         Standard deviation of the equivalent-rudder disturbance per sample.
     sigma_v : rad (heading) [, rad/s (rate)] per measured output
+
+    Returns
+    -------
+    KalmanDesign
+        The discrete model, the measurement-update gain ``L`` and the steady-state prior
+        covariance ``P``.
+
+    Raises
+    ------
+    DesignError
+        If ``dt`` or a noise level is not positive, or no steady state exists.
+
+    Examples
+    --------
+    A random walk ``x_(k+1) = x_k + w_k`` seen through unit noise has the known steady
+    state ``P = (1 + sqrt 5)/2`` (the golden ratio: ``P = P - P^2/(P + 1) + 1``) and the
+    gain ``L = P/(P + 1)``:
+
+    >>> import numpy as np
+    >>> kf = kalman_discrete([[0.0]], [[1.0]], [[1.0]], dt=1.0, sigma_w=1.0, sigma_v=1.0)
+    >>> bool(np.isclose(kf.P[0, 0], (1 + np.sqrt(5)) / 2)), bool(np.isclose(kf.L[0, 0], 0.618034))
+    (True, True)
+
+    On FUJI's model with a gyro of 0.1 deg the estimation error is stable:
+
+    >>> from coursekeeper.models import get_ship
+    >>> from coursekeeper.design import design_model
+    >>> from coursekeeper.units import DEG
+    >>> A, B, C = design_model(get_ship("fuji"))
+    >>> kf = kalman_discrete(A, B, C, dt=0.5, sigma_w=1 * DEG, sigma_v=0.1 * DEG)
+    >>> kf.L.shape, bool(np.all(kf.poles.real < 0))
+    ((3, 1), True)
     """
     if not (dt > 0):
         raise DesignError(f"Kalman: dt = {dt}: must be > 0 s")
@@ -104,6 +136,27 @@ def kalman_continuous(A: ArrayLike, G: ArrayLike, C: ArrayLike, Qw: ArrayLike, R
     Parameters
     ----------
     G : (n, q) disturbance input, Qw : (q, q) its intensity, Rv : (r, r) measurement intensity.
+
+    Returns
+    -------
+    L : (n, r) ndarray
+        Observer gain of ``x_hat' = A x_hat + L (y - C x_hat)`` (+ the known inputs).
+    P : (n, n) ndarray
+        Steady-state error covariance, ``A P + P A' - P C' Rv^-1 C P + G Qw G' = 0``.
+
+    Raises
+    ------
+    DesignError
+        If the Riccati equation has no stabilising solution.
+
+    Examples
+    --------
+    A continuous random walk of unit intensity seen through unit noise: ``P = 1``, ``L = 1``
+    (``0 = 1 - P^2``).
+
+    >>> L, P = kalman_continuous([[0.0]], [[1.0]], [[1.0]], 1.0, 1.0)
+    >>> round(float(L[0, 0]), 12), round(float(P[0, 0]), 12)
+    (1.0, 1.0)
     """
     A, G, C = (np.atleast_2d(np.asarray(M, float)) for M in (A, G, C))
     Qw, Rv = np.atleast_2d(np.asarray(Qw, float)), np.atleast_2d(np.asarray(Rv, float))
@@ -125,8 +178,26 @@ def kalman_discrete_qr(A: ArrayLike, B: ArrayLike, G: ArrayLike, C: ArrayLike, d
     dt : s
     Qc : (q, q) intensity of ``w`` (unit^2 s);  Rd : (r, r) covariance of ``v_k`` per sample.
 
-    Returns a :class:`KalmanDesign` whose ``P`` is the prior (predicted) error covariance of
-    the discrete Riccati equation; :func:`posterior_covariance` gives the filtered one.
+    Returns
+    -------
+    KalmanDesign
+        Its ``P`` is the prior (predicted) error covariance of the discrete Riccati equation;
+        :func:`posterior_covariance` gives the filtered one.
+
+    Raises
+    ------
+    DesignError
+        If ``dt`` is not positive or ``Rd`` not positive definite.
+
+    Examples
+    --------
+    Continuous white noise of intensity 1 integrated over ``dt = 1 s`` is the discrete
+    random walk of unit variance (Van Loan: ``Qd = Qc dt``), so the golden ratio again:
+
+    >>> import numpy as np
+    >>> kf = kalman_discrete_qr([[0.0]], [[1.0]], [[1.0]], [[1.0]], 1.0, [[1.0]], [[1.0]])
+    >>> bool(np.isclose(kf.P[0, 0], (1 + np.sqrt(5)) / 2))
+    True
     """
     if not (dt > 0):
         raise DesignError(f"Kalman: dt = {dt}: must be > 0 s")
@@ -141,7 +212,24 @@ def kalman_discrete_qr(A: ArrayLike, B: ArrayLike, G: ArrayLike, C: ArrayLike, d
 
 
 def posterior_covariance(kf: KalmanDesign, Rd: ArrayLike) -> np.ndarray:
-    """Filtered error covariance ``(I - L C) P`` of a steady-state design (Joseph form)."""
+    """Filtered error covariance ``(I - L C) P`` of a steady-state design (Joseph form).
+
+    Returns
+    -------
+    (n, n) ndarray
+        ``(I - L C) P (I - L C)' + L Rd L'``.
+
+    Examples
+    --------
+    For one state the filtered variance is ``P Rd / (P + Rd)``: the prior and the
+    measurement combined (golden-ratio filter: ``1/P = 0.618``).
+
+    >>> import numpy as np
+    >>> kf = kalman_discrete([[0.0]], [[1.0]], [[1.0]], dt=1.0, sigma_w=1.0, sigma_v=1.0)
+    >>> P = kf.P[0, 0]
+    >>> bool(np.isclose(posterior_covariance(kf, [[1.0]])[0, 0], P / (P + 1)))
+    True
+    """
     n = kf.P.shape[0]
     IKC = np.eye(n) - kf.L @ kf.C
     Rd = np.atleast_2d(np.asarray(Rd, float))
@@ -158,8 +246,34 @@ def wave_filter_model(A: ArrayLike, B: ArrayLike, w0: float, lam: float, K_w: fl
         bias   b' = w_b                                   (slowly varying rudder offset: wind)
         y = psi + psi_w
 
-    State ``(X..., xi, psi_w, b)``.  Returns ``(Aa, Ba, Ga, Ca)`` with ``Ga`` mapping
-    ``(w_s, w_w, w_b)``.
+    State ``(X..., xi, psi_w, b)``.
+
+    Returns
+    -------
+    Aa : (n + 3, n + 3) ndarray
+    Ba : (n + 3, 1) ndarray
+        The rudder order's input.
+    Ga : (n + 3, 3) ndarray
+        The inputs of ``(w_s, w_w, w_b)``.
+    Ca : (1, n + 3) ndarray
+        The measured heading ``psi + psi_w``.
+
+    Examples
+    --------
+    The wave states add the poles of ``s^2 + 2 lam w0 s + w0^2`` and the bias an integrator
+    to the ship's own:
+
+    >>> import numpy as np
+    >>> from coursekeeper.models import get_ship
+    >>> from coursekeeper.design import design_model
+    >>> A, B, C = design_model(get_ship("fuji"))
+    >>> Aa, Ba, Ga, Ca = wave_filter_model(A, B, w0=0.8, lam=0.1, K_w=0.01)
+    >>> Aa.shape, Ga.shape, Ca.tolist()
+    ((6, 6), (6, 3), [[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]])
+    >>> wave = np.roots([1.0, 2 * 0.1 * 0.8, 0.8 ** 2])
+    >>> eig = np.linalg.eigvals(Aa)
+    >>> all(bool(np.isclose(eig, z).any()) for z in wave)
+    True
     """
     A, B = np.atleast_2d(np.asarray(A, float)), np.atleast_2d(np.asarray(B, float))
     n = A.shape[0]

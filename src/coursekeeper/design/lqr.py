@@ -128,11 +128,33 @@ def lqr(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike
     Q : (n, n) ndarray, symmetric positive semi-definite
     R : (m, m) ndarray, symmetric positive definite
 
+    Returns
+    -------
+    K : (m, n) ndarray
+        State-feedback gain of ``u = -K x``.
+    P : (n, n) ndarray
+        Stabilising solution of ``A' P + P A - P B R^-1 B' P + Q = 0`` (symmetric).
+    poles : (n,) ndarray of complex
+        Closed-loop poles, the eigenvalues of ``A - B K`` (1/s).
+
     Raises
     ------
     DesignError
         If the weights are invalid, ``(A, B)`` is not stabilisable, ``(A, Q)`` not detectable,
         or the Riccati equation has no stabilising solution.
+
+    Examples
+    --------
+    The double integrator with unit weights has the known gain ``K = (1, sqrt 3)``:
+
+    >>> import numpy as np
+    >>> A, B = [[0.0, 1.0], [0.0, 0.0]], [[0.0], [1.0]]
+    >>> K, P, poles = lqr(A, B, np.eye(2), [[1.0]])
+    >>> np.allclose(K, [[1.0, np.sqrt(3.0)]]), bool(np.all(poles.real < 0))
+    (True, True)
+    >>> res = np.array(A).T @ P + P @ A - P @ np.array(B) @ np.array(B).T @ P + np.eye(2)
+    >>> bool(np.abs(res).max() < 1e-12)                 # P solves the Riccati equation
+    True
     """
     A, B, Q, R = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, Q, R))
     n = A.shape[0]
@@ -173,6 +195,32 @@ def design_model(ship: ShipModel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
     Uses ``ship.nomoto2() -> (K, T1, T2, T3)``; ``T2 = T3 = 0`` gives the 2-state model
     ``(psi, r)``.
+
+    Returns
+    -------
+    A : (n, n) ndarray
+    B : (n, 1) ndarray
+        Input: the rudder angle (rad).
+    C : (1, n) ndarray
+        Output: the heading (rad); the state is ``(psi, r, x3)`` (``n = 3``) or ``(psi, r)``.
+
+    Raises
+    ------
+    DesignError
+        If the ship has no usable linear yaw model.
+
+    Examples
+    --------
+    FUJI's Nomoto model ``K (1 + T3 s) / (s (1 + T1 s)(1 + T2 s))``, ``T1 = 10 s``,
+    ``T2 = 4 s``: the poles of ``A`` are ``0, -1/T1, -1/T2``.
+
+    >>> import numpy as np
+    >>> from coursekeeper.models import get_ship
+    >>> A, B, C = design_model(get_ship("fuji"))
+    >>> A.shape, B.shape, C.shape
+    ((3, 3), (3, 1), (1, 3))
+    >>> np.allclose(np.sort(np.linalg.eigvals(A).real), [-0.25, -0.1, 0.0])
+    True
     """
     try:
         K, T1, T2, T3 = (float(v) for v in ship.nomoto2())
@@ -202,6 +250,35 @@ def travel_time_lqr(A: ArrayLike, B: ArrayLike, C: ArrayLike, rho: float, integr
         read as ``(mu/U)^2``); the law becomes ``delta = -W X - W_I xi`` (eq 29).
     q_int : 1/s^2
         Weight of ``xi^2``; 1 in eq 27, :data:`DEFAULT_Q_INT` = 0.01 by default (see there).
+
+    Returns
+    -------
+    LQRDesign
+        Gains ``W`` (and ``W_I`` with integral action), the Riccati solution ``P``, the
+        closed-loop poles and the weights.
+
+    Raises
+    ------
+    DesignError
+        If ``rho`` or ``q_int`` is not finite and positive, or :func:`lqr` fails.
+
+    Examples
+    --------
+    The heading is the integral of the rate and the rudder does not enter it, so the
+    (1,1) Riccati equation gives the heading gain ``W_theta = 1/sqrt(rho)`` for any ship:
+
+    >>> import numpy as np
+    >>> from coursekeeper.models import get_ship
+    >>> A, B, C = design_model(get_ship("fuji"))
+    >>> d = travel_time_lqr(A, B, C, rho=4.0)
+    >>> round(float(d.W[0]), 12), bool(np.all(d.poles.real < 0))
+    (0.5, True)
+    >>> x0 = np.array([0.1, 0.0, 0.0])                  # 0.1 rad off course, at rest
+    >>> round(d.cost(x0), 6) == round(0.5 * float(x0 @ d.P @ x0), 6)   # J = x0' P x0 / 2
+    True
+    >>> di = travel_time_lqr(A, B, C, rho=4.0, integral=True)
+    >>> di.W_I is not None and bool(np.all(di.poles.real < 0)), len(di.poles)
+    (True, 4)
     """
     rho = check_rho(rho)
     A, B, C = (np.atleast_2d(np.asarray(M, dtype=float)) for M in (A, B, C))
@@ -225,7 +302,21 @@ def travel_time_lqr(A: ArrayLike, B: ArrayLike, C: ArrayLike, rho: float, integr
 def rho_of_ship(ship: ShipModel) -> float:
     """``rho = 2 k_sigma`` (eq 14) from the ship's rudder speed-loss coefficient ``K2``.
 
-    Raises :class:`ConfigError` if the ship has none (give ``rho`` or trials then).
+    Returns
+    -------
+    float
+        The rudder weight (1/rad^2).
+
+    Raises
+    ------
+    ConfigError
+        If the ship has none (give ``rho`` or trials then).
+
+    Examples
+    --------
+    >>> from coursekeeper.models import get_ship
+    >>> rho_of_ship(get_ship("fuji"))                   # K2 = 2 1/rad^2
+    4.0
     """
     rho = speed_loss_rho(ship)
     if rho is None:
@@ -236,7 +327,20 @@ def rho_of_ship(ship: ShipModel) -> float:
 
 def lqr_for_ship(ship: ShipModel, rho: float | None = None, integral: bool = False,
                  q_int: float = DEFAULT_Q_INT) -> LQRDesign:
-    """Travel-time LQR for a ship's linear yaw model; ``rho`` defaults to ``2 K2`` of the ship."""
+    """Travel-time LQR for a ship's linear yaw model; ``rho`` defaults to ``2 K2`` of the ship.
+
+    Returns
+    -------
+    LQRDesign
+        :func:`travel_time_lqr` on :func:`design_model` of ``ship``.
+
+    Examples
+    --------
+    >>> from coursekeeper.models import get_ship
+    >>> d = lqr_for_ship(get_ship("fuji"))
+    >>> d.rho, round(float(d.W[0]), 12)                # rho = 2 K2, W_theta = 1/sqrt(rho)
+    (4.0, 0.5)
+    """
     A, B, C = design_model(ship)
     return travel_time_lqr(A, B, C, rho_of_ship(ship) if rho is None else rho, integral, q_int)
 
@@ -255,6 +359,21 @@ def quadratic_cost(t: ArrayLike, theta: ArrayLike, delta: ArrayLike, rho: float
     delta : (..., n_t) rad
         Rudder angle.
     rho : 1/rad^2
+
+    Returns
+    -------
+    float or ndarray
+        ``J`` (s, for ``theta`` and ``delta`` in rad), one per leading index.
+
+    Examples
+    --------
+    A constant 0.1 rad off course for 10 s with the rudder amidships:
+    ``J = 1/2 0.1^2 10 = 0.05 s``.
+
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 10.0, 101)
+    >>> round(float(quadratic_cost(t, np.full(101, 0.1), np.zeros(101), 4.0)), 12)
+    0.05
     """
     theta, delta = np.asarray(theta, float), np.asarray(delta, float)
     return 0.5 * np.trapezoid(theta ** 2 + rho * delta ** 2, np.asarray(t, float), axis=-1)
@@ -283,6 +402,31 @@ def travel_time_increase(t: ArrayLike, theta: ArrayLike, delta: ArrayLike | None
         True: ``I_c = 1/cos(theta) - 1`` (eq 11 without approximation) and the exact ratio;
         False: the small-angle form ``int (theta^2/2 + sigma) dt`` (eqs 12-13 right), which
         with ``sigma = k_sigma delta^2`` equals ``J`` of eq 14 for ``rho = 2 k_sigma``.
+
+    Returns
+    -------
+    float or ndarray
+        ``Delta T`` (s), one per leading index.
+
+    Raises
+    ------
+    ConfigError
+        Without ``u`` and ``U0``, or ``delta`` and ``k_sigma``.
+
+    Examples
+    --------
+    The small-angle form is ``J`` of eq 14 with ``rho = 2 k_sigma``; the exact one is a
+    little larger (``1/cos`` and ``1/(1 - sigma)`` grow faster than their expansions):
+
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 100.0, 1001)
+    >>> theta, delta = 0.1 * np.sin(0.1 * t), 0.05 * np.cos(0.1 * t)
+    >>> small = travel_time_increase(t, theta, delta, k_sigma=2.0, exact=False)
+    >>> bool(np.isclose(small, quadratic_cost(t, theta, delta, rho=4.0), rtol=1e-12))
+    True
+    >>> exact = travel_time_increase(t, theta, delta, k_sigma=2.0)
+    >>> bool(small < exact < 1.01 * small)
+    True
     """
     theta = np.asarray(theta, float)
     t = np.asarray(t, float)

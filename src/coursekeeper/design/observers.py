@@ -62,6 +62,24 @@ def companion(poles: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     Parameters
     ----------
     poles : sequence of complex, 1/s
+
+    Returns
+    -------
+    D : (p, p) ndarray
+    lambdas : (p,) ndarray
+        ``(lambda_1, ..., lambda_p)``.
+
+    Raises
+    ------
+    DesignError
+        If a pole is unstable, not finite, or a complex pole lacks its conjugate.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> D, lam = companion([-1.0, -2.0])             # (s + 1)(s + 2) = s^2 + 3 s + 2
+    >>> lam.tolist(), np.sort(np.linalg.eigvals(D).real).tolist()
+    ([3.0, 2.0], [-2.0, -1.0])
     """
     p = _check_poles(poles)
     lam = np.real_if_close(np.poly(p), tol=1e6)[1:].real
@@ -73,7 +91,23 @@ def companion(poles: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
 
 
 def sylvester_cond(A: np.ndarray, D: np.ndarray) -> float:
-    """Condition number of the Sylvester operator ``T -> T A - D T`` (inf if singular)."""
+    """Condition number of the Sylvester operator ``T -> T A - D T`` (inf if singular).
+
+    Returns
+    -------
+    float
+        Ratio of the largest to the smallest singular value of ``A' (x) I - I (x) D``.
+
+    Examples
+    --------
+    The operator is singular when ``D`` and ``A`` share an eigenvalue:
+
+    >>> import numpy as np
+    >>> sylvester_cond(np.diag([-1.0, -2.0]), np.diag([-1.0]))
+    inf
+    >>> sylvester_cond(np.diag([-1.0, -2.0]), np.diag([-3.0]))    # |(-1) - (-3)| / |(-2) - (-3)|
+    2.0
+    """
     n, p = A.shape[0], D.shape[0]
     M = np.kron(A.T, np.eye(p)) - np.kron(np.eye(n), D)
     s = np.linalg.svd(M, compute_uv=False)
@@ -171,12 +205,37 @@ def functional_observer(A: ArrayLike, B: ArrayLike, C: ArrayLike, W: ArrayLike,
         Use this ``D`` instead of the companion matrix of ``poles`` (e.g. the matrix printed
         in a paper); ``poles`` is then ignored and taken from ``eig(D)``.
 
+    Returns
+    -------
+    FunctionalObserver
+        ``D, E, F, T, P0, V`` of eq 20 and the design's poles, ``lambdas`` and conditioning.
+
     Raises
     ------
     DesignError
         Order out of range; unstable or unpaired poles; a pole equal to an eigenvalue of ``A``
         (singular Sylvester equation); an ill-conditioned design; no solution of
         ``P0 T + V C = W`` for this order and these poles.
+
+    Examples
+    --------
+    An order-2 observer of FUJI's travel-time law from the heading alone: the design
+    equations of eqs 20-21 hold, and eqs 23-24 (:func:`inoue_coefficients`) give the same
+    ``P0`` and ``V``:
+
+    >>> import numpy as np
+    >>> from coursekeeper.models import get_ship
+    >>> from coursekeeper.design import design_model, lqr_for_ship
+    >>> A, B, C = design_model(get_ship("fuji"))
+    >>> W = lqr_for_ship(get_ship("fuji")).W
+    >>> o = functional_observer(A, B, C, W, [-0.3, -0.4])
+    >>> o.order, bool(np.allclose(o.T @ A - o.D @ o.T, o.E @ C))
+    (2, True)
+    >>> bool(np.allclose(o.P0 @ o.T + o.V @ C, W)), bool(np.allclose(o.F, o.T @ B))
+    (True, True)
+    >>> P0, V = inoue_coefficients(A, C, W, o.lambdas)
+    >>> bool(np.allclose(P0, o.P0) and np.allclose(V, o.V))
+    True
     """
     A, B, C = (np.atleast_2d(np.asarray(M, float)) for M in (A, B, C))
     W = np.atleast_2d(np.asarray(W, float))
@@ -238,10 +297,25 @@ def inoue_coefficients(A: ArrayLike, C: ArrayLike, W: ArrayLike, lambdas: ArrayL
     ``V = V_p`` and ``P_k = V_(p-k) - lambda_k V_p - sum_(j<k) lambda_(k-j) P_j`` (eq 23).
     An independent route to :func:`functional_observer` (which uses the Sylvester equation).
 
+    Returns
+    -------
+    P0 : (1, p) ndarray
+    V : (1, 1) ndarray
+
     Raises
     ------
     DesignError
         If eq 24 has no exact solution (order too low for these poles).
+
+    Examples
+    --------
+    See :func:`functional_observer`: the two routes give the same ``P0`` and ``V``.
+    For a first-order observer ``(s + 1)`` of the rate of a double integrator, ``W = (0, 1)``:
+    ``omega = P0 z + V y`` estimates ``r`` with ``V = 1``, ``P0 = -1``.
+
+    >>> P0, V = inoue_coefficients([[0.0, 1.0], [0.0, 0.0]], [[1.0, 0.0]], [0.0, 1.0], [1.0])
+    >>> P0.tolist(), V.tolist()
+    ([[-1.0]], [[1.0]])
     """
     A = np.asarray(A, float)
     C = np.atleast_2d(np.asarray(C, float))
@@ -289,6 +363,26 @@ def luenberger(A: ArrayLike, B: ArrayLike, C: ArrayLike, poles: ArrayLike
     Parameters
     ----------
     poles : sequence of n complex, 1/s
+
+    Returns
+    -------
+    LuenbergerObserver
+        The model and the gain ``L``, with ``eig(A - L C) = poles``.
+
+    Raises
+    ------
+    DesignError
+        If the poles are not ``n`` stable ones or ``(A, C)`` is not observable.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from coursekeeper.models import get_ship
+    >>> from coursekeeper.design import design_model
+    >>> A, B, C = design_model(get_ship("fuji"))
+    >>> ob = luenberger(A, B, C, [-0.5, -0.6, -0.7])
+    >>> np.sort(np.linalg.eigvals(A - ob.L @ C).real).round(9).tolist()
+    [-0.7, -0.6, -0.5]
     """
     A, B, C = (np.atleast_2d(np.asarray(M, float)) for M in (A, B, C))
     p = _check_poles(poles)

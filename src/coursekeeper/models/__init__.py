@@ -117,7 +117,21 @@ def get_ship(name: str) -> ShipModel:
 
 
 def catalogue() -> list[dict]:
-    """Catalogue entries of all built-in ships."""
+    """Catalogue entries of all built-in ships.
+
+    Returns
+    -------
+    list of dict
+        One entry per ship, sorted by name: ``name``, ``model``, length, speed and steering
+        gear (SI and the units in the key names), source, description and the linear model.
+
+    Examples
+    --------
+    >>> c = catalogue()
+    >>> fuji = next(e for e in c if e["name"] == "fuji")
+    >>> fuji["model"], fuji["L_m"], fuji["K"], fuji["T1"]
+    ('nomoto2', 125.0, 0.16, 10.0)
+    """
     _load_optional()
     return [BUILTIN[k]().info() for k in sorted(BUILTIN)]
 
