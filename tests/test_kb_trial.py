@@ -90,3 +90,20 @@ def test_ship_model_projects_the_exact_f_or_identifies_a_3dof_ship():
     assert np.array_equal(m3.theta, ref.theta) and m3.b == ref.b
     assert not np.array_equal(ship_model(MARINER, GEAR, r_span=0.9 * DEG, m=9).theta,
                               m3.theta)
+
+
+def test_the_factories_take_the_prior_from_the_trial_in_the_fls_basis():
+    """Without a ``model`` the KB's prior is the trial fit of the ship with the option ``seed``
+    (default 0), on the FL's basis (its ``m`` centres); ``kb`` steers by the simple rule
+    without identification, ``kb-hybrid`` by the paper's with it."""
+    from coursekeeper.kb.factories import make_kb, make_kb_hybrid
+
+    kb = make_kb_hybrid(get_ship("frigate"), {}).kb0     # one knowledge base, reused below
+    hy = make_kb_hybrid(MARINER, {"kb": kb})
+    ref = identified_model(MARINER, GEAR, r_span=hy.law.g.r_span, m=hy.law.g.m, seed=0)
+    assert np.array_equal(hy.prior.theta, ref.theta) and hy.prior.b == ref.b
+    assert hy.switch.rule == "paper" and hy.identify and hy.kb0 is kb
+    k = make_kb(MARINER, {"kb": kb, "seed": 3, "fl": {"m": 7}})
+    ref3 = identified_model(MARINER, GEAR, r_span=k.law.g.r_span, m=7, seed=3)
+    assert len(k.prior.theta) == 7 and np.array_equal(k.prior.theta, ref3.theta)
+    assert k.switch.rule == "simple" and not k.identify
