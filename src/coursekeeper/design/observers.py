@@ -183,6 +183,46 @@ class FunctionalObserver:
                 "lambdas": self.lambdas.tolist(), "sylvester_cond": self.sylvester_cond}
 
 
+def _observer_dynamics(poles: ArrayLike | None, D: ArrayLike | None, n: int
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(D, poles, lambdas)`` of :func:`functional_observer`: the companion matrix of
+    ``poles`` (order ``1..n``), or the given ``D`` with the poles of ``eig(D)``."""
+    if D is None:
+        p_poles = _check_poles(poles)
+        p = len(p_poles)
+        if not 1 <= p <= n:
+            raise DesignError(f"observer order {p} (number of poles): accepted 1..{n} for this "
+                              f"{n}-state model")
+        D, lam = companion(p_poles)
+    else:
+        D = np.atleast_2d(np.asarray(D, float))
+        p = D.shape[0]
+        p_poles = _check_poles(np.linalg.eigvals(D), "eig(D)")
+        lam = np.real(np.poly(p_poles))[1:]
+    return D, p_poles, lam
+
+
+def _sylvester_checked(A: np.ndarray, D: np.ndarray, p_poles: np.ndarray,
+                       cond_max: float) -> float:
+    """The condition number of ``T A - D T = E C``; :class:`DesignError` if singular (a pole
+    shared with ``A``) or above ``cond_max``."""
+    shared = _shared_eigs(A, D)
+    if shared:
+        d, a = shared[0]
+        raise DesignError(
+            f"observer pole {d.real:g}{'' if abs(d.imag) < 1e-12 else f'{d.imag:+g}j'} coincides "
+            f"with the eigenvalue {a.real:g} of A: the Sylvester equation T A - D T = E C is "
+            "singular (no unique T); move that pole")
+    kc = sylvester_cond(A, D)
+    if not kc <= cond_max:
+        raise DesignError(f"observer poles {_fmt(p_poles)}: the Sylvester equation "
+                          f"T A - D T = E C is ill-conditioned (condition {kc:.3g} > "
+                          f"{cond_max:g}); "
+                          "move the poles away from the eigenvalues of A "
+                          f"{_fmt(np.linalg.eigvals(A))}")
+    return kc
+
+
 def functional_observer(A: ArrayLike, B: ArrayLike, C: ArrayLike, W: ArrayLike,
                         poles: ArrayLike | None, E: ArrayLike | None = None,
                         cond_max: float = COND_MAX,
@@ -240,36 +280,13 @@ def functional_observer(A: ArrayLike, B: ArrayLike, C: ArrayLike, W: ArrayLike,
     A, B, C = (np.atleast_2d(np.asarray(M, float)) for M in (A, B, C))
     W = np.atleast_2d(np.asarray(W, float))
     n, r = A.shape[0], C.shape[0]
-    if D is None:
-        p_poles = _check_poles(poles)
-        p = len(p_poles)
-        if not 1 <= p <= n:
-            raise DesignError(f"observer order {p} (number of poles): accepted 1..{n} for this "
-                              f"{n}-state model")
-        D, lam = companion(p_poles)
-    else:
-        D = np.atleast_2d(np.asarray(D, float))
-        p = D.shape[0]
-        p_poles = _check_poles(np.linalg.eigvals(D), "eig(D)")
-        lam = np.real(np.poly(p_poles))[1:]
+    D, p_poles, lam = _observer_dynamics(poles, D, n)
+    p = D.shape[0]
     if E is None:
         E = np.zeros((p, r))
         E[0, 0] = 1.0
     E = np.atleast_2d(np.asarray(E, float)).reshape(p, r)
-    shared = _shared_eigs(A, D)
-    if shared:
-        d, a = shared[0]
-        raise DesignError(
-            f"observer pole {d.real:g}{'' if abs(d.imag) < 1e-12 else f'{d.imag:+g}j'} coincides "
-            f"with the eigenvalue {a.real:g} of A: the Sylvester equation T A - D T = E C is "
-            "singular (no unique T); move that pole")
-    kc = sylvester_cond(A, D)
-    if not kc <= cond_max:
-        raise DesignError(f"observer poles {_fmt(p_poles)}: the Sylvester equation "
-                          f"T A - D T = E C is ill-conditioned (condition {kc:.3g} > "
-                          f"{cond_max:g}); "
-                          "move the poles away from the eigenvalues of A "
-                          f"{_fmt(np.linalg.eigvals(A))}")
+    kc = _sylvester_checked(A, D, p_poles, cond_max)
     T = sla.solve_sylvester(-D, A, E @ C)          # -D T + T A = E C
     F = T @ B                                      # eq 21
     M = np.vstack([T, C])                          # [P0 V] M = W
