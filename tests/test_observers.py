@@ -246,3 +246,12 @@ def test_set_course_change_moves_the_estimate_with_the_error_state(name):
                      Scenario(duration=100.0, course_changes=((0.0, 20 * DEG),)))
     k = np.searchsorted(late.t, 50.0 - 1e-9)
     np.testing.assert_allclose(late["delta_c"][k:], early["delta_c"], atol=1e-9)
+
+
+def test_a_given_d_gives_the_same_observer_as_its_poles():
+    """``D=`` (a matrix printed in a paper) instead of poles: the same design, with the
+    characteristic coefficients of eig(D) (s^2 + 0.7 s + 0.12 for -0.3, -0.4)."""
+    by_poles = functional_observer(A, B, C, D_FUJI.W, [-0.3, -0.4])
+    by_d = functional_observer(A, B, C, D_FUJI.W, None, D=by_poles.D)
+    assert np.allclose(by_d.lambdas, [0.7, 0.12]) and np.allclose(by_poles.lambdas, [0.7, 0.12])
+    assert np.allclose(by_d.P0, by_poles.P0) and np.allclose(by_d.V, by_poles.V)
