@@ -33,7 +33,7 @@ def _run(gap, t_end, opts):
         if k > 5:
             out["t"].append(t)
             out["e"].append(math.degrees(math.remainder(sim.x[sim.ship.i_psi], 2 * math.pi)))
-            out["order"].append(helm.delta_c / DEG)
+            out["order"].append(helm.steering.order / DEG)
     out["reinit"] = helm.counts["autopilot_reinit"]
     out["adaptation"] = helm.ap.adaptation()
     return out
