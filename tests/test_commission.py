@@ -202,6 +202,18 @@ def test_heading_cut_aborts_and_returns(tmp_path: Path) -> None:
     assert "None" not in text and "Back on the initial heading." in text
 
 
+def test_a_stuck_rudder_aborts_through_the_helms_alarm_and_returns(tmp_path: Path) -> None:
+    """The Helm's own RUDDER NOT FOLLOWING (007) reaches the program: a gear that ignores
+    orders for 40 s of the zig-zag aborts the trial with the alarm named, and once the gear
+    answers again the ship is brought back to the initial heading."""
+    c = commission(tmp_path, "fuji", ["--L-m", "125"], faults=["rudder-stuck@30:40"])
+    r = c["res"]
+    assert c["code"] == 1 and r["aborted"] and "007" in r["reason"]
+    assert r["returned"] is True
+    assert not (c["out"] / "ship.toml").exists()
+    assert abs(((c["sim"].psi / DEG - PSI0) + 180) % 360 - 180) <= 2.0
+
+
 def test_gear_rate_from_uneven_feedback_is_never_above_the_gear() -> None:
     """A 2.5 deg/s gear swinging +-10 deg, its RSA heard at uneven times (two updates in one
     tick, then none): the per-sample rate read 2x the gear's; the swings' rate does not."""
