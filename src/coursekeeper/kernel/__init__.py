@@ -34,7 +34,7 @@ from ..models.mariner import Mariner
 from ..models.nomoto import Nomoto1, Nomoto2
 from ..models.norrbin import Norrbin
 from ..reference import SCHEDULE_EPS, ReferenceModel3, index_at
-from ..rng import retry_key, run_key
+from ..rng import run_keys
 from ..steering import SteeringGear
 from ..units import DEG
 
@@ -257,8 +257,7 @@ def _keys(seeds: Sequence[int], name: str, on: bool) -> np.ndarray:
     noise."""
     if not on:
         return np.zeros((2, 1), np.uint64)
-    keys = [run_key(int(s), name) for s in seeds]
-    return np.array([keys, [retry_key(k) for k in keys]], np.uint64)
+    return np.array(run_keys(seeds, name), np.uint64)
 
 
 def _setup(p: Plan, seeds: Sequence[int]) -> dict:
@@ -278,7 +277,7 @@ def _setup(p: Plan, seeds: Sequence[int]) -> dict:
 
 
 def _drive(p: Plan, st: dict, mode: int, LOG: np.ndarray, M: np.ndarray, LEGS: np.ndarray,
-           FIN: np.ndarray, blk: int, FP: np.ndarray,
+           blk: int, FP: np.ndarray,
            progress: Callable[[float], None] | None, chunk: int) -> None:
     from . import _loop as L
     ix = p.ix
@@ -291,7 +290,7 @@ def _drive(p: Plan, st: dict, mode: int, LOG: np.ndarray, M: np.ndarray, LEGS: n
         k = L.advance(k, k_stop, p.ship, p.ap, CFG, FP, I, st["F"], st["S"], st["A"],
                       st["PSIM"], st["RM"], st["DC"], st["DCS"], p.SP, p.MK, p.GP, p.PS, p.AP,
                       p.APW, p.APX, p.IVX, p.ts, p.courses, st["kh"], st["kr"], LOG, M, LEGS,
-                      FIN, np.asarray(st.get("tch", p.ts)))
+                      np.asarray(st.get("tch", p.ts)))
         if progress is not None:
             progress(min(1.0, k_stop / end))
 
@@ -307,7 +306,7 @@ def run_log(p: Plan, seeds: Sequence[int], n_sig: int,
     LOG = np.empty((n_sig, st["N"], n_t))
     FP = np.array([p.h, p.every * p.h, 0.0, 0.0, 1.0, p.dmax])
     z = np.zeros((1, 1))
-    _drive(p, st, 0, LOG, z, np.zeros((1, 1, 1)), z, METRICS_BLOCK, FP, progress, chunk)
+    _drive(p, st, 0, LOG, z, np.zeros((1, 1, 1)), METRICS_BLOCK, FP, progress, chunk)
     return LOG
 
 
@@ -322,12 +321,12 @@ def run_metrics(p: Plan, seeds: Sequence[int], acc: MetricsAccumulator, single: 
     N = st["N"]
     tch = np.array(acc.t_changes, float)
     st["tch"] = tch
-    M = np.zeros((L.N_METRIC_ROWS, N))
+    M = np.zeros((L.N_METRIC_ROWS, L.MW if N <= L.MW_RUNS else N))
     LEGS = np.zeros((len(tch), L.N_LEG_ROWS, N))
-    FIN = np.zeros((L.N_FINAL_ROWS, N))
     h_log = (p.every * p.h) - 0.0
     FP = np.array([p.h, h_log, acc.band, REVERSAL_DEG * DEG, acc.U0, p.dmax])
-    _drive(p, st, 1, np.zeros((1, 1, 1)), M, LEGS, FIN, METRICS_BLOCK, FP, progress, chunk)
+    _drive(p, st, 1, np.zeros((1, 1, 1)), M, LEGS, METRICS_BLOCK, FP, progress, chunk)
+    M = M[:, :N]
     one = (lambda a: float(a[0])) if single else (lambda a: a.copy())
     acc.t_first, acc.h = 0.0, h_log
     k_last = (p.n_steps // p.every) * p.every
@@ -349,4 +348,4 @@ def run_metrics(p: Plan, seeds: Sequence[int], acc: MetricsAccumulator, single: 
                      "over": one(LEGS[li, L.L_OVER]), "last_out": one(LEGS[li, L.L_LASTOUT]),
                      "end_out": bool(end_out[0]) if single else end_out})
     acc.legs = legs
-    return (acc.t_last,) + tuple(float(v) for v in FIN[:7, 0])
+    return (acc.t_last,) + tuple(float(v) for v in M[L.M_F0:L.M_F0 + 7, 0])

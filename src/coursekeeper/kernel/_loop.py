@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..rng._compiled import fast, slow
+from ..rng._compiled import draws
 
 TWO_PI = 2.0 * math.pi
 INV_2PI = 1.0 / TWO_PI
@@ -41,36 +41,42 @@ F_PSI_SET, F_T_NEXT = 0, 1
  M_RD, M_REXT, M_RLO, M_RHI, M_RN,
  M_SE2, M_SD2, M_SSIG, M_SEX, M_CMU, M_STR, M_BMU,
  M_PE2, M_PD2, M_PSIG, M_PEX, M_PMU, M_PD,
- M_LE2, M_LD2, M_LSIG, M_LEX, M_MUCUR) = range(32)
-N_METRIC_ROWS = 32
+ M_LE2, M_LD2, M_LSIG, M_LEX, M_MUCUR,
+ M_E, M_U, M_SIN, M_COS, M_D, M_F0) = range(38)
+# rows M_F0 .. M_F0 + 7: the last sample's psi, psi_set, delta, u, r, x, y, then its y_mu
+N_FINAL_ROWS = 8
+N_METRIC_ROWS = M_F0 + N_FINAL_ROWS
+#: the width of the metrics array ``M`` of a chunk of up to MW_RUNS runs: off a power of two
+#: (rows 2 kB apart share the cache's sets: measured 4x slower at 256 runs) and a constant
+#: (rows at constant distances: the vectorised loop needs no runtime alias checks)
+MW_RUNS = 256
+MW = MW_RUNS + 8
 # leg rows
 L_SEEN, L_TURN, L_OVER, L_LASTOUT, L_ENDOUT, L_T0 = range(6)
 N_LEG_ROWS = 6
-# final-sample rows: psi, psi_set, delta, u, r, x, y, then the last y_mu
-N_FINAL_ROWS = 8
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_pi(a):
     return a - TWO_PI * math.floor((a + PI) * INV_2PI)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_2pi(a):
     return a - TWO_PI * math.floor(a * INV_2PI)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sat(x, lim):
     return -lim if x < -lim else (lim if x > lim else x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sign(x):
     return 1.0 if x > 0 else (-1.0 if x < 0 else (0.0 if x == 0 else x))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def servo(order, d, GP):
     """SteeringGear.servo: rate for an order within the angle limit."""
     e = order - d
@@ -82,7 +88,7 @@ def servo(order, d, GP):
     return rmax if v > rmax else (-rmax if v < -rmax else v)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tail(r, d, u, c, s, SP):
     """OneDofTail._tail: surge, kinematics and heading direction of the 1-DOF models."""
     du = SP[0] - SP[1] * u
@@ -99,12 +105,12 @@ def tail(r, d, u, c, s, SP):
     return du, dx, dy, -(s * r), c * r
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def with_dw(delta, SP):
     return delta + SP[7] if SP[6] != 0.0 else delta
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_nomoto1(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     r = z1
     d = with_dw(delta, SP)
@@ -112,7 +118,7 @@ def rhs_nomoto1(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     return r, (SP[12] * d - r) / SP[13], du, dx, dy, dc, ds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_norrbin(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     r = z1
     d = with_dw(delta, SP)
@@ -121,7 +127,7 @@ def rhs_norrbin(z0, z1, z2, z3, z4, z5, z6, delta, SP):
     return r, (SP[12] * d - h) / SP[13], du, dx, dy, dc, ds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_nomoto2(z0, z1, z2, z3, z4, z5, z6, z7, delta, SP):
     r = z1
     d = with_dw(delta, SP)
@@ -129,7 +135,7 @@ def rhs_nomoto2(z0, z1, z2, z3, z4, z5, z6, z7, delta, SP):
     return (r, SP[12] * r + z2 + SP[13] * d, SP[14] * r + SP[15] * d, du, dx, dy, dc, ds)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mariner_forces(du, v, r, d, k):
     vv = v * v
     dd = d * d
@@ -145,7 +151,7 @@ def mariner_forces(du, v, r, d, k):
     return X, Y, N
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rhs_mariner(u, v, r, x, y, psi, delta, SP, k):
     # SP: 7 delta_w, 9 cx, 11 cy, 12 L, 13 U0, 14 m11, 15 i22, 16 i23, 17 i32, 18 i33
     L = SP[12]
@@ -159,7 +165,7 @@ def rhs_mariner(u, v, r, x, y, psi, delta, SP, k):
             u * c - v * s + SP[9], u * s + v * c + SP[11], r)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plant_step(ship, S, DCS, h, SP, MK, GP):
     """One RK4 step (integrate.rk4_step) of every run, the order ``DCS`` held (``SP``, ``MK``,
     ``GP``: tuples of the ship's, the Mariner's and the gear's parameters)."""
@@ -171,7 +177,7 @@ def plant_step(ship, S, DCS, h, SP, MK, GP):
         _step_mariner(S, DCS, h, SP, MK, GP)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_nomoto2(S, DCS, h, SP, GP):
     N = S.shape[1]
     hh = 0.5 * h
@@ -205,7 +211,7 @@ def _step_nomoto2(S, DCS, h, SP, GP):
         S[8, i] = x8 + h6 * (a8 + 2.0 * (b8 + c8) + d8)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_1dof(nor, S, DCS, h, SP, GP):
     """Nomoto 1st order or (``nor``) Norrbin."""
     N = S.shape[1]
@@ -254,7 +260,7 @@ def _step_1dof(nor, S, DCS, h, SP, GP):
         S[7, i] = x7 + h6 * (a7 + 2.0 * (b7 + c7) + d7)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _step_mariner(S, DCS, h, SP, MK, GP):
     """The Mariner: (u, v, r, x, y, psi, delta)."""
     N = S.shape[1]
@@ -287,7 +293,7 @@ def _step_mariner(S, DCS, h, SP, MK, GP):
         S[6, i] = x6 + h6 * (a6 + 2.0 * (b6 + c6) + d6)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sensor(x, n, p0, p1, p2):
     """Sensor.apply: ``Q(x + sigma n + bias)`` with sigma, bias, quantum ``p0, p1, p2``."""
     y = x + p0 * n if p0 != 0.0 else x
@@ -298,7 +304,7 @@ def sensor(x, n, p0, p1, p2):
     return y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def autopilot_reset(ap, A, PSIM, RM, psi_set, AP, APW):
     N = A.shape[1]
     if ap == PID:   # rows: z, e, ref psi_d, ref r_d, ref a_d, psi_d, r_d, r_f
@@ -328,7 +334,7 @@ def autopilot_reset(ap, A, PSIM, RM, psi_set, AP, APW):
                         A[4 + j, i] = 0.0 + APW[o + 3 * p + j] * e0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def autopilot_step(ap, A, S, PSIM, RM, psi_set, DC, DCS, dmax_gear, AP, APW, APX):
     """One sample of the autopilot of every run: orders ``DC`` and ``DCS`` (within the gear's
     angle limit)."""
@@ -406,7 +412,7 @@ def autopilot_step(ap, A, S, PSIM, RM, psi_set, DC, DCS, dmax_gear, AP, APW, APX
             DCS[i] = sat(u, dmax_gear)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def estimator_step(ap, A, PSIM, psi_set, DC, DCS, dmax_gear, AP, APW):
     """LQG (steady-state Kalman filter, with or without the wave filter's states) and the
     observer-based LQR (functional or Luenberger observer), as autopilots.lqr: the estimate
@@ -470,7 +476,7 @@ def estimator_step(ap, A, PSIM, psi_set, DC, DCS, dmax_gear, AP, APW):
         DCS[i] = sat(u, dmax_gear)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reversal(rd, ext, lo, hi, n, d, th):
     """metrics._reversals, one sample ``d``: direction, extreme, low, high, count."""
     up, dn, still = rd > 0, rd < 0, rd == 0
@@ -492,86 +498,138 @@ def reversal(rd, ext, lo, hi, n, d, th):
     return rd, ext, lo, hi, n
 
 
-@njit(cache=True)
-def metrics_sample(M, LEGS, FIN, I, t, psi_set, S, ix, h_log, band, th, U0, tch, blk, last):
+@njit(cache=True, error_model="numpy")
+def metrics_sample(M, LEGS, I, t, psi_set, S, ix, h_log, band, th, U0, tch, blk, last):
     """Feed one logged sample of every run to the streaming metrics (MetricsAccumulator with
-    blocks of ``blk`` samples: the same sums, in the same order, as its batch path)."""
-    N = S.shape[1]
+    blocks of ``blk`` samples: the same sums, in the same order, as its batch path).
+
+    In passes over the runs, so that all but one vectorise: the sample's values into rows of
+    ``M`` (the heading error, speed, the last values ``M_F0..``); the sines and cosines (libm
+    calls, one by one); the first sample of a run or of a leg (rare); then every sum, extreme
+    and reversal, and the leg's values (selects, no branches).  The sums' loop reads and writes
+    ``M`` alone; when ``M`` is :data:`MW` wide, its rows lie at constant distances, so LLVM
+    proves them independent without runtime alias checks (too many for it) and vectorises."""
     ip, iu, idl, one_dof, ir, ixx, iyy = ix[0], ix[1], ix[2], ix[3], ix[4], ix[5], ix[6]
+    n = S.shape[1]
     nb = I[I_NBLK]
     first_block = I[I_FIRSTBLK] == 1
-    first_sample = first_block and nb == 0
     lp = I[I_LEG]
     while lp + 1 < tch.shape[0] and t >= tch[lp + 1] - EPS_LEG:
         lp += 1
     I[I_LEG] = lp
-    new_leg = LEGS[lp, L_SEEN, 0] == 0.0
-    for i in range(N):
-        psi = S[ip, i]
-        d = S[idl, i]
-        if one_dof:
-            u = S[iu, i]
-        else:
-            u = math.sqrt(S[0, i] * S[0, i] + S[1, i] * S[1, i])
-        e = wrap_pi(psi - psi_set)
-        c_e2 = e * e
-        c_d2 = d * d
-        c_sig = 1.0 - u / U0
-        y_mu = u * math.sin(e)
-        c_ex = u * (1.0 - math.cos(e))
-        if first_sample:
-            M[M_PE2, i], M[M_PD2, i], M[M_PSIG, i], M[M_PEX, i] = c_e2, c_d2, c_sig, c_ex
-            M[M_PMU, i], M[M_PD, i] = y_mu, d
-            M[M_RD, i], M[M_REXT, i], M[M_RLO, i], M[M_RHI, i], M[M_RN, i] = 0.0, d, d, d, 0.0
-            FIN[2, i] = d
-        M[M_EMAX, i] = max(M[M_EMAX, i], abs(e))
-        M[M_DMAX, i] = max(M[M_DMAX, i], abs(d))
-        step_d = abs(d - FIN[2, i])
-        if nb == 0:
-            M[M_SE2, i], M[M_SD2, i], M[M_SSIG, i], M[M_SEX, i] = c_e2, c_d2, c_sig, c_ex
-            M[M_CMU, i] = y_mu
-            M[M_STR, i] = step_d
-        else:
-            M[M_SE2, i] = M[M_SE2, i] + c_e2
-            M[M_SD2, i] = M[M_SD2, i] + c_d2
-            M[M_SSIG, i] = M[M_SSIG, i] + c_sig
-            M[M_SEX, i] = M[M_SEX, i] + c_ex
-            M[M_CMU, i] = M[M_CMU, i] + y_mu
-            M[M_STR, i] = M[M_STR, i] + step_d
-        # the track offset at this sample (cumsum within the block)
-        mu = M[M_MU, i] + h_log * (M[M_CMU, i] - 0.5 * y_mu + 0.5 * M[M_PMU, i])
-        if first_block:
-            mu = mu - h_log * 0.5 * (M[M_PMU, i] + M[M_PMU, i])
-        M[M_BMU, i] = abs(mu) if nb == 0 else max(M[M_BMU, i], abs(mu))
-        M[M_MUCUR, i] = mu
-        M[M_RD, i], M[M_REXT, i], M[M_RLO, i], M[M_RHI, i], M[M_RN, i] = reversal(
-            M[M_RD, i], M[M_REXT, i], M[M_RLO, i], M[M_RHI, i], M[M_RN, i], d, th)
-        # the leg of this sample
-        if new_leg:
-            LEGS[lp, L_TURN, i] = wrap_pi(psi_set - psi)
+    _row(M, M_F0, S, ip)
+    _row(M, M_D, S, idl)
+    _row(M, M_F0 + 4, S, ir)
+    _row(M, M_F0 + 5, S, ixx)
+    _row(M, M_F0 + 6, S, iyy)
+    if one_dof:
+        _row(M, M_U, S, iu)
+    else:
+        for i in range(n):
+            M[M_U, i] = math.sqrt(S[0, i] * S[0, i] + S[1, i] * S[1, i])
+    for i in range(n):
+        M[M_E, i] = wrap_pi(M[M_F0, i] - psi_set)
+        M[M_F0 + 1, i] = psi_set
+    for i in range(n):
+        M[M_SIN, i] = math.sin(M[M_E, i])
+        M[M_COS, i] = math.cos(M[M_E, i])
+    if first_block and nb == 0:
+        _metrics_first(M, n, U0)
+    if LEGS[lp, L_SEEN, 0] == 0.0:
+        for i in range(n):
+            LEGS[lp, L_TURN, i] = wrap_pi(psi_set - M[M_F0, i])
             LEGS[lp, L_OVER, i] = 0.0
             LEGS[lp, L_LASTOUT, i] = np.nan
             LEGS[lp, L_SEEN, i] = 1.0
             LEGS[lp, L_T0, i] = t
-        LEGS[lp, L_OVER, i] = max(LEGS[lp, L_OVER, i], sign(LEGS[lp, L_TURN, i]) * e)
-        out = abs(e) > band
-        if out:
-            LEGS[lp, L_LASTOUT, i] = t
-        LEGS[lp, L_ENDOUT, i] = 1.0 if out else 0.0
-        # the last values of this block
-        M[M_LE2, i], M[M_LD2, i], M[M_LSIG, i], M[M_LEX, i] = c_e2, c_d2, c_sig, c_ex
-        FIN[0, i], FIN[1, i], FIN[2, i], FIN[3, i] = psi, psi_set, d, u
-        FIN[4, i], FIN[5, i], FIN[6, i] = S[ir, i], S[ixx, i], S[iyy, i]
-        FIN[7, i] = y_mu
+    _metrics_sums(M, n, nb == 0, first_block, h_log, U0, th)
+    _metrics_leg(M, LEGS, n, lp, t, band)
     I[I_NBLK] = nb + 1
     if nb + 1 == blk or last:
-        metrics_flush(M, FIN, I, h_log)
+        metrics_flush(M, I, h_log)
 
 
-@njit(cache=True)
-def metrics_flush(M, FIN, I, h):
+@njit(cache=True, error_model="numpy")
+def _row(M, r, S, q):
+    """Row ``q`` of the state into row ``r`` of ``M``."""
+    for i in range(S.shape[1]):
+        M[r, i] = S[q, i]
+
+
+@njit(cache=True, error_model="numpy")
+def _metrics_first(M, n, U0):
+    """The run's very first sample: the previous values of the integrals are its own."""
+    for i in range(n):
+        d = M[M_D, i]
+        e = M[M_E, i]
+        u = M[M_U, i]
+        M[M_PE2, i], M[M_PD2, i], M[M_PSIG, i] = e * e, d * d, 1.0 - u / U0
+        M[M_PEX, i] = u * (1.0 - M[M_COS, i])
+        M[M_PMU, i], M[M_PD, i] = u * M[M_SIN, i], d
+        M[M_RD, i], M[M_REXT, i], M[M_RLO, i], M[M_RHI, i], M[M_RN, i] = 0.0, d, d, d, 0.0
+        M[M_F0 + 2, i] = d
+
+
+@njit(cache=True, error_model="numpy")
+def _metrics_sums(M, n, new_block, first_block, h_log, U0, th):
+    """The sums of the block, the extremes, the track offset and the reversals of a sample
+    (runs ``0 .. n - 1``); the sample's values for the end of the block (rows ``M_L*`` and
+    ``M_F0 + 2, 3, 7``).  The same loop twice: for ``M`` :data:`MW` wide (a constant row
+    distance once LLVM propagates the test: vectorised), and for any other width."""
+    if M.shape[1] == MW:
+        _sums(M, n, new_block, first_block, h_log, U0, th)
+    else:
+        _sums(M, n, new_block, first_block, h_log, U0, th)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _sums(M, n, new_block, first_block, h_log, U0, th):
+    for i in range(n):
+        d = M[M_D, i]
+        e = M[M_E, i]
+        u = M[M_U, i]
+        c_e2 = e * e
+        c_d2 = d * d
+        c_sig = 1.0 - u / U0
+        y_mu = u * M[M_SIN, i]
+        c_ex = u * (1.0 - M[M_COS, i])
+        M[M_EMAX, i] = max(M[M_EMAX, i], abs(e))
+        M[M_DMAX, i] = max(M[M_DMAX, i], abs(d))
+        step_d = abs(d - M[M_F0 + 2, i])
+        M[M_SE2, i] = c_e2 if new_block else M[M_SE2, i] + c_e2
+        M[M_SD2, i] = c_d2 if new_block else M[M_SD2, i] + c_d2
+        M[M_SSIG, i] = c_sig if new_block else M[M_SSIG, i] + c_sig
+        M[M_SEX, i] = c_ex if new_block else M[M_SEX, i] + c_ex
+        M[M_CMU, i] = y_mu if new_block else M[M_CMU, i] + y_mu
+        M[M_STR, i] = step_d if new_block else M[M_STR, i] + step_d
+        # the track offset at this sample (cumsum within the block)
+        mu = M[M_MU, i] + h_log * (M[M_CMU, i] - 0.5 * y_mu + 0.5 * M[M_PMU, i])
+        mu_first = mu - h_log * 0.5 * (M[M_PMU, i] + M[M_PMU, i])
+        mu = mu_first if first_block else mu
+        M[M_BMU, i] = abs(mu) if new_block else max(M[M_BMU, i], abs(mu))
+        M[M_MUCUR, i] = mu
+        M[M_RD, i], M[M_REXT, i], M[M_RLO, i], M[M_RHI, i], M[M_RN, i] = reversal(
+            M[M_RD, i], M[M_REXT, i], M[M_RLO, i], M[M_RHI, i], M[M_RN, i], d, th)
+        # the last values of this block
+        M[M_LE2, i], M[M_LD2, i], M[M_LSIG, i], M[M_LEX, i] = c_e2, c_d2, c_sig, c_ex
+        M[M_F0 + 2, i], M[M_F0 + 3, i], M[M_F0 + 7, i] = d, u, y_mu
+
+
+@njit(cache=True, error_model="numpy")
+def _metrics_leg(M, LEGS, n, lp, t, band):
+    """Overshoot and settling of the sample's leg ``lp``."""
+    for i in range(n):
+        e = M[M_E, i]
+        LEGS[lp, L_OVER, i] = max(LEGS[lp, L_OVER, i], sign(LEGS[lp, L_TURN, i]) * e)
+        out = abs(e) > band
+        LEGS[lp, L_LASTOUT, i] = t if out else LEGS[lp, L_LASTOUT, i]
+        LEGS[lp, L_ENDOUT, i] = 1.0 if out else 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def metrics_flush(M, I, h):
     """The end of a block: MetricsAccumulator.update's integrals of the block."""
-    N = M.shape[1]
+    N = M.shape[1]   # the padding too (zeros: harmless)
     first = I[I_FIRSTBLK] == 1
     for i in range(N):
         for (ri, si, pi, li) in ((M_E2, M_SE2, M_PE2, M_LE2), (M_D2, M_SD2, M_PD2, M_LD2),
@@ -585,8 +643,8 @@ def metrics_flush(M, FIN, I, h):
         M[M_MU, i] = M[M_MUCUR, i]
         M[M_MUMAX, i] = max(M[M_MUMAX, i], M[M_BMU, i])
         M[M_TRAVEL, i] = M[M_TRAVEL, i] + M[M_STR, i]
-        M[M_PMU, i] = FIN[7, i]
-        M[M_PD, i] = FIN[2, i]
+        M[M_PMU, i] = M[M_F0 + 7, i]
+        M[M_PD, i] = M[M_F0 + 2, i]
     I[I_NBLK] = 0
     I[I_FIRSTBLK] = 0
 
@@ -599,22 +657,25 @@ MODE_LOG, MODE_METRICS = 0, 1
 P_H, P_HLOG, P_BAND, P_TH, P_U0, P_DMAX = range(6)
 
 
-@njit(cache=True)
-def _read(S, row, KEYS, j, noisy, PS, o, OUT, heading):
+@njit(cache=True, error_model="numpy")
+def _read(S, row, KEYS, j, noisy, PS, o, OUT, heading, NZ, MISS):
     """A sensor's sample of every run; the noise is draw ``j`` of each run's counter-based
-    normals (``KEYS``: the runs' keys and retry keys, :mod:`coursekeeper.rng`)."""
+    normals (``KEYS``: the runs' keys and retry keys, :mod:`coursekeeper.rng`), drawn for all
+    runs first into ``NZ`` (``MISS``: its scratch)."""
     N = S.shape[1]
     p0, p1, p2 = PS[o], PS[o + 1], PS[o + 2]
-    for i in range(N):
-        n = 0.0
-        if noisy:
-            x, w, ok = fast(KEYS[0, i], j)
-            n = x if ok else slow(w, KEYS[1, i], j)
-        y = sensor(S[row, i], n, p0, p1, p2)
-        OUT[i] = wrap_2pi(y) if heading else y
+    if noisy:
+        draws(KEYS[0], KEYS[1], j, NZ, MISS)
+        for i in range(N):
+            y = sensor(S[row, i], NZ[i], p0, p1, p2)
+            OUT[i] = wrap_2pi(y) if heading else y
+    else:
+        for i in range(N):
+            y = sensor(S[row, i], 0.0, p0, p1, p2)
+            OUT[i] = wrap_2pi(y) if heading else y
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _record(LOG, nlog, S, ix, psi_set, DC, PSIM, RM, A, IVX):
     N = S.shape[1]
     ip, ir, iu, ixx, iyy, idl, one_dof = ix[0], ix[1], ix[2], ix[3], ix[4], ix[5], ix[6]
@@ -634,9 +695,9 @@ def _record(LOG, nlog, S, ix, psi_set, DC, PSIM, RM, A, IVX):
             LOG[10 + j, i, nlog] = A[IVX[j], i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK, GP, PS,
-            AP, APW, APX, IVX, ts, courses, KH, KR, LOG, M, LEGS, FIN, tch):
+            AP, APW, APX, IVX, ts, courses, KH, KR, LOG, M, LEGS, tch):
     """Run plant steps ``k .. k_stop - 1`` (the engine's loop: set course, sensors and
     autopilot at its ticks, the log or the metrics, then the plant step); returns
     ``k_stop``.  ``KH``, ``KR``: the runs' noise keys of the heading and rate sensors."""
@@ -650,6 +711,8 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
     mix[0], mix[1], mix[2], mix[3] = ix[0], ix[2], ix[5], ix[6]
     mix[4], mix[5], mix[6] = ix[1], ix[3], ix[4]
     h = FP[P_H]
+    NZ = np.empty(S.shape[1])
+    MISS = np.empty(S.shape[1], np.bool_)
     # parameters as tuples of values: arrays could alias the state, and would be re-read
     # after every store (no vectorisation)
     SPt = (SP[0], SP[1], SP[2], SP[3], SP[4], SP[5], SP[6], SP[7], SP[8], SP[9], SP[10],
@@ -660,8 +723,8 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
            MK[21], MK[22], MK[23], MK[24], MK[25], MK[26], MK[27], MK[28], MK[29], MK[30],
            MK[31], MK[32], MK[33], MK[34], MK[35], MK[36], MK[37], MK[38], MK[39])
     if I[I_INIT] == 0:   # the sensors' first samples, the values of tick 0; autopilot reset
-        _read(S, ix[0], KH, I[I_IH], noisy_h, PS, 0, PSIM, True)
-        _read(S, ix[1], KR, I[I_IR], noisy_r, PS, 3, RM, False)
+        _read(S, ix[0], KH, I[I_IH], noisy_h, PS, 0, PSIM, True, NZ, MISS)
+        _read(S, ix[1], KR, I[I_IR], noisy_r, PS, 3, RM, False, NZ, MISS)
         if noisy_h:
             I[I_IH] += 1
         if noisy_r:
@@ -682,11 +745,11 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
                 F[F_PSI_SET] = courses[ic]
                 F[F_T_NEXT] = ts[ic + 1] - EPS_SCHEDULE if ic + 1 < ts.shape[0] else np.inf
             if read_h:
-                _read(S, ix[0], KH, I[I_IH], noisy_h, PS, 0, PSIM, True)
+                _read(S, ix[0], KH, I[I_IH], noisy_h, PS, 0, PSIM, True, NZ, MISS)
                 if noisy_h:
                     I[I_IH] += 1
             if read_r:
-                _read(S, ix[1], KR, I[I_IR], noisy_r, PS, 3, RM, False)
+                _read(S, ix[1], KR, I[I_IR], noisy_r, PS, 3, RM, False, NZ, MISS)
                 if noisy_r:
                     I[I_IR] += 1
             autopilot_step(ap, A, S, PSIM, RM, F[F_PSI_SET], DC, DCS, FP[P_DMAX], AP, APW, APX)
@@ -697,7 +760,7 @@ def advance(k, k_stop, ship, ap, CFG, FP, I, F, S, A, PSIM, RM, DC, DCS, SP, MK,
                 I[I_NLOG] += 1
             else:
                 last = k + every > n_steps
-                metrics_sample(M, LEGS, FIN, I, k * h, F[F_PSI_SET], S, mix, FP[P_HLOG],
+                metrics_sample(M, LEGS, I, k * h, F[F_PSI_SET], S, mix, FP[P_HLOG],
                                FP[P_BAND], FP[P_TH], FP[P_U0], tch, blk, last)
         if k < n_steps:
             plant_step(ship, S, DCS, h, SPt, MKt, GPt)

@@ -35,7 +35,7 @@ from ._tables import GOLDEN, M64, MASK52, MIX1, MIX2, RETRY_TAG, ZIG_FI, ZIG_KI,
 
 __all__ = ["GOLDEN", "ZIG_FI", "ZIG_KI", "ZIG_R", "ZIG_WI", "NormalBlocks", "mix64",
            "normal_at", "normal_block", "normal_source", "normals", "retry_key", "run_key",
-           "stream"]
+           "run_keys", "stream"]
 
 
 def mix64(z: int) -> int:
@@ -69,6 +69,30 @@ def run_key(seed: int, name: str) -> int:
 def retry_key(base: int) -> int:
     """The key of a run's second counter space (the ziggurat's retries)."""
     return mix64(base ^ RETRY_TAG)
+
+
+def _mix64_array(z: np.ndarray) -> np.ndarray:
+    """:func:`mix64` of every element of a uint64 array (in place; returned)."""
+    z ^= z >> np.uint64(30)
+    z *= np.uint64(MIX1)
+    z ^= z >> np.uint64(27)
+    z *= np.uint64(MIX2)
+    z ^= z >> np.uint64(31)
+    return z
+
+
+def run_keys(seeds: Sequence[int], name: str) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`run_key` and :func:`retry_key` of every seed, as two uint64 arrays: computed on
+    arrays when every seed is below 2**64 (one limb), else seed by seed; the same numbers."""
+    a = np.asarray(seeds)
+    if a.ndim == 1 and a.dtype.kind in "iu" and (a.size == 0 or a.min() >= 0):
+        h = _mix64_array(a.astype(np.uint64) ^ np.uint64(mix64(
+            zlib.crc32(name.encode("utf-8")) + GOLDEN)))
+        bases = _mix64_array(h + np.uint64(GOLDEN))
+        return bases, _mix64_array(bases ^ np.uint64(RETRY_TAG))
+    keys = [run_key(s, name) for s in seeds]
+    return (np.array(keys, np.uint64).reshape(len(keys)),
+            np.array([retry_key(k) for k in keys], np.uint64).reshape(len(keys)))
 
 
 def _uniform(w: int) -> float:
@@ -158,13 +182,12 @@ class NormalBlocks:
     BATCH_BLOCK = 64
 
     def __init__(self, seeds: Sequence[int], name: str, block: int | None = None):
-        keys = [run_key(int(s), name) for s in seeds]
-        self.bases = np.array(keys, np.uint64)
-        self.retries = np.array([retry_key(k) for k in keys], np.uint64)
+        self.bases, self.retries = run_keys(seeds, name)
+        n = len(self.bases)
         if block is None:
-            block = self.BLOCK if len(keys) < 64 else self.BATCH_BLOCK
+            block = self.BLOCK if n < 64 else self.BATCH_BLOCK
         self.block = block
-        self.time_major = np.empty((block, len(keys)))
+        self.time_major = np.empty((block, n))
         self.i = block
         self.j = 0
 

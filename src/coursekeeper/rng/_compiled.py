@@ -1,9 +1,15 @@
 """The counter-based normals of :mod:`coursekeeper.rng`, compiled (numba, ``cache=True``):
 the same integer and IEEE operations, in the same order, as the plain-Python definition
 :func:`coursekeeper.rng.normal_at` (``exp`` and ``log1p`` from the platform's libm, as
-Python's :mod:`math`), so that both give the same numbers bit for bit.  The kernel calls
-:func:`fast` and :func:`slow` inside its loop; the numpy path fills blocks with
-:func:`fill`."""
+Python's :mod:`math`), so that both give the same numbers bit for bit.  The kernel draws one
+sample of every run with :func:`draws`, the numpy path fills blocks with :func:`fill` (the
+same function row by row).
+
+:func:`draws` takes two passes over the runs: the table path of every run (integer and IEEE
+operations without a branch the vectoriser cannot turn into a select: LLVM vectorises it,
+gathers from the tables included), then the few runs whose word missed the table (~1.5 %)
+one by one through :func:`slow`.  ``error_model="numpy"``: no Python zero-division checks
+(their early exits would stop the vectoriser; nothing here divides)."""
 from __future__ import annotations
 
 import math
@@ -24,7 +30,7 @@ _INV_R = 1.0 / ZIG_R
 _U53 = 1.0 / 9007199254740992.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def mix(z):
     z = z ^ (z >> np.uint64(30))
     z = z * _M1
@@ -33,7 +39,7 @@ def mix(z):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, inline="always", error_model="numpy")
 def fast(base, j):
     """Draw ``j`` of the run with key ``base`` on the ziggurat's table path: ``(x, word,
     ok)``; ``ok`` False: finish it with :func:`slow`."""
@@ -46,12 +52,12 @@ def fast(base, j):
     return x, w, rabs < _KI[idx]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _uniform(w):
     return np.float64(w >> np.uint64(11)) * _U53
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def slow(w, base2, j):
     """The rare path of draw ``j`` whose first word ``w`` missed the table (rng._slow)."""
     a = np.uint64(0)
@@ -85,13 +91,33 @@ def slow(w, base2, j):
         w = mix(base2 + (jj + a) * _G)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def draws(bases, retries, j, out, miss):
+    """Draw ``j`` of every run (keys ``bases``, retry keys ``retries``) into ``out``;
+    ``miss``: a boolean scratch array as long (which runs took the rare path)."""
+    N = out.shape[0]
+    jg = (np.uint64(j) + np.uint64(1)) * _G
+    n_miss = 0
+    for i in range(N):          # the table path, vectorised
+        w = mix(bases[i] + jg)
+        idx = np.intp(w & np.uint64(0xFF))
+        rabs = (w >> np.uint64(9)) & _MASK52
+        x = np.float64(rabs) * _WI[idx]
+        out[i] = -x if (w & np.uint64(0x100)) != np.uint64(0) else x
+        m = rabs >= _KI[idx]
+        miss[i] = m
+        n_miss += m
+    if n_miss:
+        for i in range(N):      # the wedges and the tail
+            if miss[i]:
+                out[i] = slow(mix(bases[i] + jg), retries[i], j)
+
+
+@njit(cache=True, error_model="numpy")
 def fill(bases, retries, j0, out):
     """Draws ``j0 .. j0 + out.shape[0] - 1`` of the runs with keys ``bases`` into ``out``
     (time-major ``(n, n_runs)``)."""
     n, N = out.shape
+    miss = np.empty(N, np.bool_)
     for b in range(n):
-        j = j0 + b
-        for i in range(N):
-            x, w, ok = fast(bases[i], j)
-            out[b, i] = x if ok else slow(w, retries[i], j)
+        draws(bases, retries, j0 + b, out[b], miss)
