@@ -16,9 +16,12 @@ in every round, medians and ranges printed:
   same numbers as the engine, for the agreement check) and from one numpy
   ``Generator(PCG64)`` per run (plain numpy).  The ratio is taken against the faster.
 * **numba reference** -- the same loop in numba, steps outer and runs inner, in chunks of the
-  engine's 256 runs, the noise computed in the loop from the engine's counter-based streams
-  (the kernel's way); and, for comparison, the same loop on noise pre-drawn in blocks.  The
-  ratio is taken against the faster.
+  engine's 256 runs: the noise computed in the loop run by run from the engine's
+  counter-based streams, or filled for 64 steps of the chunk at a time by the compiled fill
+  (the same numbers) and read from that block; each compiled as numba does by default
+  (``error_model="python"``: a zero check at every float division, which stops LLVM's
+  vectoriser) and with ``error_model="numpy"`` (IEEE division, as the kernel).  The ratio is
+  taken against the fastest of the four.
 * **engine, kernel** -- ``simulate_batch(..., metrics_only=True)``: the compiled kernel with the
   engine's full metrics (heading/rudder RMS and max, travel, reversals, ΔT, J, track offset,
   extra distance, settling and overshoot per leg).
@@ -56,6 +59,8 @@ from coursekeeper.units import DEG  # noqa: E402
 
 N_STEPS = 3_600
 BLOCK = 512
+#: steps of noise drawn at once per chunk of runs (the numba reference, noise pre-drawn)
+DRAW_BLOCK = 64
 TWO_PI = 2.0 * math.pi
 
 
@@ -177,8 +182,7 @@ def _draw(K, i, j, B, jb):
     return x if ok else slow(w, K[1, i], j)
 
 
-@njit(cache=True)
-def _numba_steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
+def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
     """The numba reference: steps k0..k1-1, runs inner; noise rows from j0 (draw k)."""
     (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
      sh, sr, h) = p
@@ -235,14 +239,27 @@ def _numba_steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
     return j
 
 
+#: the numba reference as numba compiles it by default (``error_model="python"``: every float
+#: division checks for zero and may raise, an early exit that keeps LLVM from vectorising)
+_numba_steps = njit(cache=True)(_steps)
+#: the same loop with ``error_model="numpy"`` (IEEE division, what the kernel uses):
+#: vectorised where nothing else stops it (compiled per bench run, not cached: one function,
+#: two sets of flags)
+_numba_steps_v = njit(error_model="numpy")(_steps)
+
+
 def _keys(n, name):
     ks = [run_key(s, name) for s in range(n)]
     return np.array([ks, [retry_key(k) for k in ks]], np.uint64)
 
 
-def numba_reference(n, P, inloop=True):
-    """The numba reference; ``inloop``: noise computed in the loop (the engine's
-    counter-based normals), else drawn by numpy in blocks (``Noise(kind="rng")``)."""
+def numba_reference(n, P, inloop=True, vec=False):
+    """The numba reference, in chunks of the engine's KERNEL_CHUNK_RUNS runs (a step's arrays
+    stay in the cache); ``inloop``: noise computed in the loop, run by run (the engine's
+    counter-based normals), else filled for a block of ``DRAW_BLOCK`` steps of the chunk by
+    the compiled fill (``NormalBlocks``, the same numbers) and read from it; ``vec``:
+    compiled with ``error_model="numpy"``."""
+    steps = _numba_steps_v if vec else _numba_steps
     ship = get_ship("fuji")
     S = np.zeros((9, n))
     S[3] = ship.U0
@@ -250,21 +267,22 @@ def numba_reference(n, P, inloop=True):
     A, M = np.zeros((4, n)), np.zeros((4, n))
     p = tuple(float(v) for v in P.values())
     none = np.zeros((2, 0), np.uint64)
-    if inloop:   # in chunks of the engine's KERNEL_CHUNK_RUNS (a step's arrays in the cache)
-        KH, KR, z = _keys(n, "heading"), _keys(n, "rate"), np.zeros((1, 1))
-        for a in range(0, n, KERNEL_CHUNK_RUNS):
-            b = min(n, a + KERNEL_CHUNK_RUNS)
-            Sc, Ac, Mc = S[:, a:b].copy(), A[:, a:b].copy(), M[:, a:b].copy()
-            _numba_steps(0, N_STEPS + 1, Sc, Ac, Mc, z, z, KH[:, a:b].copy(),
-                         KR[:, a:b].copy(), 0, p)
-            M[:, a:b] = Mc
-        return M[0], M[1]
-    nh, nr = Noise(n, "heading"), Noise(n, "rate")
-    k = 0
-    while k <= N_STEPS:
-        k1 = min(N_STEPS + 1, k + BLOCK)
-        _numba_steps(k, k1, S, A, M, nh.block(), nr.block(), none, none, 0, p)
-        k = k1
+    KH, KR, z = _keys(n, "heading"), _keys(n, "rate"), np.zeros((1, 1))
+    for a in range(0, n, KERNEL_CHUNK_RUNS):
+        b = min(n, a + KERNEL_CHUNK_RUNS)
+        Sc, Ac, Mc = S[:, a:b].copy(), A[:, a:b].copy(), M[:, a:b].copy()
+        if inloop:
+            steps(0, N_STEPS + 1, Sc, Ac, Mc, z, z, KH[:, a:b].copy(), KR[:, a:b].copy(), 0, p)
+        else:
+            nh = NormalBlocks(range(a, b), "heading", block=DRAW_BLOCK)
+            nr = NormalBlocks(range(a, b), "rate", block=DRAW_BLOCK)
+            for k in range(0, N_STEPS + 1, DRAW_BLOCK):
+                for nb in (nh, nr):
+                    nb.i = nb.block
+                    nb.next()
+                steps(k, min(N_STEPS + 1, k + DRAW_BLOCK), Sc, Ac, Mc, nh.time_major,
+                      nr.time_major, none, none, 0, p)
+        M[:, a:b] = Mc
     return M[0], M[1]
 
 
@@ -365,13 +383,18 @@ def compile_times():
 REFS = {"numpy reference (noise: engine's streams)": lambda n, P: numpy_reference(n, P, "rng"),
         "numpy reference (noise: PCG64 per run)": lambda n, P: numpy_reference(n, P, "pcg64"),
         "numba reference (noise in the loop)": lambda n, P: numba_reference(n, P, True),
-        "numba reference (noise pre-drawn)": lambda n, P: numba_reference(n, P, False)}
+        "numba reference (noise pre-drawn)": lambda n, P: numba_reference(n, P, False),
+        "numba reference, error_model=numpy (noise in the loop)":
+            lambda n, P: numba_reference(n, P, True, True),
+        "numba reference, error_model=numpy (noise pre-drawn)":
+            lambda n, P: numba_reference(n, P, False, True)}
 
 
 def fuji_rounds(n, n_np, rounds, ship, ap, sc, P):
     times = {k: [] for k in list(REFS) + ["engine, kernel", "engine, numpy path"]}
-    out = {}
+    out = {"loads": []}
     for _ in range(rounds):
+        out["loads"].append(os.getloadavg())
         for k, fn in REFS.items():
             t, out[k] = cpu(lambda fn=fn: fn(n, P))
             times[k].append(t)
@@ -388,8 +411,10 @@ def report_fuji(n, n_np, rounds, times, out):
     m, m_np = out["engine, kernel"], out["engine, numpy path"]
     assert m["kernel"] == "numba", m["kernel"]
     print(f"kernel: FUJI + PID (reference model), noise, RK4 0.1 s, {n} runs x {N_STEPS} steps, "
-          f"metrics only; {rounds} rounds interleaved, CPU time; load average "
-          f"{os.getloadavg()[0]:.2f}")
+          f"metrics only; {rounds} rounds interleaved, CPU time; load average (1/5/15 min) "
+          f"at the start of each round: " + ", ".join("/".join(f"{v:.2f}" for v in ld)
+                                                      for ld in out["loads"])
+          + f"; now {os.getloadavg()[0]:.2f}")
     for k, ts in times.items():
         print(fmt(k, n_np if k == "engine, numpy path" else n, ts))
     med = {k: statistics.median(ts) / (n_np if k == "engine, numpy path" else n)
@@ -397,6 +422,10 @@ def report_fuji(n, n_np, rounds, times, out):
     kern = med["engine, kernel"]
     np_ref = min(v for k, v in med.items() if k.startswith("numpy reference"))
     nb_ref = min(v for k, v in med.items() if k.startswith("numba reference"))
+    per_round = sorted(min(times[k][r] for k in times if k.startswith("numpy reference"))
+                       / times["engine, kernel"][r] for r in range(rounds))
+    print(f"  engine kernel / numpy reference (the faster), per round: min/median/max "
+          f"{per_round[0]:.2f}/{statistics.median(per_round):.2f}/{per_round[-1]:.2f}x")
     print(f"  engine kernel / numpy reference (the faster) = {np_ref / kern:.2f}x   (goal >= 2);"
           f" / numba reference (the faster) = {nb_ref / kern:.2f}x; / engine numpy path = "
           f"{med['engine, numpy path'] / kern:.2f}x")
@@ -423,8 +452,9 @@ def main():
     ap = make_autopilot("pid", ship)
     P = _params(ship, ap)
     simulate_batch(ship, ap, sc, seeds=range(4), metrics_only=True)   # compile / load
-    numba_reference(4, P, True)
-    numba_reference(4, P, False)
+    for inloop in (True, False):
+        for vec in (False, True):
+            numba_reference(4, P, inloop, vec)
     n_np = min(n, max(1000, n // 10))
     times, out = fuji_rounds(n, n_np, rounds, ship, ap, sc, P)
     report_fuji(n, n_np, rounds, times, out)
@@ -438,7 +468,8 @@ def main():
                                              metrics_only=True))[0])
         tn.append(cpu(lambda: simulate_batch(mar, ap_m, sc, seeds=range(n_np), metrics_only=True,
                                              kernel="numpy"))[0])
-    print("mariner (nonlinear 3-DOF) + PID, the same scenario:")
+    print(f"mariner (nonlinear 3-DOF) + PID, the same scenario; load average "
+          f"{'/'.join(f'{v:.2f}' for v in os.getloadavg())}:")
     print(fmt("engine, kernel", n, tk))
     print(fmt("engine, numpy path", n_np, tn))
     ratio = statistics.median(tn) / n_np / (statistics.median(tk) / n)
