@@ -242,10 +242,75 @@ def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
 #: the numba reference as numba compiles it by default (``error_model="python"``: every float
 #: division checks for zero and may raise, an early exit that keeps LLVM from vectorising)
 _numba_steps = njit(cache=True)(_steps)
-#: the same loop with ``error_model="numpy"`` (IEEE division, what the kernel uses):
-#: vectorised where nothing else stops it (compiled per bench run, not cached: one function,
-#: two sets of flags)
-_numba_steps_v = njit(error_model="numpy")(_steps)
+
+
+@njit(cache=True, error_model="numpy")
+def _numba_steps_v(k0, k1, X, H, R, p):
+    """:func:`_steps_v`; for chunks of KERNEL_CHUNK_RUNS runs with the width a constant (once
+    LLVM propagates the test, the rows of each array lie at constant distances: no runtime
+    alias checks, too many for it otherwise), as the kernel's sums."""
+    if X.shape[1] == KERNEL_CHUNK_RUNS and H.shape[1] == KERNEL_CHUNK_RUNS \
+            and R.shape[1] == KERNEL_CHUNK_RUNS:
+        _steps_v(k0, k1, X, H, R, p)
+    else:
+        _steps_v(k0, k1, X, H, R, p)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _steps_v(k0, k1, X, H, R, p):
+    """The numba reference written for LLVM's vectoriser (fast-kernel.md's SIMD layout): the
+    loop of :func:`_steps` on pre-drawn noise (rows ``k - k0`` of ``H``, ``R``), IEEE division
+    (``error_model="numpy"``), no branch in the runs' loop (selects), one state array ``X``
+    (rows: the 9 plant states, the reference model and integral, the 4 metric values), so
+    that its rows lie at known distances (no runtime alias checks)."""
+    (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
+     sh, sr, h) = p
+    hh, h6 = 0.5 * h, h / 6.0
+    for k in range(k0, k1):
+        psi_set = 20.0 * math.pi / 180.0 if k * h >= 10.0 - 1e-9 else 0.0
+        first, last = k == 0, k == N_STEPS
+        for i in range(X.shape[1]):
+            psi, r, x3, u, x, y, c, s, d = (X[0, i], X[1, i], X[2, i], X[3, i], X[4, i],
+                                            X[5, i], X[6, i], X[7, i], X[8, i])
+            psi_m = psi + sh * H[k - k0, i]
+            psi_m = psi_m - TWO_PI * math.floor(psi_m / TWO_PI)
+            r_m = r + sr * R[k - k0, i]
+            pd = psi_m if first else X[9, i]
+            rd = r_m if first else X[10, i]
+            ad = 0.0 if first else X[11, i]
+            zi = 0.0 if first else X[12, i]
+            a = psi_set - pd
+            jerk = w * w * w * (a - TWO_PI * math.floor((a + math.pi) / TWO_PI)) \
+                - z2 * w * w * rd - z2 * w * ad
+            pd = pd + h * rd
+            rd = min(max(rd + h * ad, -r_lim), r_lim)
+            ad = min(max(ad + h * jerk, -a_lim), a_lim)
+            a = psi_m - pd
+            e = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            uu = (T * ad + rd) / K - (Kp * e + Kd * (r_m - rd) + Ki * zi)
+            us = min(max(uu, -dmax), dmax)
+            free = 1.0 if (us == uu) or ((uu > 0) == (e > 0)) else 0.0
+            X[9, i], X[10, i], X[11, i], X[12, i] = pd, rd, ad, zi + h * e * free
+            a = psi - psi_set
+            et = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            e2, d2 = et * et, d * d
+            X[13, i] = X[13, i] if first else X[13, i] + hh * (e2 + X[15, i])
+            X[14, i] = X[14, i] if first else X[14, i] + hh * (d2 + X[16, i])
+            X[15, i], X[16, i] = e2, d2
+            k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
+            k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
+                     x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
+                     d + hh * k1_[8], us, p)
+            k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
+                     x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
+                     d + hh * k2_[8], us, p)
+            k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
+                     x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
+                     d + h * k3_[8], us, p)
+            Y = (psi, r, x3, u, x, y, c, s, d)
+            for q in range(9):   # the state after the last step is not used: kept
+                v = Y[q] + h6 * (k1_[q] + 2.0 * (k2_[q] + k3_[q]) + k4_[q])
+                X[q, i] = Y[q] if last else v
 
 
 def _keys(n, name):
@@ -257,22 +322,21 @@ def numba_reference(n, P, inloop=True, vec=False):
     """The numba reference, in chunks of the engine's KERNEL_CHUNK_RUNS runs (a step's arrays
     stay in the cache); ``inloop``: noise computed in the loop, run by run (the engine's
     counter-based normals), else filled for a block of ``DRAW_BLOCK`` steps of the chunk by
-    the compiled fill (``NormalBlocks``, the same numbers) and read from it; ``vec``:
-    compiled with ``error_model="numpy"``."""
-    steps = _numba_steps_v if vec else _numba_steps
-    ship = get_ship("fuji")
-    S = np.zeros((9, n))
-    S[3] = ship.U0
-    S[6] = 1.0
-    A, M = np.zeros((4, n)), np.zeros((4, n))
+    the compiled fill (``NormalBlocks``, the same numbers) and read from it; ``vec``: the loop
+    written for the vectoriser (:func:`_numba_steps_v`, noise pre-drawn)."""
+    U0 = get_ship("fuji").U0
     p = tuple(float(v) for v in P.values())
     none = np.zeros((2, 0), np.uint64)
     KH, KR, z = _keys(n, "heading"), _keys(n, "rate"), np.zeros((1, 1))
+    J = np.empty((2, n))
     for a in range(0, n, KERNEL_CHUNK_RUNS):
         b = min(n, a + KERNEL_CHUNK_RUNS)
-        Sc, Ac, Mc = S[:, a:b].copy(), A[:, a:b].copy(), M[:, a:b].copy()
+        X = np.zeros((17, b - a))
+        X[3], X[6] = U0, 1.0
+        S, A, M = X[:9].copy(), X[9:13].copy(), X[13:].copy()
         if inloop:
-            steps(0, N_STEPS + 1, Sc, Ac, Mc, z, z, KH[:, a:b].copy(), KR[:, a:b].copy(), 0, p)
+            _numba_steps(0, N_STEPS + 1, S, A, M, z, z, KH[:, a:b].copy(), KR[:, a:b].copy(),
+                         0, p)
         else:
             nh = NormalBlocks(range(a, b), "heading", block=DRAW_BLOCK)
             nr = NormalBlocks(range(a, b), "rate", block=DRAW_BLOCK)
@@ -280,10 +344,14 @@ def numba_reference(n, P, inloop=True, vec=False):
                 for nb in (nh, nr):
                     nb.i = nb.block
                     nb.next()
-                steps(k, min(N_STEPS + 1, k + DRAW_BLOCK), Sc, Ac, Mc, nh.time_major,
-                      nr.time_major, none, none, 0, p)
-        M[:, a:b] = Mc
-    return M[0], M[1]
+                k1 = min(N_STEPS + 1, k + DRAW_BLOCK)
+                if vec:
+                    _numba_steps_v(k, k1, X, nh.time_major, nr.time_major, p)
+                else:
+                    _numba_steps(k, k1, S, A, M, nh.time_major, nr.time_major, none, none, 0,
+                                 p)
+        J[:, a - 0:b] = X[13:15] if vec else M[:2]
+    return J[0], J[1]
 
 
 def cpu(fn):
@@ -384,9 +452,7 @@ REFS = {"numpy reference (noise: engine's streams)": lambda n, P: numpy_referenc
         "numpy reference (noise: PCG64 per run)": lambda n, P: numpy_reference(n, P, "pcg64"),
         "numba reference (noise in the loop)": lambda n, P: numba_reference(n, P, True),
         "numba reference (noise pre-drawn)": lambda n, P: numba_reference(n, P, False),
-        "numba reference, error_model=numpy (noise in the loop)":
-            lambda n, P: numba_reference(n, P, True, True),
-        "numba reference, error_model=numpy (noise pre-drawn)":
+        "numba reference, vectorised (noise pre-drawn)":
             lambda n, P: numba_reference(n, P, False, True)}
 
 
@@ -452,9 +518,8 @@ def main():
     ap = make_autopilot("pid", ship)
     P = _params(ship, ap)
     simulate_batch(ship, ap, sc, seeds=range(4), metrics_only=True)   # compile / load
-    for inloop in (True, False):
-        for vec in (False, True):
-            numba_reference(4, P, inloop, vec)
+    for inloop, vec in ((True, False), (False, False), (False, True)):
+        numba_reference(4, P, inloop, vec)
     n_np = min(n, max(1000, n // 10))
     times, out = fuji_rounds(n, n_np, rounds, ship, ap, sc, P)
     report_fuji(n, n_np, rounds, times, out)

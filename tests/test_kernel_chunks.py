@@ -75,19 +75,22 @@ def test_a_noise_free_sensor_beside_a_noisy_one_equals_the_numpy_path():
     assert np.array_equal(got["r_m"], np.rint((got["r"] + 0.01 * DEG) / q) * q)
 
 
-def test_one_draw_of_every_run_equals_the_definition_on_the_rare_path_too():
-    seeds = list(range(300))
-    bases, retries = rng.run_keys(seeds, "rate")
-    out, miss = np.empty(len(seeds)), np.empty(len(seeds), np.bool_)
+@pytest.mark.parametrize("n_runs", [C.FEW, 300])
+def test_one_draw_of_every_run_equals_the_definition_on_the_rare_path_too(n_runs):
+    """The table path vectorised, the misses after it (FEW runs: the fewest that do so)."""
+    seeds = list(range(n_runs))
+    K = np.array(rng.run_keys(seeds, "rate"), np.uint64)
+    out, miss = np.empty(n_runs), np.zeros(n_runs, np.bool_)
+    js = [0, 1, 57, 4095] if n_runs > C.FEW else list(range(300))
     n_missed = 0
-    for j in (0, 1, 57, 4095):
-        C.draws(bases, retries, j, out, miss)
+    for j in js:
+        C.draws(K, j, out, miss)
         assert [float(x) for x in out] == [rng.normal_at(s, "rate", j) for s in seeds]
-        n_missed += int(miss.sum())
-        # a miss is a word whose 52-bit abscissa is not below the layer's bound
-        w = [rng.mix64(int(b) + (j + 1) * rng.GOLDEN) for b in bases]
-        assert [bool(((x >> 9) & int(rng._tables.MASK52)) >= int(rng.ZIG_KI[x & 0xFF]))
-                for x in w] == list(miss)
+        # a miss: a word whose 52-bit abscissa is not below its layer's bound
+        w = [rng.mix64(int(b) + (j + 1) * rng.GOLDEN) for b in K[0]]
+        missed = [((x >> 9) & int(rng._tables.MASK52)) >= int(rng.ZIG_KI[x & 0xFF]) for x in w]
+        assert list(miss) == missed
+        n_missed += sum(missed)
     assert n_missed >= 5
 
 
@@ -101,4 +104,4 @@ def test_keys_on_arrays_equal_the_keys_seed_by_seed():
     assert rng.run_keys([], "x")[0].shape == (0,)
     for bad in ([1, -2], [True], [1.5]):
         with pytest.raises(ValueError, match="non-negative integer"):
-            rng.run_keys(bad, "heading")
+            rng.run_keys(bad, "heading")  # type: ignore[arg-type]

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ..rng._compiled import draws
+from ..rng._compiled import FEW, draws, fast, slow
 
 TWO_PI = 2.0 * math.pi
 INV_2PI = 1.0 / TWO_PI
@@ -660,19 +660,23 @@ P_H, P_HLOG, P_BAND, P_TH, P_U0, P_DMAX = range(6)
 @njit(cache=True, error_model="numpy")
 def _read(S, row, KEYS, j, noisy, PS, o, OUT, heading, NZ, MISS):
     """A sensor's sample of every run; the noise is draw ``j`` of each run's counter-based
-    normals (``KEYS``: the runs' keys and retry keys, :mod:`coursekeeper.rng`), drawn for all
-    runs first into ``NZ`` (``MISS``: its scratch)."""
+    normals (``KEYS``: the runs' keys and retry keys, :mod:`coursekeeper.rng`): for FEW runs
+    or more drawn for all runs first into ``NZ`` (``MISS``: its scratch), else run by run."""
     N = S.shape[1]
     p0, p1, p2 = PS[o], PS[o + 1], PS[o + 2]
-    if noisy:
-        draws(KEYS[0], KEYS[1], j, NZ, MISS)
+    if noisy and N >= FEW:
+        draws(KEYS, j, NZ, MISS)
         for i in range(N):
             y = sensor(S[row, i], NZ[i], p0, p1, p2)
             OUT[i] = wrap_2pi(y) if heading else y
-    else:
-        for i in range(N):
-            y = sensor(S[row, i], 0.0, p0, p1, p2)
-            OUT[i] = wrap_2pi(y) if heading else y
+        return
+    for i in range(N):
+        n = 0.0
+        if noisy:
+            x, w, ok = fast(KEYS[0, i], j)
+            n = x if ok else slow(w, KEYS[1, i], j)
+        y = sensor(S[row, i], n, p0, p1, p2)
+        OUT[i] = wrap_2pi(y) if heading else y
 
 
 @njit(cache=True, error_model="numpy")

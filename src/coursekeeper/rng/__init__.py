@@ -81,7 +81,7 @@ def _mix64_array(z: np.ndarray) -> np.ndarray:
     return z
 
 
-def run_keys(seeds: Sequence[int], name: str) -> tuple[np.ndarray, np.ndarray]:
+def run_keys(seeds: Sequence[int] | np.ndarray, name: str) -> tuple[np.ndarray, np.ndarray]:
     """:func:`run_key` and :func:`retry_key` of every seed, as two uint64 arrays: computed on
     arrays when every seed is below 2**64 (one limb), else seed by seed; the same numbers."""
     a = np.asarray(seeds)
@@ -145,7 +145,7 @@ def normal_block(bases: np.ndarray, retries: np.ndarray, j0: int, n: int,
     from ._compiled import fill
     if out is None:
         out = np.empty((n, len(bases)))
-    fill(bases, retries, j0, out)
+    fill(np.array([bases, retries], np.uint64), j0, out)
     return out
 
 

@@ -28,6 +28,9 @@ _WI = ZIG_WI.copy()
 _FI = ZIG_FI.copy()
 _INV_R = 1.0 / ZIG_R
 _U53 = 1.0 / 9007199254740992.0
+#: below this many runs the kernel draws run by run (the call and the two passes of
+#: :func:`draws` cost more than they save; a single run's step)
+FEW = 8
 
 
 @njit(cache=True, inline="always", error_model="numpy")
@@ -92,14 +95,16 @@ def slow(w, base2, j):
 
 
 @njit(cache=True, error_model="numpy")
-def draws(bases, retries, j, out, miss):
-    """Draw ``j`` of every run (keys ``bases``, retry keys ``retries``) into ``out``;
-    ``miss``: a boolean scratch array as long (which runs took the rare path)."""
+def draws(K, j, out, miss):
+    """Draw ``j`` of every run into ``out``; ``K``: the runs' keys (row 0) and retry keys
+    (row 1), uint64 ``(2, n_runs)``; ``miss``: a boolean scratch array as long as ``out``.
+    The table path of all runs vectorised, then the runs that missed it (a few runs are
+    cheaper run by run, :func:`fast` and :func:`slow`: the kernel does so below :data:`FEW`)."""
     N = out.shape[0]
     jg = (np.uint64(j) + np.uint64(1)) * _G
     n_miss = 0
     for i in range(N):          # the table path, vectorised
-        w = mix(bases[i] + jg)
+        w = mix(K[0, i] + jg)
         idx = np.intp(w & np.uint64(0xFF))
         rabs = (w >> np.uint64(9)) & _MASK52
         x = np.float64(rabs) * _WI[idx]
@@ -110,14 +115,14 @@ def draws(bases, retries, j, out, miss):
     if n_miss:
         for i in range(N):      # the wedges and the tail
             if miss[i]:
-                out[i] = slow(mix(bases[i] + jg), retries[i], j)
+                out[i] = slow(mix(K[0, i] + jg), K[1, i], j)
 
 
 @njit(cache=True, error_model="numpy")
-def fill(bases, retries, j0, out):
-    """Draws ``j0 .. j0 + out.shape[0] - 1`` of the runs with keys ``bases`` into ``out``
-    (time-major ``(n, n_runs)``)."""
+def fill(K, j0, out):
+    """Draws ``j0 .. j0 + out.shape[0] - 1`` of the runs with keys ``K`` (as :func:`draws`)
+    into ``out`` (time-major ``(n, n_runs)``)."""
     n, N = out.shape
     miss = np.empty(N, np.bool_)
     for b in range(n):
-        draws(bases, retries, j0 + b, out[b], miss)
+        draws(K, j0 + b, out[b], miss)
