@@ -173,6 +173,33 @@ def _f(psi, r, x3, u, x, y, c, s, d, o, p):
 
 
 @njit(cache=True, inline="always")
+def _rk4(psi, r, x3, u, x, y, c, s, d, us, p):
+    """One RK4 step of the plant, the order ``us`` held: the new state."""
+    h = p[-1]
+    hh, h6 = 0.5 * h, h / 6.0
+    k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
+    k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
+             x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
+             d + hh * k1_[8], us, p)
+    k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
+             x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
+             d + hh * k2_[8], us, p)
+    k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
+             x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
+             d + h * k3_[8], us, p)
+    X = (psi, r, x3, u, x, y, c, s, d)
+    return (X[0] + h6 * (k1_[0] + 2.0 * (k2_[0] + k3_[0]) + k4_[0]),
+            X[1] + h6 * (k1_[1] + 2.0 * (k2_[1] + k3_[1]) + k4_[1]),
+            X[2] + h6 * (k1_[2] + 2.0 * (k2_[2] + k3_[2]) + k4_[2]),
+            X[3] + h6 * (k1_[3] + 2.0 * (k2_[3] + k3_[3]) + k4_[3]),
+            X[4] + h6 * (k1_[4] + 2.0 * (k2_[4] + k3_[4]) + k4_[4]),
+            X[5] + h6 * (k1_[5] + 2.0 * (k2_[5] + k3_[5]) + k4_[5]),
+            X[6] + h6 * (k1_[6] + 2.0 * (k2_[6] + k3_[6]) + k4_[6]),
+            X[7] + h6 * (k1_[7] + 2.0 * (k2_[7] + k3_[7]) + k4_[7]),
+            X[8] + h6 * (k1_[8] + 2.0 * (k2_[8] + k3_[8]) + k4_[8]))
+
+
+@njit(cache=True, inline="always")
 def _draw(K, i, j, B, jb):
     """Noise of run i, draw j: computed in the loop from the run's keys K (counter-based, as
     the engine), or row jb of the pre-drawn block B when K is empty."""
@@ -186,7 +213,7 @@ def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
     """The numba reference: steps k0..k1-1, runs inner; noise rows from j0 (draw k)."""
     (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
      sh, sr, h) = p
-    hh, h6 = 0.5 * h, h / 6.0
+    hh = 0.5 * h
     n = S.shape[1]
     j = j0
     for k in range(k0, k1):
@@ -222,19 +249,9 @@ def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
             M[2, i], M[3, i] = e2, d2
             if k == N_STEPS:
                 continue
-            k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
-            k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
-                     x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
-                     d + hh * k1_[8], us, p)
-            k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
-                     x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
-                     d + hh * k2_[8], us, p)
-            k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
-                     x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
-                     d + h * k3_[8], us, p)
-            X = (psi, r, x3, u, x, y, c, s, d)
+            X = _rk4(psi, r, x3, u, x, y, c, s, d, us, p)
             for q in range(9):
-                S[q, i] = X[q] + h6 * (k1_[q] + 2.0 * (k2_[q] + k3_[q]) + k4_[q])
+                S[q, i] = X[q]
         j += 1
     return j
 
@@ -265,7 +282,7 @@ def _steps_v(k0, k1, X, H, R, p):
     that its rows lie at known distances (no runtime alias checks)."""
     (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
      sh, sr, h) = p
-    hh, h6 = 0.5 * h, h / 6.0
+    hh = 0.5 * h
     for k in range(k0, k1):
         psi_set = 20.0 * math.pi / 180.0 if k * h >= 10.0 - 1e-9 else 0.0
         first, last = k == 0, k == N_STEPS
@@ -297,20 +314,10 @@ def _steps_v(k0, k1, X, H, R, p):
             X[13, i] = X[13, i] if first else X[13, i] + hh * (e2 + X[15, i])
             X[14, i] = X[14, i] if first else X[14, i] + hh * (d2 + X[16, i])
             X[15, i], X[16, i] = e2, d2
-            k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
-            k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
-                     x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
-                     d + hh * k1_[8], us, p)
-            k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
-                     x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
-                     d + hh * k2_[8], us, p)
-            k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
-                     x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
-                     d + h * k3_[8], us, p)
             Y = (psi, r, x3, u, x, y, c, s, d)
+            Z = _rk4(psi, r, x3, u, x, y, c, s, d, us, p)
             for q in range(9):   # the state after the last step is not used: kept
-                v = Y[q] + h6 * (k1_[q] + 2.0 * (k2_[q] + k3_[q]) + k4_[q])
-                X[q, i] = Y[q] if last else v
+                X[q, i] = Y[q] if last else Z[q]
 
 
 def _keys(n, name):
