@@ -105,3 +105,17 @@ def test_keys_on_arrays_equal_the_keys_seed_by_seed():
     for bad in ([1, -2], [True], [1.5]):
         with pytest.raises(ValueError, match="non-negative integer"):
             rng.run_keys(bad, "heading")  # type: ignore[arg-type]
+
+
+def test_a_course_change_across_180_degrees_equals_the_numpy_batch():
+    """The heading is not wrapped in the state: across +-180 deg the error must be."""
+    ship = get_ship("fuji")
+    ap = make_autopilot("pid", ship)
+    sc = dataclasses.replace(SC, psi0=170 * DEG,
+                             course_changes=((0.0, 170 * DEG), (5.0, -170 * DEG)))
+    m = simulate_batch(ship, ap, sc, seeds=[1, 2], metrics_only=True)
+    ref = simulate_batch(ship, ap, sc, seeds=[1, 2], metrics_only=True, kernel="numpy")
+    assert m["kernel"] == "numba"
+    assert np.all(np.asarray(ref["heading_max_deg"]) < 25.0)   # a 20 deg turn, not 340
+    for k in EXACT:
+        np.testing.assert_array_equal(np.asarray(m[k]), np.asarray(ref[k]), err_msg=k)
