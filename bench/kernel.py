@@ -18,10 +18,11 @@ in every round, medians and ranges printed:
 * **numba reference** -- the same loop in numba, steps outer and runs inner, in chunks of the
   engine's 256 runs: the noise computed in the loop run by run from the engine's
   counter-based streams, or filled for 64 steps of the chunk at a time by the compiled fill
-  (the same numbers) and read from that block; each compiled as numba does by default
+  (the same numbers) and read from that block, both compiled as numba does by default
   (``error_model="python"``: a zero check at every float division, which stops LLVM's
-  vectoriser) and with ``error_model="numpy"`` (IEEE division, as the kernel).  The ratio is
-  taken against the fastest of the four.
+  vectoriser); and the loop written for the vectoriser (``error_model="numpy"``: IEEE
+  division, as the kernel; selects instead of branches; one state array at a constant width;
+  noise pre-drawn).  The ratio is taken against the fastest of the three.
 * **engine, kernel** -- ``simulate_batch(..., metrics_only=True)``: the compiled kernel with the
   engine's full metrics (heading/rudder RMS and max, travel, reversals, ΔT, J, track offset,
   extra distance, settling and overshoot per leg).
