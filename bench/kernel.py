@@ -16,9 +16,13 @@ in every round, medians and ranges printed:
   same numbers as the engine, for the agreement check) and from one numpy
   ``Generator(PCG64)`` per run (plain numpy).  The ratio is taken against the faster.
 * **numba reference** -- the same loop in numba, steps outer and runs inner, in chunks of the
-  engine's 256 runs, the noise computed in the loop from the engine's counter-based streams
-  (the kernel's way); and, for comparison, the same loop on noise pre-drawn in blocks.  The
-  ratio is taken against the faster.
+  engine's 256 runs: the noise computed in the loop run by run from the engine's
+  counter-based streams, or filled for 64 steps of the chunk at a time by the compiled fill
+  (the same numbers) and read from that block, both compiled as numba does by default
+  (``error_model="python"``: a zero check at every float division, which stops LLVM's
+  vectoriser); and the loop written for the vectoriser (``error_model="numpy"``: IEEE
+  division, as the kernel; selects instead of branches; one state array at a constant width;
+  noise pre-drawn).  The ratio is taken against the fastest of the three.
 * **engine, kernel** -- ``simulate_batch(..., metrics_only=True)``: the compiled kernel with the
   engine's full metrics (heading/rudder RMS and max, travel, reversals, ΔT, J, track offset,
   extra distance, settling and overshoot per leg).
@@ -56,6 +60,8 @@ from coursekeeper.units import DEG  # noqa: E402
 
 N_STEPS = 3_600
 BLOCK = 512
+#: steps of noise drawn at once per chunk of runs (the numba reference, noise pre-drawn)
+DRAW_BLOCK = 64
 TWO_PI = 2.0 * math.pi
 
 
@@ -168,6 +174,33 @@ def _f(psi, r, x3, u, x, y, c, s, d, o, p):
 
 
 @njit(cache=True, inline="always")
+def _rk4(psi, r, x3, u, x, y, c, s, d, us, p):
+    """One RK4 step of the plant, the order ``us`` held: the new state."""
+    h = p[-1]
+    hh, h6 = 0.5 * h, h / 6.0
+    k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
+    k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
+             x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
+             d + hh * k1_[8], us, p)
+    k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
+             x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
+             d + hh * k2_[8], us, p)
+    k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
+             x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
+             d + h * k3_[8], us, p)
+    X = (psi, r, x3, u, x, y, c, s, d)
+    return (X[0] + h6 * (k1_[0] + 2.0 * (k2_[0] + k3_[0]) + k4_[0]),
+            X[1] + h6 * (k1_[1] + 2.0 * (k2_[1] + k3_[1]) + k4_[1]),
+            X[2] + h6 * (k1_[2] + 2.0 * (k2_[2] + k3_[2]) + k4_[2]),
+            X[3] + h6 * (k1_[3] + 2.0 * (k2_[3] + k3_[3]) + k4_[3]),
+            X[4] + h6 * (k1_[4] + 2.0 * (k2_[4] + k3_[4]) + k4_[4]),
+            X[5] + h6 * (k1_[5] + 2.0 * (k2_[5] + k3_[5]) + k4_[5]),
+            X[6] + h6 * (k1_[6] + 2.0 * (k2_[6] + k3_[6]) + k4_[6]),
+            X[7] + h6 * (k1_[7] + 2.0 * (k2_[7] + k3_[7]) + k4_[7]),
+            X[8] + h6 * (k1_[8] + 2.0 * (k2_[8] + k3_[8]) + k4_[8]))
+
+
+@njit(cache=True, inline="always")
 def _draw(K, i, j, B, jb):
     """Noise of run i, draw j: computed in the loop from the run's keys K (counter-based, as
     the engine), or row jb of the pre-drawn block B when K is empty."""
@@ -177,12 +210,11 @@ def _draw(K, i, j, B, jb):
     return x if ok else slow(w, K[1, i], j)
 
 
-@njit(cache=True)
-def _numba_steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
+def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
     """The numba reference: steps k0..k1-1, runs inner; noise rows from j0 (draw k)."""
     (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
      sh, sr, h) = p
-    hh, h6 = 0.5 * h, h / 6.0
+    hh = 0.5 * h
     n = S.shape[1]
     j = j0
     for k in range(k0, k1):
@@ -218,21 +250,75 @@ def _numba_steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
             M[2, i], M[3, i] = e2, d2
             if k == N_STEPS:
                 continue
-            k1_ = _f(psi, r, x3, u, x, y, c, s, d, us, p)
-            k2_ = _f(psi + hh * k1_[0], r + hh * k1_[1], x3 + hh * k1_[2], u + hh * k1_[3],
-                     x + hh * k1_[4], y + hh * k1_[5], c + hh * k1_[6], s + hh * k1_[7],
-                     d + hh * k1_[8], us, p)
-            k3_ = _f(psi + hh * k2_[0], r + hh * k2_[1], x3 + hh * k2_[2], u + hh * k2_[3],
-                     x + hh * k2_[4], y + hh * k2_[5], c + hh * k2_[6], s + hh * k2_[7],
-                     d + hh * k2_[8], us, p)
-            k4_ = _f(psi + h * k3_[0], r + h * k3_[1], x3 + h * k3_[2], u + h * k3_[3],
-                     x + h * k3_[4], y + h * k3_[5], c + h * k3_[6], s + h * k3_[7],
-                     d + h * k3_[8], us, p)
-            X = (psi, r, x3, u, x, y, c, s, d)
+            X = _rk4(psi, r, x3, u, x, y, c, s, d, us, p)
             for q in range(9):
-                S[q, i] = X[q] + h6 * (k1_[q] + 2.0 * (k2_[q] + k3_[q]) + k4_[q])
+                S[q, i] = X[q]
         j += 1
     return j
+
+
+#: the numba reference as numba compiles it by default (``error_model="python"``: every float
+#: division checks for zero and may raise, an early exit that keeps LLVM from vectorising)
+_numba_steps = njit(cache=True)(_steps)
+
+
+@njit(cache=True, error_model="numpy")
+def _numba_steps_v(k0, k1, X, H, R, p):
+    """:func:`_steps_v`; for chunks of KERNEL_CHUNK_RUNS runs with the width a constant (once
+    LLVM propagates the test, the rows of each array lie at constant distances: no runtime
+    alias checks, too many for it otherwise), as the kernel's sums."""
+    if X.shape[1] == KERNEL_CHUNK_RUNS and H.shape[1] == KERNEL_CHUNK_RUNS \
+            and R.shape[1] == KERNEL_CHUNK_RUNS:
+        _steps_v(k0, k1, X, H, R, p)
+    else:
+        _steps_v(k0, k1, X, H, R, p)
+
+
+@njit(cache=True, inline="always", error_model="numpy")
+def _steps_v(k0, k1, X, H, R, p):
+    """The numba reference written for LLVM's vectoriser (fast-kernel.md's SIMD layout): the
+    loop of :func:`_steps` on pre-drawn noise (rows ``k - k0`` of ``H``, ``R``), IEEE division
+    (``error_model="numpy"``), no branch in the runs' loop (selects), one state array ``X``
+    (rows: the 9 plant states, the reference model and integral, the 4 metric values), so
+    that its rows lie at known distances (no runtime alias checks)."""
+    (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
+     sh, sr, h) = p
+    hh = 0.5 * h
+    for k in range(k0, k1):
+        psi_set = 20.0 * math.pi / 180.0 if k * h >= 10.0 - 1e-9 else 0.0
+        first, last = k == 0, k == N_STEPS
+        for i in range(X.shape[1]):
+            psi, r, x3, u, x, y, c, s, d = (X[0, i], X[1, i], X[2, i], X[3, i], X[4, i],
+                                            X[5, i], X[6, i], X[7, i], X[8, i])
+            psi_m = psi + sh * H[k - k0, i]
+            psi_m = psi_m - TWO_PI * math.floor(psi_m / TWO_PI)
+            r_m = r + sr * R[k - k0, i]
+            pd = psi_m if first else X[9, i]
+            rd = r_m if first else X[10, i]
+            ad = 0.0 if first else X[11, i]
+            zi = 0.0 if first else X[12, i]
+            a = psi_set - pd
+            jerk = w * w * w * (a - TWO_PI * math.floor((a + math.pi) / TWO_PI)) \
+                - z2 * w * w * rd - z2 * w * ad
+            pd = pd + h * rd
+            rd = min(max(rd + h * ad, -r_lim), r_lim)
+            ad = min(max(ad + h * jerk, -a_lim), a_lim)
+            a = psi_m - pd
+            e = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            uu = (T * ad + rd) / K - (Kp * e + Kd * (r_m - rd) + Ki * zi)
+            us = min(max(uu, -dmax), dmax)
+            free = 1.0 if (us == uu) or ((uu > 0) == (e > 0)) else 0.0
+            X[9, i], X[10, i], X[11, i], X[12, i] = pd, rd, ad, zi + h * e * free
+            a = psi - psi_set
+            et = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            e2, d2 = et * et, d * d
+            X[13, i] = X[13, i] if first else X[13, i] + hh * (e2 + X[15, i])
+            X[14, i] = X[14, i] if first else X[14, i] + hh * (d2 + X[16, i])
+            X[15, i], X[16, i] = e2, d2
+            Y = (psi, r, x3, u, x, y, c, s, d)
+            Z = _rk4(psi, r, x3, u, x, y, c, s, d, us, p)
+            for q in range(9):   # the state after the last step is not used: kept
+                X[q, i] = Y[q] if last else Z[q]
 
 
 def _keys(n, name):
@@ -240,32 +326,40 @@ def _keys(n, name):
     return np.array([ks, [retry_key(k) for k in ks]], np.uint64)
 
 
-def numba_reference(n, P, inloop=True):
-    """The numba reference; ``inloop``: noise computed in the loop (the engine's
-    counter-based normals), else drawn by numpy in blocks (``Noise(kind="rng")``)."""
-    ship = get_ship("fuji")
-    S = np.zeros((9, n))
-    S[3] = ship.U0
-    S[6] = 1.0
-    A, M = np.zeros((4, n)), np.zeros((4, n))
+def numba_reference(n, P, inloop=True, vec=False):
+    """The numba reference, in chunks of the engine's KERNEL_CHUNK_RUNS runs (a step's arrays
+    stay in the cache); ``inloop``: noise computed in the loop, run by run (the engine's
+    counter-based normals), else filled for a block of ``DRAW_BLOCK`` steps of the chunk by
+    the compiled fill (``NormalBlocks``, the same numbers) and read from it; ``vec``: the loop
+    written for the vectoriser (:func:`_numba_steps_v`, noise pre-drawn)."""
+    U0 = get_ship("fuji").U0
     p = tuple(float(v) for v in P.values())
     none = np.zeros((2, 0), np.uint64)
-    if inloop:   # in chunks of the engine's KERNEL_CHUNK_RUNS (a step's arrays in the cache)
-        KH, KR, z = _keys(n, "heading"), _keys(n, "rate"), np.zeros((1, 1))
-        for a in range(0, n, KERNEL_CHUNK_RUNS):
-            b = min(n, a + KERNEL_CHUNK_RUNS)
-            Sc, Ac, Mc = S[:, a:b].copy(), A[:, a:b].copy(), M[:, a:b].copy()
-            _numba_steps(0, N_STEPS + 1, Sc, Ac, Mc, z, z, KH[:, a:b].copy(),
-                         KR[:, a:b].copy(), 0, p)
-            M[:, a:b] = Mc
-        return M[0], M[1]
-    nh, nr = Noise(n, "heading"), Noise(n, "rate")
-    k = 0
-    while k <= N_STEPS:
-        k1 = min(N_STEPS + 1, k + BLOCK)
-        _numba_steps(k, k1, S, A, M, nh.block(), nr.block(), none, none, 0, p)
-        k = k1
-    return M[0], M[1]
+    KH, KR, z = _keys(n, "heading"), _keys(n, "rate"), np.zeros((1, 1))
+    J = np.empty((2, n))
+    for a in range(0, n, KERNEL_CHUNK_RUNS):
+        b = min(n, a + KERNEL_CHUNK_RUNS)
+        X = np.zeros((17, b - a))
+        X[3], X[6] = U0, 1.0
+        S, A, M = X[:9].copy(), X[9:13].copy(), X[13:].copy()
+        if inloop:
+            _numba_steps(0, N_STEPS + 1, S, A, M, z, z, KH[:, a:b].copy(), KR[:, a:b].copy(),
+                         0, p)
+        else:
+            nh = NormalBlocks(range(a, b), "heading", block=DRAW_BLOCK)
+            nr = NormalBlocks(range(a, b), "rate", block=DRAW_BLOCK)
+            for k in range(0, N_STEPS + 1, DRAW_BLOCK):
+                for nb in (nh, nr):
+                    nb.i = nb.block
+                    nb.next()
+                k1 = min(N_STEPS + 1, k + DRAW_BLOCK)
+                if vec:
+                    _numba_steps_v(k, k1, X, nh.time_major, nr.time_major, p)
+                else:
+                    _numba_steps(k, k1, S, A, M, nh.time_major, nr.time_major, none, none, 0,
+                                 p)
+        J[:, a - 0:b] = X[13:15] if vec else M[:2]
+    return J[0], J[1]
 
 
 def cpu(fn):
@@ -365,13 +459,16 @@ def compile_times():
 REFS = {"numpy reference (noise: engine's streams)": lambda n, P: numpy_reference(n, P, "rng"),
         "numpy reference (noise: PCG64 per run)": lambda n, P: numpy_reference(n, P, "pcg64"),
         "numba reference (noise in the loop)": lambda n, P: numba_reference(n, P, True),
-        "numba reference (noise pre-drawn)": lambda n, P: numba_reference(n, P, False)}
+        "numba reference (noise pre-drawn)": lambda n, P: numba_reference(n, P, False),
+        "numba reference, vectorised (noise pre-drawn)":
+            lambda n, P: numba_reference(n, P, False, True)}
 
 
 def fuji_rounds(n, n_np, rounds, ship, ap, sc, P):
     times = {k: [] for k in list(REFS) + ["engine, kernel", "engine, numpy path"]}
-    out = {}
+    out = {"loads": []}
     for _ in range(rounds):
+        out["loads"].append(os.getloadavg())
         for k, fn in REFS.items():
             t, out[k] = cpu(lambda fn=fn: fn(n, P))
             times[k].append(t)
@@ -388,8 +485,10 @@ def report_fuji(n, n_np, rounds, times, out):
     m, m_np = out["engine, kernel"], out["engine, numpy path"]
     assert m["kernel"] == "numba", m["kernel"]
     print(f"kernel: FUJI + PID (reference model), noise, RK4 0.1 s, {n} runs x {N_STEPS} steps, "
-          f"metrics only; {rounds} rounds interleaved, CPU time; load average "
-          f"{os.getloadavg()[0]:.2f}")
+          f"metrics only; {rounds} rounds interleaved, CPU time; load average (1/5/15 min) "
+          f"at the start of each round: " + ", ".join("/".join(f"{v:.2f}" for v in ld)
+                                                      for ld in out["loads"])
+          + f"; now {os.getloadavg()[0]:.2f}")
     for k, ts in times.items():
         print(fmt(k, n_np if k == "engine, numpy path" else n, ts))
     med = {k: statistics.median(ts) / (n_np if k == "engine, numpy path" else n)
@@ -397,6 +496,10 @@ def report_fuji(n, n_np, rounds, times, out):
     kern = med["engine, kernel"]
     np_ref = min(v for k, v in med.items() if k.startswith("numpy reference"))
     nb_ref = min(v for k, v in med.items() if k.startswith("numba reference"))
+    per_round = sorted(min(times[k][r] for k in times if k.startswith("numpy reference"))
+                       / times["engine, kernel"][r] for r in range(rounds))
+    print(f"  engine kernel / numpy reference (the faster), per round: min/median/max "
+          f"{per_round[0]:.2f}/{statistics.median(per_round):.2f}/{per_round[-1]:.2f}x")
     print(f"  engine kernel / numpy reference (the faster) = {np_ref / kern:.2f}x   (goal >= 2);"
           f" / numba reference (the faster) = {nb_ref / kern:.2f}x; / engine numpy path = "
           f"{med['engine, numpy path'] / kern:.2f}x")
@@ -423,8 +526,8 @@ def main():
     ap = make_autopilot("pid", ship)
     P = _params(ship, ap)
     simulate_batch(ship, ap, sc, seeds=range(4), metrics_only=True)   # compile / load
-    numba_reference(4, P, True)
-    numba_reference(4, P, False)
+    for inloop, vec in ((True, False), (False, False), (False, True)):
+        numba_reference(4, P, inloop, vec)
     n_np = min(n, max(1000, n // 10))
     times, out = fuji_rounds(n, n_np, rounds, ship, ap, sc, P)
     report_fuji(n, n_np, rounds, times, out)
@@ -438,7 +541,8 @@ def main():
                                              metrics_only=True))[0])
         tn.append(cpu(lambda: simulate_batch(mar, ap_m, sc, seeds=range(n_np), metrics_only=True,
                                              kernel="numpy"))[0])
-    print("mariner (nonlinear 3-DOF) + PID, the same scenario:")
+    print(f"mariner (nonlinear 3-DOF) + PID, the same scenario; load average "
+          f"{'/'.join(f'{v:.2f}' for v in os.getloadavg())}:")
     print(fmt("engine, kernel", n, tk))
     print(fmt("engine, numpy path", n_np, tn))
     ratio = statistics.median(tn) / n_np / (statistics.median(tk) / n)
