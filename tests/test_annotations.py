@@ -14,14 +14,6 @@ import coursekeeper
 
 #: (module, qualified name) still lacking an annotation; take an entry off when it is annotated
 UNANNOTATED: dict[str, tuple[str, ...]] = {
-    # sweep.py is part 20b's this session: its owner (or the lead after the merge) annotates it
-    "coursekeeper.sweep": (
-        "SweepSpec.cells",
-        "SweepSpec.tasks",
-        "cell_scenario",
-        "read_sweep",
-        "run_sweep",
-    ),
 }
 
 

@@ -27,6 +27,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -87,7 +88,7 @@ class SweepSpec:
     current_kn: float = 1.0
     current_dirs_deg: tuple = (90.0,)
 
-    def cells(self):
+    def cells(self) -> list[dict[str, Any]]:
         """The grid cells as dicts, in a fixed order (a route: current directions in place of
         headings)."""
         if self.route is not None:
@@ -99,7 +100,7 @@ class SweepSpec:
                 for a, s, ss, h in itertools.product(self.autopilots, self.ships, self.sea_states,
                                                      self.headings_deg)]
 
-    def tasks(self):
+    def tasks(self) -> list[tuple[dict[str, Any], range]]:
         """``(cell, seeds)`` pairs: each cell's seeds cut into batches of ``runs_per_task``
         (``range`` objects: a sweep of 10^8 seeds holds no list of them)."""
         end = self.seed_base + self.seeds
@@ -110,7 +111,7 @@ class SweepSpec:
         return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
 
 
-def read_sweep(path) -> SweepSpec:
+def read_sweep(path: str | Path) -> SweepSpec:
     """Parse and check a sweep TOML file; errors name the file, section and field."""
     src = str(path)
     d = check_table(src, "", read_toml(path), {"sweep": F(dict), "grid": F(dict)},
@@ -162,7 +163,7 @@ def read_sweep(path) -> SweepSpec:
     return spec
 
 
-def cell_scenario(spec: dict, cell: dict):
+def cell_scenario(spec: dict, cell: dict) -> tuple[Any, Any, Any]:
     """The ship, autopilot and :class:`~coursekeeper.engine.Scenario` of a sweep cell, from
     the scenario builder (:func:`coursekeeper.scenario.build`).  The waves of a cell are a
     JONSWAP sea of WMO code ``sea_state`` coming **from north** (so the cell's heading is the
@@ -201,7 +202,7 @@ def cell_key(cell: dict) -> str:
             f"__h{cell['heading_deg']:g}")
 
 
-def run_task(spec: dict, cell: dict, seeds: list) -> dict:
+def run_task(spec: dict, cell: dict, seeds: Sequence[int]) -> dict:
     """One task: the runs ``seeds`` of ``cell``, as one vectorised batch (metrics only).
 
     A plain top-level function of plain data, so Dask can ship it to any worker.  Returns the
@@ -255,7 +256,7 @@ class SweepResult:
 
 
 def run_sweep(spec: SweepSpec, out: Path, workers: int = 2, scheduler: str | None = None,
-              progress=True) -> SweepResult:
+              progress: bool = True) -> SweepResult:
     """Run (or resume) a sweep into folder ``out`` and write its summary.
 
     ``workers = 0`` and no scheduler: tasks run in this process.  Otherwise a Dask
