@@ -50,12 +50,22 @@ bench: $(STAMP)
 	$(BIN)/python bench/signalk.py
 	$(BIN)/python bench/skcontrol.py
 
-# mutation testing of track/, helm/, autopilots/ and kb/ ([tool.mutmut] in pyproject.toml);
-# not part of `make test`: hours on two cores.  MUTANTS= narrows it to a glob of mutant names,
-# e.g. make mutate MUTANTS='coursekeeper.track.alarms*'; then `mutmut results` lists survivors
+# mutation testing of track/, helm/, autopilots/ and kb/ ([tool.mutmut] in pyproject.toml;
+# docs/testing.md); not part of `make test`: hours on two cores, so niced, one child by default
+# (MUTATE_CHILDREN=2 on a quiet machine).  MUTANTS= narrows it to a glob of mutant names and
+# reruns every mutant it matches, e.g. make mutate MUTANTS='coursekeeper.track.*'; without it
+# the run resumes: mutants with a result are skipped.  Then `mutmut results` lists the
+# survivors, `mutmut show NAME` shows one
+MUTATE_CHILDREN ?= 1
 mutate: $(STAMP)
-	OPENBLAS_NUM_THREADS=1 MPLBACKEND=Agg $(BIN)/mutmut run $(MUTANTS)
-	$(BIN)/mutmut results
+	set -f; OPENBLAS_NUM_THREADS=1 MPLBACKEND=Agg nice -n 15 $(BIN)/mutmut run --max-children $(MUTATE_CHILDREN) $(MUTANTS)
+	@$(BIN)/mutmut results | grep -v ': not checked$$' || true
+	@$(BIN)/mutmut results --all true | awk -F': ' '{ split($$1, n, "."); p = n[2]; \
+	  c[p, $$2]++; t[p]++ } END { for (p in t) { k = c[p, "killed"] + c[p, "timeout"]; \
+	  r = t[p] - c[p, "not checked"]; printf "%-10s %6d mutants, %6d run: %6d killed, " \
+	  "%5d timeout, %5d survived, %5d no tests, %5.1f %% of those run killed\n", p, t[p], r, \
+	  c[p, "killed"], c[p, "timeout"], c[p, "survived"], c[p, "no tests"], \
+	  r ? 100 * k / r : 0 } }'
 
 clean:
 	rm -rf $(VENV) out mutants
