@@ -93,3 +93,43 @@ def test_stopping_track_control_clears_its_alarms_at_the_stop():
     ta.stop(40.0)
     assert _events(am, al.CROSS_TRACK)[-1] == (40.0, "cleared")
     assert not am.alerts[al.CROSS_TRACK].active                 # kept until acknowledged
+
+
+def test_a_fix_exactly_at_the_plausible_distance_is_plausible():
+    """'Further than max_speed x dt + jump_margin_m is implausible' (TrackAlarmSettings): a fix
+    exactly that far (60 m after 1 s at 10 m/s with a 50 m margin) is taken, a centimetre
+    more is a jump."""
+    s = TrackAlarmSettings(max_speed=10.0, jump_margin_m=50.0)
+    for d, kind in ((60.0, "ok"), (60.01, "jump")):
+        ps = PositionSensor(s)
+        for k in range(s.recover_fixes):
+            ps.sample(float(k), (0.0, 0.0))
+        assert ps.sample(float(s.recover_fixes), (0.0, d)) == kind
+
+
+def test_a_fast_receiver_gets_no_more_than_its_own_interval_of_motion():
+    """At 10 Hz the tolerance is 50 m + 10 m/s x 0.1 s = 51 m: a fix 60 m off after 0.1 s is a
+    jump (no second of motion is granted to a fix that comes sooner)."""
+    s = TrackAlarmSettings(max_speed=10.0, jump_margin_m=50.0)
+    for d, kind in ((51.0 - 0.01, "ok"), (60.0, "jump")):
+        ps = PositionSensor(s)
+        for k in range(s.recover_fixes):
+            ps.sample(0.1 * k, (0.0, 0.0))
+        assert ps.sample(0.1 * s.recover_fixes, (0.0, d)) == kind
+
+
+def test_an_invalid_fix_restarts_the_count_of_fixes_that_end_a_failure():
+    """After a timeout failure, ``recover_fixes`` (3) consecutive good fixes end it; a fix the
+    receiver marks invalid in between starts the count again."""
+    ps = _locked()
+    for k in range(3, 7):
+        ps.sample(float(k), None)
+        ps.update(float(k))
+    assert ps.failed
+    fixes = [(7.0, (1.0, 0.0)), (8.0, (2.0, 0.0)), (9.0, None), (10.0, (3.0, 0.0)),
+             (11.0, (4.0, 0.0))]
+    for t, ne in fixes:
+        ps.sample(t, ne)
+        assert ps.failed, t                    # two good fixes since the invalid one
+    ps.sample(12.0, (5.0, 0.0))
+    assert not ps.failed and ps.ne == (5.0, 0.0)
