@@ -8,9 +8,15 @@ is; the track alarms' events carry the tick's time when a warning is raised and 
 control ends."""
 from __future__ import annotations
 
+import math
+
+import pytest
+
 from coursekeeper import alerts as al
+from coursekeeper.errors import ConfigError
 from coursekeeper.track.alarms import PositionSensor, TrackAlarms, TrackAlarmSettings
 from coursekeeper.track.guidance import TrackCommand
+from coursekeeper.units import DEG, KNOT
 
 S = TrackAlarmSettings()          # position_timeout 3 s, recover_fixes 3
 
@@ -133,3 +139,234 @@ def test_an_invalid_fix_restarts_the_count_of_fixes_that_end_a_failure():
         assert ps.failed, t                    # two good fixes since the invalid one
     ps.sample(12.0, (5.0, 0.0))
     assert not ps.failed and ps.ne == (5.0, 0.0)
+
+
+# ---------------------------------------------------------------- TrackAlarms.update
+def _cmd(xte: float = 0.0, leg: int = 0, course: float = 0.0, dist_wop: float = math.inf,
+         t_wop: float = math.inf, events: tuple[str, ...] = (), dist_end: float = math.inf
+         ) -> TrackCommand:
+    return TrackCommand(course, 0.0, xte, leg, course, dist_wop, t_wop, False, False, events,
+                        dist_end)
+
+
+def _alarms(leg_limits: tuple[float | None, ...] = ()) -> tuple[TrackAlarms, al.AlertManager]:
+    am = al.AlertManager()
+    return TrackAlarms(S, am, leg_limits), am
+
+
+def _hold(ta: TrackAlarms, t0: float, t1: float, cmd: TrackCommand | None, psi: float | None,
+          speed: float | None) -> None:
+    t = t0
+    while t <= t1 + 1e-9:
+        ta.update(t, cmd, psi, speed)
+        t += 1.0
+
+
+def _active(am: al.AlertManager, number: str) -> bool:
+    a = am.alerts.get(number)
+    return a is not None and a.active
+
+
+def test_the_course_difference_is_heading_minus_track_course():
+    """On a leg of course 90 deg, heading 90 deg is no difference; 90 + 35 deg is (30 deg
+    limit) after its delay."""
+    ta, am = _alarms()
+    east = 90 * DEG
+    _hold(ta, 0.0, 3 * S.course_diff_delay, _cmd(course=east), east, 5.0)
+    assert not _active(am, al.COURSE_DIFFERENCE)
+    _hold(ta, 100.0, 100.0 + S.course_diff_delay, _cmd(course=east), east + 35 * DEG, 5.0)
+    assert _events(am, al.COURSE_DIFFERENCE) == [(100.0 + S.course_diff_delay, "raised")]
+
+
+@pytest.mark.parametrize("what", ["xte", "course", "speed"])
+def test_each_limit_itself_is_inside_and_each_clearing_threshold_clears(what):
+    """'Beyond the limit' raises: a value exactly at the limit does not; the alarm clears at
+    its threshold itself (90 % of the cross-track limit, the course limit less 2 deg, the
+    speed limit plus 0.5 kn)."""
+    ta, am = _alarms((20.0,))
+    lim_c, v_min = S.course_diff_limit, S.min_speed
+    at, beyond, clear, number = {
+        "xte": ((_cmd(xte=20.0), 0.0, 5.0), (_cmd(xte=25.0), 0.0, 5.0),
+                (_cmd(xte=0.9 * 20.0), 0.0, 5.0), al.CROSS_TRACK),
+        "course": ((_cmd(), lim_c, 5.0), (_cmd(), lim_c + DEG, 5.0),
+                   (_cmd(), lim_c - 2 * DEG, 5.0), al.COURSE_DIFFERENCE),
+        "speed": ((_cmd(), 0.0, v_min), (_cmd(), 0.0, v_min - 0.1), (_cmd(), 0.0,
+                  v_min + 0.5 * KNOT), al.LOW_SPEED)}[what]
+    _hold(ta, 0.0, 30.0, *at)
+    assert not _active(am, number)
+    _hold(ta, 31.0, 61.0, *beyond)
+    assert _active(am, number)
+    _hold(ta, 62.0, 62.0, *clear)
+    assert not _active(am, number)
+
+
+@pytest.mark.parametrize("dist, early", [(600.0, True), (800.0, False)])
+def test_the_early_indication_comes_at_the_time_to_wheel_over_at_the_speed_over_ground(
+        dist, early):
+    """At 10 m/s over ground the wheel-over line 600 m ahead is 60 s away (<= 70 s: the
+    indication), 800 m is 80 s, whatever time the guidance computed through the water."""
+    ta, am = _alarms()
+    ta.update(1.0, _cmd(dist_wop=dist, t_wop=1e4), 0.0, 10.0)
+    assert _active(am, al.EARLY_COURSE_CHANGE) is early
+
+
+@pytest.mark.parametrize("dist, near", [(25.0, True), (50.0, False)])
+def test_a_ship_nearly_stopped_is_timed_at_the_0_1_m_s_floor_only_below_it(dist, near):
+    """At 0.5 m/s (above the 0.1 m/s floor) 25 m is 50 s: the early indication and END OF
+    TRACK (60 s) come; 50 m is 100 s: neither."""
+    ta, am = _alarms()
+    ta.update(1.0, _cmd(dist_wop=dist, t_wop=math.inf, dist_end=dist), 0.0, 0.5)
+    assert _active(am, al.EARLY_COURSE_CHANGE) is near
+    assert _active(am, al.END_OF_TRACK) is near
+
+
+def test_without_a_speed_the_guidance_times_stand_and_the_end_is_timed_at_the_floor():
+    """No speed: the indication comes at the guidance's own time to the wheel-over; the time
+    to the end is the distance at 0.1 m/s (10 m: 100 s, beyond the 60 s warning)."""
+    ta, am = _alarms()
+    ta.update(1.0, _cmd(dist_wop=1e4, t_wop=30.0, dist_end=10.0), 0.0, None)
+    assert _active(am, al.EARLY_COURSE_CHANGE) and not _active(am, al.END_OF_TRACK)
+    ta.update(2.0, _cmd(dist_wop=1e4, t_wop=30.0, dist_end=5.0), 0.0, None)
+    assert _active(am, al.END_OF_TRACK)                                 # 50 s
+
+
+def test_a_tick_without_guidance_or_heading_keeps_the_alarms():
+    ta, am = _alarms()
+    _hold(ta, 0.0, S.xte_delay + 1.0, _cmd(xte=2 * S.xte_limit_m), 0.0, 5.0)
+    assert _active(am, al.CROSS_TRACK)
+    ta.update(10.0, None, 0.0, 5.0)                 # no command this tick
+    ta.update(11.0, _cmd(xte=2 * S.xte_limit_m), None, 5.0)   # no heading
+    assert _active(am, al.CROSS_TRACK)
+
+
+def test_the_wheel_over_ends_the_early_indication_at_that_tick():
+    ta, am = _alarms()
+    ta.update(1.0, _cmd(dist_wop=500.0), 0.0, 10.0)
+    ta.update(2.0, _cmd(events=("wheel_over",)), 0.0, 10.0)
+    assert _events(am, al.EARLY_COURSE_CHANGE) == [(1.0, "raised"), (2.0, "cleared")]
+
+
+def test_a_legs_own_limit_holds_on_the_first_leg_too():
+    ta, _ = _alarms((40.0, None))
+    assert ta.limit(0) == 40.0 and ta.limit(1) == S.xte_limit_m and ta.limit(5) == S.xte_limit_m
+
+
+def test_an_alarm_is_listed_as_raised_once_per_raising():
+    ta, am = _alarms()
+    far, near = _cmd(xte=2 * S.xte_limit_m), _cmd()
+    _hold(ta, 0.0, 20.0, far, 0.0, 5.0)
+    _hold(ta, 21.0, 25.0, near, 0.0, 5.0)
+    _hold(ta, 26.0, 40.0, far, 0.0, 5.0)
+    assert ta.raised == [(S.xte_delay, al.TEXTS[al.CROSS_TRACK]),
+                         (26.0 + S.xte_delay, al.TEXTS[al.CROSS_TRACK])]
+
+
+def test_confirming_the_wheel_over_acknowledges_it_alone_at_that_time():
+    ta, am = _alarms()
+    assert not ta.confirm(0.5) and ta.late_predicted is None   # nothing waiting, no warning yet
+    _hold(ta, 0.0, S.xte_delay, _cmd(xte=2 * S.xte_limit_m), 0.0, 5.0)
+    ta.update(10.0, _cmd(xte=2 * S.xte_limit_m, events=("wheel_over",)), 0.0, 5.0)
+    assert ta.confirm(12.0)
+    assert not am.alerts[al.CROSS_TRACK].acknowledged
+    assert _events(am, al.WHEEL_OVER) == [(10.0, "raised"), (12.0, "acknowledged"),
+                                          (12.0, "cleared")]
+
+
+@pytest.mark.parametrize("stopped", [True, False])
+def test_a_stop_drops_a_waiting_confirmation(stopped):
+    ta, am = _alarms()
+    ta.update(1.0, _cmd(events=("wheel_over",)), 0.0, 5.0)
+    if stopped:
+        ta.stop(2.0)
+    assert ta.confirm(3.0) is not stopped
+
+
+# ---------------------------------------------------------------- TrackAlarms.positions
+def test_lost_track_data_and_a_lost_monitor_are_named_in_the_alarm_texts():
+    ta, am = _alarms()
+    for k in range(3):
+        ta.positions(float(k), ((0.0, 0.0), float(k)), ((0.0, 0.0), float(k)))
+    ta.positions(3.0, ((0.0, 0.0), 3.0), (None, None), track_data_lost=True)
+    assert am.alerts[al.POSITION_FAIL].text == al.TEXTS[al.POSITION_FAIL] + ": NO TRACK DATA"
+    for k in range(4, 8):
+        ta.positions(float(k), ((0.0, 0.0), float(k)), (None, None))
+    assert am.alerts[al.POSITION_MONITOR].text == (al.TEXTS[al.POSITION_MONITOR]
+                                                   + ": SOURCE LOST")
+
+
+def test_a_failed_position_is_its_own_cause_and_is_not_compared_with_the_monitor():
+    """The primary source fails (silent past the timeout): POSITION SENSOR FAIL names no
+    lost track data even when the plotter's data go too, and the monitor, still coming and
+    far from the last good fix, raises no POSITION MONITOR (there is nothing to compare)."""
+    ta, am = _alarms()
+    for k in range(3):
+        ta.positions(float(k), ((0.0, 0.0), float(k)), ((0.0, 0.0), float(k)))
+    for k in range(3, 30):
+        ta.positions(float(k), None, ((500.0, 0.0), float(k)), track_data_lost=True)
+    assert am.alerts[al.POSITION_FAIL].text == al.TEXTS[al.POSITION_FAIL]
+    assert not _active(am, al.POSITION_MONITOR) and ta.monitor.diff is None
+
+
+def test_a_monitor_far_off_is_named_without_source_lost():
+    ta, am = _alarms()
+    for k in range(int(S.monitor_delay) + 5):
+        ta.positions(float(k), ((0.0, 0.0), float(k)), ((100.0, 0.0), float(k)))
+    assert am.alerts[al.POSITION_MONITOR].text == al.TEXTS[al.POSITION_MONITOR]
+
+
+# ---------------------------------------------------------------- PositionSensor.sample
+def test_the_first_fixes_are_counted_and_lock_at_the_third():
+    ps = PositionSensor(S)
+    kinds = [ps.sample(float(k), (0.0, 0.0)) for k in range(S.recover_fixes + 2)]
+    assert kinds == ["ok"] * (S.recover_fixes + 2) and ps.counts["ok"] == S.recover_fixes + 2
+    fresh = PositionSensor(S)
+    for k in range(S.recover_fixes - 1):
+        fresh.sample(float(k), (0.0, 0.0))
+    assert fresh.ne is None
+
+
+def test_a_jump_restarts_the_count_of_fixes_that_end_a_failure():
+    ps = _locked()
+    for k in range(3, 7):
+        ps.sample(float(k), None)
+        ps.update(float(k))
+    for t, ne in [(7.0, (1.0, 0.0)), (8.0, (2.0, 0.0)), (9.0, (9000.0, 0.0)), (10.0, (3.0, 0.0)),
+                  (11.0, (4.0, 0.0))]:
+        ps.sample(t, ne)
+        assert ps.failed, t
+    ps.sample(12.0, (5.0, 0.0))
+    assert not ps.failed
+
+
+# ---------------------------------------------------------------- TrackAlarmSettings
+RANGES = [("xte_limit_m", 5.0, 1e4), ("course_diff_limit", 5 * DEG, 90 * DEG),
+          ("early_warning_s", 60.0, 600.0), ("min_speed", 0.0, 20 * KNOT),
+          ("monitor_limit_m", 1.0, 1e4), ("end_warning_s", 0.0, 3600.0)]
+
+
+@pytest.mark.parametrize("name, lo, hi", RANGES)
+def test_each_limited_setting_takes_its_range_ends_and_refuses_beyond_naming_it(name, lo, hi):
+    """The accepted range (docs/track.md; the error states it) includes both ends."""
+    for v in (lo, hi):
+        assert getattr(TrackAlarmSettings(**{name: v}), name) == v
+    for v in (lo - 1e-6 * max(1.0, abs(lo)), hi * (1 + 1e-6)):
+        with pytest.raises(ConfigError, match=rf"{name} = .*: accepted {lo:g}\.\.{hi:g} "
+                                               r"\(SI units\)"):
+            TrackAlarmSettings(**{name: v})
+
+
+@pytest.mark.parametrize("name", ["xte_delay", "course_diff_delay", "low_speed_delay",
+                                  "position_timeout", "max_speed", "monitor_delay",
+                                  "dr_error_speed"])
+def test_each_delay_and_speed_setting_must_be_positive_and_finite(name):
+    assert getattr(TrackAlarmSettings(**{name: 1e-3}), name) == 1e-3
+    for v in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ConfigError, match=rf"{name} = .*: must be > 0"):
+            TrackAlarmSettings(**{name: v})
+
+
+def test_recover_fixes_is_an_integer_of_at_least_one():
+    assert TrackAlarmSettings(recover_fixes=1).recover_fixes == 1
+    for v in (0, 2.5):
+        with pytest.raises(ConfigError, match="recover_fixes = .*: integer >= 1"):
+            TrackAlarmSettings(recover_fixes=v)
