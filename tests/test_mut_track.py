@@ -370,3 +370,26 @@ def test_recover_fixes_is_an_integer_of_at_least_one():
     for v in (0, 2.5):
         with pytest.raises(ConfigError, match="recover_fixes = .*: integer >= 1"):
             TrackAlarmSettings(recover_fixes=v)
+
+
+def test_a_jump_near_the_track_restarts_the_count_even_for_a_fix_that_agrees_with_it():
+    """With the motion over ground known (north at 5 m/s) a fix 60 m off the dead-reckoned
+    track 1 s after the last good one is a jump (beyond 50 m + 1 kn x 1 s); the next, 40 m
+    off, is plausible and agrees with the jumped one (20 m apart) but the count of fixes that
+    end the failure starts again at it: three more good fixes, not two."""
+    ps = PositionSensor(S)
+    ground = (5.0, 0.0)
+    for k in range(S.recover_fixes):
+        ps.sample(float(k), (5.0 * k, 0.0), ground)
+    for k in range(3, 7):
+        ps.sample(float(k), None, ground)
+        ps.update(float(k))
+    assert ps.failed and ps.t_good == 2.0
+    # the dead-reckoned position at t is (5 t, 0): the fixes below are off it by the east value
+    fixes = [(7.0, 0.0, "ok"), (8.0, 0.0, "ok"), (9.0, 60.0 + 0.51 * 7, "jump"),
+             (10.0, 40.0, "ok"), (11.0, 40.0, "ok")]
+    for t, east, kind in fixes:
+        assert ps.sample(t, (5.0 * t, east), ground) == kind, t
+        assert ps.failed, t
+    ps.sample(12.0, (60.0, 40.0), ground)
+    assert not ps.failed
