@@ -23,13 +23,10 @@ T_delta_s = 1
 """
 
 
-def _run(tmp: Path, gap: tuple[float, float] | None, t_end: float = 560.0) -> dict:
-    """PID from the file on the simulated Mariner at 10 Hz (ticks 1 ms after the sensors),
-    no ticks within ``gap``; heading error and order at each tick (deg)."""
-    path = tmp / "ship.toml"
-    path.write_text(SHIP_FILE)
+def _sail(helm, gap: tuple[float, float] | None, t_end: float) -> dict:
+    """``helm`` on the simulated calm Mariner at 10 Hz (ticks 1 ms after the sensors), AUTO 0
+    at 0.5 s, no ticks within ``gap``; heading error and order at each tick (deg)."""
     sim = SimShip(get_ship("mariner"), SimConfig(psi0=0.0, heading_sigma=0.0, rate_sigma=0.0))
-    helm = build_helm("pid", str(path), HelmConfig(max_gap=2.0))
     out: dict = {"t": [], "e": [], "order": []}
     for k in range(int(t_end / 0.1)):
         t = 0.1 * k
@@ -52,6 +49,13 @@ def _run(tmp: Path, gap: tuple[float, float] | None, t_end: float = 560.0) -> di
     return out
 
 
+def _run(tmp: Path, gap: tuple[float, float] | None, t_end: float = 560.0) -> dict:
+    """PID from the file on the simulated Mariner (:func:`_sail`)."""
+    path = tmp / "ship.toml"
+    path.write_text(SHIP_FILE)
+    return _sail(build_helm("pid", str(path), HelmConfig(max_gap=2.0)), gap, t_end)
+
+
 def test_a_gap_in_the_ticks_does_not_bump_the_rudder(tmp_path: Path) -> None:
     r = _run(tmp_path, (330.0, 333.0), t_end=430.0)  # a 3 s stall after 330 s on course
     assert r["reinit"] == 1
@@ -61,5 +65,23 @@ def test_a_gap_in_the_ticks_does_not_bump_the_rudder(tmp_path: Path) -> None:
     assert -1.5 < neutral < -0.7  # the Mariner's bias: the rudder it needs on course
     assert max(abs(r["e"][i]) for i in before) < 0.02  # on course, no standing offset
     # after the stall: the order stays at the neutral rudder, the heading on course
+    assert max(abs(r["order"][i] - neutral) for i in after) < 0.1
+    assert max(abs(r["e"][i]) for i in after) < 0.05
+
+
+def test_a_gap_in_the_ticks_does_not_bump_the_adaptive_rudder() -> None:
+    """The adaptive autopilot from a cold start (L and U only): after a 3 s stall it is stepped
+    once with its state kept (the identified model, the law, its integral), so the order
+    stays at the neutral rudder it had found."""
+    helm = build_helm("adaptive", None, HelmConfig(max_gap=2.0), {"L_m": 160.93, "U_kn": 15.0})
+    r = _sail(helm, (430.0, 433.0), 530.0)   # a 3 s stall at 430 s
+    assert r["reinit"] == 1
+    before = [i for i, t in enumerate(r["t"]) if 400.0 <= t < 430.0]
+    after = [i for i, t in enumerate(r["t"]) if t >= 433.0]
+    neutral = sum(r["order"][i] for i in before) / len(before)
+    assert -1.5 < neutral < -0.7  # the Mariner's bias: the rudder it needs on course
+    assert max(abs(r["e"][i]) for i in before) < 0.02  # on course, no standing offset
+    # after the stall: the order stays at the neutral rudder, the heading on course
+    # (measured: within 0.043 deg and 0.0055 deg)
     assert max(abs(r["order"][i] - neutral) for i in after) < 0.1
     assert max(abs(r["e"][i]) for i in after) < 0.05
