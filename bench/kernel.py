@@ -392,16 +392,40 @@ assert m["kernel"] == "numba"
 print(time.process_time() - t0, w0, time.time())
 """
 
+#: the machine's own 1 -> 2 core scaling, measured in the same rounds: a compiled loop of
+#: independent multiply-adds over an array that stays in L1 (vectorised, no memory traffic, no
+#: allocation), sized to about the kernel's CPU time for the same N.  What the kernel cannot
+#: beat on this machine; a kernel well below it would be limited by its own memory or Python.
+_SCALING_REFERENCE = """
+import sys, time
+import numpy as np
+from numba import njit
+@njit(error_model="numpy")
+def work(a, reps):
+    for _ in range(reps):
+        for i in range(a.size):
+            a[i] = a[i] * 0.999999 + 1e-7
+    return a.sum()
+a = np.ones(2048)
+work(a, 1)
+print('ready', flush=True)
+sys.stdin.readline()
+w0, t0 = time.time(), time.process_time()
+work(a, 1400 * (int(sys.argv[2]) - int(sys.argv[1])))
+print(time.process_time() - t0, w0, time.time())
+"""
 
-def scaling(n):
-    """One process of n runs, then two processes of n/2 at once (the kernel, FUJI/PID):
+
+def scaling(n, child=_SCALING_CHILD):
+    """One process of n runs, then two processes of n/2 at once (the kernel, FUJI/PID, or the
+    machine reference ``_SCALING_REFERENCE`` of about the same work):
     ``(wall_one, wall_two, cpu_one, cpu_two_sum)``.  Each process loads the kernel, says it
     is ready and waits; all are started together; wall time from the first start to the
     last end of the batches (imports and loading excluded), CPU as each measured its batch."""
     root = Path(__file__).resolve().parents[1]
 
     def run(ranges):
-        ps = [subprocess.Popen([sys.executable, "-c", _SCALING_CHILD, str(a), str(b)], cwd=root,
+        ps = [subprocess.Popen([sys.executable, "-c", child, str(a), str(b)], cwd=root,
                                stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
               for a, b in ranges]
         for q in ps:
@@ -422,19 +446,27 @@ def scaling(n):
 
 
 def print_scaling(n, rounds):
-    """The 1 -> 2 core scaling, rounds interleaved: speed-up of the wall time (the work of one
-    core spread over two) and the CPU time of the two halves against the whole."""
-    res = [scaling(n) for _ in range(rounds)]
-    sp = sorted(one / two for one, two, _, _ in res)
-    cr = sorted(c2 / c1 for _, _, c1, c2 in res)
+    """The 1 -> 2 core scaling, rounds interleaved (kernel, then the machine reference, in
+    every round): speed-up of the wall time (the work of one core spread over two) and the CPU
+    time of the two halves against the whole."""
+    res, ref = [], []
+    for _ in range(rounds):
+        res.append(scaling(n))
+        ref.append(scaling(n, _SCALING_REFERENCE))
     print(f"scaling (kernel, FUJI/PID, {n} runs x {N_STEPS} steps): one process of {n} runs "
-          f"vs two of {n // 2} at once; {rounds} rounds")
-    for one, two, c1, c2 in res:
-        print(f"  wall {one:.2f} s vs {two:.2f} s; CPU {c1:.2f} s vs {c2:.2f} s (sum of two)")
-    print(f"  speed-up 1 -> 2 cores (wall) median {statistics.median(sp):.2f}x (range "
-          f"{sp[0]:.2f}-{sp[-1]:.2f}; goal >= 1.8); CPU two halves / one whole median "
-          f"{statistics.median(cr):.2f}; load average {os.getloadavg()[0]:.2f} "
-          f"on {os.cpu_count()} cores (a clean measurement needs an otherwise idle machine)")
+          f"vs two of {n // 2} at once; {rounds} rounds, each followed by the machine reference "
+          f"(a compiled L1-resident multiply-add loop of about the same CPU time)")
+    for (one, two, c1, c2), (r1, r2, _, _) in zip(res, ref):
+        print(f"  wall {one:.2f} s vs {two:.2f} s ({one / two:.2f}x); CPU {c1:.2f} s vs "
+              f"{c2:.2f} s (sum of two); reference wall {r1:.2f} s vs {r2:.2f} s ({r1 / r2:.2f}x)")
+    for label, rs in (("kernel", res), ("machine reference", ref)):
+        sp = sorted(one / two for one, two, _, _ in rs)
+        cr = sorted(c2 / c1 for _, _, c1, c2 in rs)
+        print(f"  {label}: speed-up 1 -> 2 cores (wall) median {statistics.median(sp):.2f}x "
+              f"(range {sp[0]:.2f}-{sp[-1]:.2f}; goal >= 1.8); CPU two halves / one whole "
+              f"median {statistics.median(cr):.2f}")
+    print(f"  load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores (a clean "
+          f"measurement needs an otherwise idle machine)")
 
 
 def compile_times():
