@@ -201,6 +201,30 @@ def _rk4(psi, r, x3, u, x, y, c, s, d, us, p):
 
 
 @njit(cache=True, inline="always")
+def _wrap(a):
+    """The angle ``a`` wrapped to [-pi, pi)."""
+    return a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+
+
+@njit(cache=True, inline="always")
+def _pid_step(psi_m, r_m, psi_set, pd, rd, ad, zi, p):
+    """One step of the reference model and the PID with its feed-forward and anti-windup, as
+    both numba references take it: ``(order, pd, rd, ad, zi)`` after the step."""
+    Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim = p[10:19]
+    h = p[-1]
+    jerk = w * w * w * _wrap(psi_set - pd) - z2 * w * w * rd - z2 * w * ad
+    pd = pd + h * rd
+    rd = min(max(rd + h * ad, -r_lim), r_lim)
+    ad = min(max(ad + h * jerk, -a_lim), a_lim)
+    e = _wrap(psi_m - pd)
+    uu = (T * ad + rd) / K - (Kp * e + Kd * (r_m - rd) + Ki * zi)
+    dmax = p[7]
+    us = min(max(uu, -dmax), dmax)
+    free = 1.0 if (us == uu) or ((uu > 0) == (e > 0)) else 0.0
+    return us, pd, rd, ad, zi + h * e * free
+
+
+@njit(cache=True, inline="always")
 def _draw(K, i, j, B, jb):
     """Noise of run i, draw j: computed in the loop from the run's keys K (counter-based, as
     the engine), or row jb of the pre-drawn block B when K is empty."""
@@ -212,8 +236,7 @@ def _draw(K, i, j, B, jb):
 
 def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
     """The numba reference: steps k0..k1-1, runs inner; noise rows from j0 (draw k)."""
-    (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
-     sh, sr, h) = p
+    sh, sr, h = p[19:22]
     hh = 0.5 * h
     n = S.shape[1]
     j = j0
@@ -228,21 +251,9 @@ def _steps(k0, k1, S, A, M, H, R, KH, KR, j0, p):
             r_m = r + sr * _draw(KR, i, k, R, j)
             if k == 0:
                 A[0, i], A[1, i], A[2, i], A[3, i] = psi_m, r_m, 0.0, 0.0
-            pd, rd, ad, zi = A[0, i], A[1, i], A[2, i], A[3, i]
-            a = psi_set - pd
-            jerk = w * w * w * (a - TWO_PI * math.floor((a + math.pi) / TWO_PI)) \
-                - z2 * w * w * rd - z2 * w * ad
-            pd = pd + h * rd
-            rd = min(max(rd + h * ad, -r_lim), r_lim)
-            ad = min(max(ad + h * jerk, -a_lim), a_lim)
-            a = psi_m - pd
-            e = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
-            uu = (T * ad + rd) / K - (Kp * e + Kd * (r_m - rd) + Ki * zi)
-            us = min(max(uu, -dmax), dmax)
-            free = 1.0 if (us == uu) or ((uu > 0) == (e > 0)) else 0.0
-            A[0, i], A[1, i], A[2, i], A[3, i] = pd, rd, ad, zi + h * e * free
-            a = psi - psi_set
-            et = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            us, A[0, i], A[1, i], A[2, i], A[3, i] = _pid_step(
+                psi_m, r_m, psi_set, A[0, i], A[1, i], A[2, i], A[3, i], p)
+            et = _wrap(psi - psi_set)
             e2, d2 = et * et, d * d
             if k > 0:
                 M[0, i] += hh * (e2 + M[2, i])
@@ -281,8 +292,7 @@ def _steps_v(k0, k1, X, H, R, p):
     (``error_model="numpy"``), no branch in the runs' loop (selects), one state array ``X``
     (rows: the 9 plant states, the reference model and integral, the 4 metric values), so
     that its rows lie at known distances (no runtime alias checks)."""
-    (a22, a32, b2, b3, cu0, cit0, ck2, dmax, rmax, Td, Kp, Kd, Ki, K, T, w, z2, r_lim, a_lim,
-     sh, sr, h) = p
+    sh, sr, h = p[19:22]
     hh = 0.5 * h
     for k in range(k0, k1):
         psi_set = 20.0 * math.pi / 180.0 if k * h >= 10.0 - 1e-9 else 0.0
@@ -297,20 +307,9 @@ def _steps_v(k0, k1, X, H, R, p):
             rd = r_m if first else X[10, i]
             ad = 0.0 if first else X[11, i]
             zi = 0.0 if first else X[12, i]
-            a = psi_set - pd
-            jerk = w * w * w * (a - TWO_PI * math.floor((a + math.pi) / TWO_PI)) \
-                - z2 * w * w * rd - z2 * w * ad
-            pd = pd + h * rd
-            rd = min(max(rd + h * ad, -r_lim), r_lim)
-            ad = min(max(ad + h * jerk, -a_lim), a_lim)
-            a = psi_m - pd
-            e = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
-            uu = (T * ad + rd) / K - (Kp * e + Kd * (r_m - rd) + Ki * zi)
-            us = min(max(uu, -dmax), dmax)
-            free = 1.0 if (us == uu) or ((uu > 0) == (e > 0)) else 0.0
-            X[9, i], X[10, i], X[11, i], X[12, i] = pd, rd, ad, zi + h * e * free
-            a = psi - psi_set
-            et = a - TWO_PI * math.floor((a + math.pi) / TWO_PI)
+            us, X[9, i], X[10, i], X[11, i], X[12, i] = _pid_step(psi_m, r_m, psi_set, pd, rd,
+                                                                  ad, zi, p)
+            et = _wrap(psi - psi_set)
             e2, d2 = et * et, d * d
             X[13, i] = X[13, i] if first else X[13, i] + hh * (e2 + X[15, i])
             X[14, i] = X[14, i] if first else X[14, i] + hh * (d2 + X[16, i])
