@@ -41,14 +41,8 @@ LONG = {
 COMPLEX = {
 }
 
-#: files below MIN_MI
-LOW_MI = {
-    "kernel/_loop.py": "numba kernels (issue 20 owns kernel/)",
-    "reproduce/borkowski.py": "issue 18a owns reproduce/borkowski*.py",
-    "reproduce/borkowski_adapt.py": "issue 18a owns reproduce/borkowski*.py",
-    "helm/commission.py": "issue 18b owns helm/commission.py",
-    "track/guidance.py": "issue 21 owns track/",
-    "track/route.py": "issue 21 owns track/",
+#: files below MIN_MI: none (the last six were split into modules by concept in issue 23)
+LOW_MI: dict[str, str] = {
 }
 
 #: constructors with more than MAX_INIT_PARAMS parameters
