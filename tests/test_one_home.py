@@ -8,7 +8,7 @@ Structure (read with :mod:`ast` from the files, nothing imported):
   in the package, a ``%`` by two pi (``2 * math.pi``, ``2 * np.pi``, ``TWO_PI``, ``math.tau``,
   ``6.283...``), ``np.mod`` / ``np.remainder`` / ``math.fmod`` / ``math.remainder`` by two pi,
   and ``atan2(sin(a), cos(a))`` fail the test.  The compiled kernel's copies
-  (``kernel/_loop.py``, numba cannot call the dispatching ``units`` functions) are the one
+  (``kernel/_scalar.py``, numba cannot call the dispatching ``units`` functions) are the one
   exception; ``tests/test_kernel.py`` holds them to the numpy loop bit for bit.
 * **discretisation** -- ``scipy.linalg.expm`` and ``scipy.signal.cont2discrete`` are called in
   ``discrete`` only (its ``zoh`` and ``van_loan``), except the first-order hold of
@@ -43,7 +43,7 @@ TREES = {k: ast.parse(f.read_text(encoding="utf-8")) for k, f in FILES.items()}
 NODES = {k: list(ast.walk(t)) for k, t in TREES.items()}
 
 #: files allowed to wrap angles themselves (see the module docstring)
-WRAP_HOMES = {"units.py", "kernel/_loop.py"}
+WRAP_HOMES = {"units.py", "kernel/_scalar.py"}
 #: file -> the number of expm / cont2discrete calls it may make
 DISCRETE_HOMES = {"discrete.py": 2, "identification/response.py": 1}
 RICCATI_HOMES = {"design/kalman.py": 1}
