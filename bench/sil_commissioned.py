@@ -12,9 +12,11 @@ UDP (the sentences pass through the same parser and the same ROR handling).
    * LQG (Lee, ``integral``) designed on the Mariner's published Nomoto fit (K, T1, T2, T3 =
      0.185 1/s, 118, 7.8, 18.5 s; rho = 4, Lee's FUJI value): the reference;
    * the same LQG at rho = 1 (the criterion, not the model: what rho alone costs here);
-   * LQG, PID and adaptive from the commissioned file; adaptive cold (from L and U only; rho
-     = 1, the default), the same with its designs on the identified model at the reference's
-     rho = 4 (its start law at 1), and with its reference at rest at engaging.  The PID three
+   * LQG, PID and adaptive from the commissioned file; adaptive cold (from L and U only, its
+     defaults: its designs at Lee's rho = 2 k_sigma of the prior k_sigma = 2, i.e. 4, until its
+     speed log determines k_sigma; its start law at 1), the same with a wrong prior (k_sigma 1
+     or 4: rho 2 or 8), with its designs at rho = 1 (the former default), and with its
+     reference at rest at engaging.  The PID three
      ways: on a Kalman filter of the file's model with Lee's LQR gains on the file's Nomoto-1
      model (``kalman=true, gains=lqr``: the commissioned PID), on the same filter with
      Fossen's pole-placement gains, and plain (rate sensor, no filter).
@@ -131,6 +133,10 @@ def steer(ap: str, ship_model: str | None, opts: dict, sea: int | None, seed: in
                           for a, b in THIRDS],
            "offset_deg": float(np.mean(e[t_a >= OFFSET_FROM])),
            "cpu_s": time.process_time() - t0}
+    ad = getattr(helm.ap, "adaptation", None)
+    if ad is not None:      # the adaptive's weight at the end, and where it came from
+        a = ad()
+        res["rho_law"], res["speed_loss"] = a["design"]["rho"], a["speed_loss"]
     if change:
         after = e[t_a >= CHANGE_AT]
         res["overshoot_deg"] = float(max(0.0, np.max(np.sign(change) * after)))
@@ -147,10 +153,14 @@ CASES = (("LQG on the published Nomoto fit", "lqg", "published", {"rho": 4.0, "i
          ("PID from the file: Kalman filter, Fossen's gains", "pid", "file", {"kalman": True}),
          ("PID from the file: plain (rate sensor)", "pid", "file", {}),
          ("adaptive from the commissioned file", "adaptive", "file", {}),
-         ("adaptive cold (L, U only; rho = 1, the default)", "adaptive", None,
+         ("adaptive cold (L, U only; defaults: prior k_sigma 2, rho 4)", "adaptive", None,
           {"L_m": 160.93, "U_kn": 15.0}),
-         ("adaptive cold, rho = 4 (the reference's; start law at 1)", "adaptive", None,
-          {"L_m": 160.93, "U_kn": 15.0, "rho": 4.0}),
+         ("adaptive cold, prior k_sigma = 1 (rho 2)", "adaptive", None,
+          {"L_m": 160.93, "U_kn": 15.0, "k_sigma": 1.0}),
+         ("adaptive cold, prior k_sigma = 4 (rho 8)", "adaptive", None,
+          {"L_m": 160.93, "U_kn": 15.0, "k_sigma": 4.0}),
+         ("adaptive cold, designs at rho = 1 (the former default)", "adaptive", None,
+          {"L_m": 160.93, "U_kn": 15.0, "rho": 1.0}),
          ("adaptive cold, reference at rest at engaging", "adaptive", None,
           {"L_m": 160.93, "U_kn": 15.0, "engage_at_rest": True}))
 
@@ -177,6 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         r: dict[str, Any] = {"name": name}
         runs = [steer(ap, files[model], opts, 4, s) for s in seeds]
         r["rms"] = [x["rms_deg"] for x in runs]
+        # the adaptive's law at the end: its weight, and where its k_sigma came from
+        r["rho_law"] = [x.get("rho_law") for x in runs]
+        r["k_from"] = sorted({(x.get("speed_loss") or {}).get("from") or "-" for x in runs})
         r["thirds"] = [x["thirds_deg"] for x in runs]
         r["offset_deg"] = steer(ap, files[model], opts, None, 1)["offset_deg"]
         r["overshoot_deg"] = steer(ap, files[model], opts, None, 1, change=30.0)["overshoot_deg"]
@@ -190,7 +203,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:50s} rms " + " ".join(f"{v:.4f}" for v in r["rms"]) + " deg, x LQG "
               + " ".join(f"{x:.2f}" for x in r["x"]) + f", offset {r['offset_deg']:+.4f} deg, "
               f"overshoot {r['overshoot_deg']:.2f} deg; thirds x LQG "
-              + " ".join(f"{x:.2f}" for x in r["x3"]), flush=True)
+              + " ".join(f"{x:.2f}" for x in r["x3"]) + _law_text(r), flush=True)
     L = ["# SIL: a pilot commissioned on the Mariner against an LQG", "",
          f"Commissioned file: order {c['order']}, {c['model']}; gear rate "
          f"{c['rudder_rate_deg_s']:.3f} deg/s (the gear: 2.5); speed loss "
@@ -203,18 +216,28 @@ def main(argv: list[str] | None = None) -> int:
          "engaging; by thirds: 400-700 / 700-1000 / 1000-1300 s, the root of the summed "
          "squares over the seeds against the reference's.", "",
          "| autopilot | RMS, sea state 4 [deg] | x LQG (per seed) | worst x | within 20 % "
-         "| x LQG by thirds | offset, calm [deg] | overshoot, 30 deg [deg] |",
-         "|---|---|---|---|---|---|---|---|"]
+         "| x LQG by thirds | offset, calm [deg] | overshoot, 30 deg [deg] | law's rho at the "
+         "end (k_sigma from) |",
+         "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         worst = max(r["x"])
         L.append(f"| {r['name']} | {' / '.join(f'{v:.4f}' for v in r['rms'])} | "
                  f"{' / '.join(f'{x:.2f}' for x in r['x'])} | {worst:.2f} | "
                  f"{'yes' if worst <= 1.2 else '**no**'} | "
                  f"{' / '.join(f'{x:.2f}' for x in r['x3'])} | {r['offset_deg']:+.4f} | "
-                 f"{r['overshoot_deg']:.2f} |")
+                 f"{r['overshoot_deg']:.2f} | {_law_text(r).strip('; ') or '-'} |")
     (out / "report.md").write_text("\n".join(L) + "\n")
     print(f"wrote {out / 'report.md'}")
     return 0
+
+
+def _law_text(r: dict) -> str:
+    """The adaptive's law's weight at the end of each seed's run and where k_sigma came from
+    ("k_sigma": the prior or the option, "speed log": determined on line); "" otherwise."""
+    if not any(v is not None for v in r["rho_law"]):
+        return ""
+    return ("; rho " + " / ".join(f"{v:g}" for v in r["rho_law"]) + " (k_sigma from "
+            + ", ".join(r["k_from"]) + ")")
 
 
 def _seeds(text: str) -> list[int]:

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from coursekeeper.autopilots.adaptive import prior_ship
+from coursekeeper.autopilots.adaptive import AdaptiveConfig, prior_ship
 from coursekeeper.autopilots.registry import make_autopilot
 from coursekeeper.cli.common import to_json
 from coursekeeper.cli.pilot import build_helm
@@ -102,8 +102,10 @@ def test_options_and_start():
 
 def test_rho_of_a_start_model_with_a_speed_loss_is_lees():
     """From a model with a speed loss (a commission file) the LQG weighs the rudder with Lee's
-    rho = 2 k_sigma, as the lqg designed on the same file; without one, or started from the
-    particulars, rho = 1 (a cold start's start law: next test); a given rho wins."""
+    rho = 2 k_sigma, as the lqg designed on the same file, and does not learn it again;
+    without one, or started from the particulars, the designs take 2 k_sigma of the prior
+    k_sigma = 2 (rho = 4, Lee's FUJI) and learn it from the speed log (a cold start's start
+    law at rho = 1: next test); a given rho or k_sigma wins."""
     from coursekeeper.models import Nomoto1, SpeedLoss, SteeringLimits
 
     def file_ship(K2):
@@ -115,9 +117,17 @@ def test_rho_of_a_start_model_with_a_speed_loss_is_lees():
     assert ap.rho == pytest.approx(4.08)
     lqg = make_autopilot("lqg", file_ship(2.04), {"integral": True})
     assert ap.law_ap.W == pytest.approx(lqg.W)     # the same design as the file's lqg
-    assert make_autopilot("adaptive", file_ship(None), {"start": "model"}).rho == 1.0
+    assert not ap.learn_k_sigma and ap.adaptation()["speed_loss"]["k_sigma"] == 2.04
+    bare = make_autopilot("adaptive", file_ship(None), {"start": "model"})
+    assert (bare.rho, bare.rho_law, bare.learn_k_sigma) == (4.0, 4.0, True)
     cold = make_autopilot("adaptive", file_ship(2.04), {})
-    assert (cold.rho, cold.rho_law) == (1.0, 1.0)
+    assert (cold.rho, cold.rho_law, cold.learn_k_sigma) == (4.0, 1.0, True)
+    assert make_autopilot("adaptive", file_ship(None), {"k_sigma": 1.5}).rho == 3.0
+    given = make_autopilot("adaptive", file_ship(None), {"rho": 2.5})
+    assert (given.rho, given.learn_k_sigma, given.adaptation()["speed_loss"]["from"]) == \
+        (2.5, False, "rho")
+    assert make_autopilot("adaptive", file_ship(2.04), {"start": "model", "k_sigma": 1.0,
+                                                        "learn_k_sigma": True}).rho == 2.0
     assert make_autopilot("adaptive", file_ship(2.04), {"start": "model"}).rho_law == \
         pytest.approx(4.08)    # from a model the start law is a design of the same weight
     assert make_autopilot("adaptive", file_ship(2.04), {"start": "model", "rho": 2.0}).rho == 2.0
@@ -136,14 +146,15 @@ def _lqr_gain(design, rho):
 
 
 def test_cold_start_law_at_rho_1_and_its_designs_at_the_given_rho():
-    """A cold start given Lee's rho = 4 (2 k_sigma, k_sigma = 2) steers with its start law at
-    rho = 1 (RHO_START: the conservative guess K' = 4, T' = 2 at rho = 4 corrects the first
-    deviation too slowly) and designs every law on the identified model at rho = 4; a speed
+    """A cold start with its defaults (Lee's rho = 2 k_sigma = 4 of the prior k_sigma = 2)
+    steers with its start law at rho = 1 (RHO_START: the conservative guess K' = 4, T' = 2
+    at rho = 4 corrects the first deviation too slowly) and designs every law on the
+    identified model at rho = 4; a speed
     re-schedule of the start law keeps its weight.  The gains are checked against scipy's
     Riccati solution."""
     from coursekeeper.autopilots.base import Measurement
     ship = get_ship("mariner")
-    ap = make_autopilot("adaptive", ship, {"rho": 4.0})
+    ap = make_autopilot("adaptive", ship, {})
     assert ap.law_ap.design.rho == 1.0 and ap.adaptation()["design"]["rho"] == 1.0
     W = np.append(ap.law_ap.W, ap.law_ap.W_I)
     np.testing.assert_allclose(W, _lqr_gain(ap.law_ap.design, 1.0), rtol=1e-7)
@@ -173,6 +184,151 @@ def test_cold_start_law_at_rho_1_and_its_designs_at_the_given_rho():
     assert check_options("adaptive", {"rho_start": "2"}) == {"rho_start": 2.0}
     with pytest.raises(ConfigError, match="rho_start"):
         check_options("adaptive", {"rho_start": "fast"})
+    for bad in ({"k_sigma": 0.0}, {"rho": -1.0}, {"k_sigma": math.inf}, {"rho": math.nan}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            make_autopilot("adaptive", ship, bad)
+        with pytest.raises(ConfigError, match=next(iter(bad))):   # not only the option check
+            AdaptiveConfig(**bad).check()
+    assert check_options("adaptive", {"k_sigma": "3", "learn_k_sigma": "false"}) == \
+        {"k_sigma": 3.0, "learn_k_sigma": False}
+    with pytest.raises(ConfigError, match="learn_k_sigma"):
+        check_options("adaptive", {"learn_k_sigma": "maybe"})
+
+
+def _surge_log(k_sigma, amp_deg, T0=110.0, u0=15 * KNOT, h=8.0, until=300.0, fine=0.05,
+               rounded=True):
+    """Lee's surge model (eq 7) ``T0 u' + u = u0 (1 - k_sigma delta^2)`` integrated by scipy's
+    ``solve_ivp`` (independently of the fit's discretisation) under a rudder swinging
+    ``amp_deg`` with a 120 s period; the speed read at the ends of blocks of ``h`` s, rounded
+    to the log's 0.01 kn (unless not ``rounded``); the block means of ``delta^2``.  Returns
+    (u, q, h, delta(t))."""
+    from scipy.integrate import solve_ivp
+
+    def delta(t):
+        return amp_deg * DEG * np.sin(2 * math.pi * t / 120.0)
+
+    t_end = np.arange(0.0, until + 1e-9, h)
+    sol = solve_ivp(lambda t, u: (u0 * (1 - k_sigma * delta(t) ** 2) - u) / T0,
+                    (0.0, until), [u0], t_eval=t_end, rtol=1e-10, atol=1e-12, max_step=1.0)
+    u = np.round(sol.y[0] / KNOT, 2) * KNOT if rounded else sol.y[0]
+    per = int(round(h / fine))
+    tf = (np.arange((len(t_end) - 1) * per) + 0.5) * (h / per)
+    q = (delta(tf) ** 2).reshape(len(t_end) - 1, per).mean(axis=1)
+    return u, q, h, delta
+
+
+@pytest.mark.parametrize("k_sigma", [1.0, 2.04, 4.0])
+def test_surge_fit_recovers_k_sigma_from_a_synthetic_surge_response(k_sigma):
+    """Known k_sigma, T0, u0 (a speed log of 0.01 kn resolution, 300 s of a 20 deg swinging
+    rudder, blocks of 8 s): the fit holds the truth within its 95 % interval and 5 %, and
+    determines it; T0 and u0 within 5 % and 0.05 kn."""
+    from coursekeeper.autopilots.adaptive import surge_fit
+    u, q, h, _ = _surge_log(k_sigma, 20.0)
+    f = surge_fit(u, q, h)
+    assert f.determined and f.n == len(q)
+    assert f.ci95[0] <= k_sigma <= f.ci95[1]
+    assert f.k_sigma == pytest.approx(k_sigma, rel=0.05)
+    assert f.T0 == pytest.approx(110.0, rel=0.05)
+    assert f.u0 / KNOT == pytest.approx(15.0, abs=0.05)
+
+
+def test_surge_fit_interval_is_widened_for_a_slowly_varying_surge_disturbance():
+    """Lee's surge model (k_sigma = 2, T0 = 110 s, a 20 deg swinging rudder) driven also by a
+    slowly varying surge force (an Ornstein-Uhlenbeck speed disturbance of 0.3 kn, time
+    constant 40 s: wave drift, current), integrated on a 0.5 s grid, the log at 0.01 kn: the
+    residuals of 8 s blocks are correlated, and over 200 seeds the 95 % interval widened for
+    it holds the truth in at least 80 % of the fits (measured 86 %; taking the residuals as
+    white, 52 %: still optimistic, the AR(1) correction from 37 residuals is not exact)."""
+    from coursekeeper.autopilots.adaptive import surge_fit
+    k, T0, u0, h, fine, tau, sd = 2.0, 110.0, 15 * KNOT, 8.0, 0.5, 40.0, 0.3 * KNOT
+    t = np.arange(int(round(304.0 / fine))) * fine
+    d2 = (20 * DEG * np.sin(2 * math.pi * t / 120.0)) ** 2
+    q = d2.reshape(-1, int(round(h / fine))).mean(axis=1)
+    ad, ea = math.exp(-fine / tau), math.exp(-fine / T0)
+    hits = fits = 0
+    for seed in range(200):
+        w = np.random.default_rng(seed).normal(0.0, sd, t.size + 1)
+        d, u, us = w[0], u0, [u0]
+        for i in range(t.size):
+            d = ad * d + math.sqrt(1 - ad * ad) * w[i + 1]
+            u = ea * u + (1 - ea) * (u0 * (1 - k * d2[i]) + d)
+            if (i + 1) % int(round(h / fine)) == 0:
+                us.append(u)
+        f = surge_fit(np.round(np.array(us) / KNOT, 2) * KNOT, q, h)
+        if f is not None:
+            fits += 1
+            hits += f.ci95[0] <= k <= f.ci95[1]
+    assert fits >= 190 and hits >= 0.8 * fits, (hits, fits)
+
+
+def test_surge_fit_does_not_determine_what_the_log_cannot_show():
+    """A course-keeping rudder (0.5 deg: a speed change of 0.001 kn, below the log's 0.01 kn,
+    even where the log happens to be exact) and a constant speed log determine nothing; a 5 deg
+    rudder gives an interval that excludes 0 but is wider than half the value (not
+    determined); a ship that gains speed with rudder (k_sigma = -1: no speed loss) is never
+    determined however narrow its interval; too few blocks give no fit."""
+    from coursekeeper.autopilots.adaptive import MIN_UPDATES, surge_fit
+    for rounded in (True, False):
+        u, q, h, _ = _surge_log(2.0, 0.5, rounded=rounded)
+        f = surge_fit(u, q, h)
+        assert f is None or not f.determined
+    f = surge_fit(*_surge_log(2.0, 5.0)[:3])
+    assert f.ci95[0] > 0 and f.ci95[1] - f.k_sigma > 0.5 * f.k_sigma and not f.determined
+    f = surge_fit(*_surge_log(-1.0, 20.0)[:3])
+    assert f.ci95[1] < 0 and f.ci95[1] - f.k_sigma < 0.5 * abs(f.k_sigma) and not f.determined
+    u, q, h, _ = _surge_log(0.0, 20.0)
+    f = surge_fit(u, q, h)
+    assert f is None or not f.determined
+    u, q, h, _ = _surge_log(2.0, 20.0, until=8.0 * (MIN_UPDATES - 1))
+    assert surge_fit(u, q, h) is None
+    # a speed that runs away (1 % a block, rudder amidships: no surge lag, a > 1) or falls on
+    # a straight line (a = 1: no approach speed) fits no surge model
+    for growth in (1.01 ** np.arange(40), 1.0 - 0.001 * np.arange(40)):
+        assert surge_fit(7.7 * growth, np.zeros(39), 8.0) is None
+
+
+def _feed_manoeuvre(ap, k_sigma, amp_deg, t0=0.0, until=320.0):
+    """The adaptive autopilot fed a set-course change at ``t0`` and then ``until`` s of the
+    synthetic surge response's rudder (RSA) and speed (VHW), heading and rate held."""
+    from coursekeeper.autopilots.base import Measurement
+    u, _, h, delta = _surge_log(k_sigma, amp_deg, h=ap.h, until=until + ap.h)
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, float(u[0])))
+    for k in range(int(until / ap.dt)):
+        t = k * ap.dt
+        ub = float(np.interp(t, np.arange(len(u)) * ap.h, u))
+        ap.step(t0 + t, Measurement(0.0, 0.0, float(delta(t)), ub), 0.1 if t0 + t > 0 else 0.0)
+
+
+def test_the_speed_log_sets_the_designs_weight_and_redesigns():
+    """A cold start's manoeuvre with a 20 deg rudder on a ship of k_sigma = 3: when the
+    manoeuvre's window (300 s) closes, the speed log has determined k_sigma (within 5 %) and
+    the designs weigh the rudder with Lee's 2 k_sigma; after a first design, a determined
+    weight more than redesign_rel from the law's starts a redesign at it even on an unchanged
+    model.  A given rho learns nothing; a course-keeping rudder keeps the prior's rho = 4."""
+    from coursekeeper.autopilots.base import Measurement
+    ship = get_ship("mariner")
+    ap = make_autopilot("adaptive", ship, {})
+    _feed_manoeuvre(ap, 3.0, 20.0)
+    sl = ap.adaptation()["speed_loss"]
+    assert sl["fit"]["determined"] and sl["from"] == "speed log"
+    assert ap.k_sigma == pytest.approx(3.0, rel=0.05) and ap.rho == 2 * ap.k_sigma
+    lo, hi = sl["fit"]["ci95"]
+    assert lo <= 3.0 <= hi
+    ap.designs, ap.rho_law, ap.shadow = 1, 4.0, None
+    ap.K_hat, ap.T_hat, ap.U_id = ap.K_design, ap.T_design, ap.U_design
+    _determined_model(ap, 0.1, 0.1)
+    m = Measurement(0.0, 0.0, 0.0, ap.U_design)
+    ap._maybe_redesign(5000.0, m, 0.0)
+    assert ap.shadow is not None and ap.shadow.design.rho == pytest.approx(ap.rho)
+    ap.shadow, ap.rho_law = None, ap.rho * 1.05      # within redesign_rel: no redesign
+    ap._maybe_redesign(5000.0, m, 0.0)
+    assert ap.shadow is None
+    given = make_autopilot("adaptive", ship, {"rho": 4.0})
+    _feed_manoeuvre(given, 3.0, 20.0)
+    assert given.surge is None and given.rho == 4.0
+    calm = make_autopilot("adaptive", ship, {})
+    _feed_manoeuvre(calm, 3.0, 0.5)
+    assert calm.rho == 4.0 and calm.adaptation()["speed_loss"]["from"] == "k_sigma"
 
 
 def _determined_model(ap, K_half_rel, T_half_rel):
@@ -303,13 +459,16 @@ KEEP = (400.0, 1000.0)
 @pytest.fixture(scope="module")
 def lqg_published(tmp_path_factory):
     """The reference: an LQG designed on the Mariner's published Nomoto-2 fit (K, T1, T2, T3 =
-    0.185 1/s, 118, 7.8, 18.5 s; rho = 1 with integral action, as docs/seaway.md), the same
+    0.185 1/s, 118, 7.8, 18.5 s; integral action) at the weight the cold start designs at by
+    default, Lee's rho = 2 k_sigma of the prior k_sigma (K_SIGMA_PRIOR = 2: rho = 4; the weight
+    is the ship's, Lee eq 14, so pilot and reference are judged at the same one), the same
     course change in the same sea, 1000 ship seconds.  Also the same LQG designed on twice the
     published K (half the gains, a wrong model), which must be measurably worse, or the 20 %
     test would say nothing."""
     assert get_ship("mariner").nomoto2() == (0.185, 118.0, 7.8, 18.5)
     d = tmp_path_factory.mktemp("fit")
-    opts = {"rho": 1.0, "integral": True}
+    from coursekeeper.autopilots.adaptive import K_SIGMA_PRIOR
+    opts = {"rho": 2.0 * K_SIGMA_PRIOR, "integral": True}
     t, psi, helm, _ = _sil("lqg", _mariner_file(d / "fit.toml"), opts, KEEP[1])
     assert json.loads(to_json(helm.summary()))["adaptation"] is None
     tw, psiw, _, _ = _sil("lqg", _mariner_file(d / "wrong.toml", 2.0), opts, KEEP[1])
@@ -320,11 +479,21 @@ def lqg_published(tmp_path_factory):
     return t, psi
 
 
+@pytest.fixture(scope="module")
+def lqg_published_rho_1(tmp_path_factory):
+    """The same LQG on the published fit at rho = 1: the reference of a pilot given rho = 1."""
+    path = _mariner_file(tmp_path_factory.mktemp("fit1") / "fit.toml")
+    t, psi, _, _ = _sil("lqg", path, {"rho": 1.0, "integral": True}, KEEP[1])
+    return t, psi
+
+
 def test_sil_mariner_cold_start_course_change_and_seaway(lqg_published):
     """The pilot is told only L = 160.93 m and U = 15 kn (not the ship): from a cold start it
     steers the Mariner 30 deg (overshoot <= 2 deg), identifies it, redesigns, and keeps course
-    in :data:`SEA` with a true heading RMS within 20 % of the LQG on the published fit.  1000
-    ship seconds at 5 Hz; RMS over 400-1000 s."""
+    in :data:`SEA` with a true heading RMS within 20 % of the LQG on the published fit at its
+    default weight (rho = 4; against the LQG at rho = 1, which holds this gusty sea better, it
+    was 1.35 / 1.08 / 1.14 / 1.46x on seeds 1-4: docs/helm.md).  1000 ship seconds at 5 Hz; RMS
+    over 400-1000 s."""
     until = KEEP[1]
     t, psi, helm, _ = _sil("adaptive", None, {"L_m": 160.93, "U_kn": 15.0}, until)
     assert helm.ap.K_hat != pytest.approx(prior_ship(160.93, 15 * KNOT).K)  # it moved
@@ -343,24 +512,26 @@ def test_sil_mariner_cold_start_course_change_and_seaway(lqg_published):
           f"T {a['model']['T_s']:.1f} s")
 
 
-def test_sil_after_commissioning(lqg_published, tmp_path):
+def test_sil_after_commissioning(lqg_published_rho_1, tmp_path):
     """``commission`` on the Mariner (10/10 zig-zag, 2 reversals, in lockstep over loopback UDP:
     tests/test_commission.py), then the adaptive autopilot started from the ship file it wrote:
     the 30 deg change overshoots <= 2 deg and the true heading RMS over 400-1000 s in
     :data:`SEA` is within 20 % of the LQG on the published fit.  1000 ship seconds at 5 Hz.
-    The same rudder weight as that LQG (rho = 1): from a file with a speed loss the adaptive
-    autopilot would take Lee's 2 k_sigma (4.9 here), a different criterion."""
+    At rho = 1, against the LQG at rho = 1: at the file's own Lee weight (2 k_sigma = 4.9
+    here) or at 4 the from-file law settles this gusty sea's 30 deg change slowly (1.4 deg RMS
+    over 300-400 s) and misses the rho = 4 LQG's RMS by 1.45x / 1.41x (docs/helm.md: a row
+    where Lee's weight loses); this test judges the start from a file given the weight."""
     from test_commission import commission
 
     c = commission(tmp_path, "mariner", ["--L-m", "160.93", "--reversals", "2"])
     assert c["code"] == 0
-    assert c["res"]["speed_loss"]["written"]   # the file has one: rho = 1 is given
+    assert c["res"]["speed_loss"]["written"]   # the file has one: the reference's rho is given
     t, psi, helm, _ = _sil("adaptive", c["res"]["ship_file"], {"rho": 1.0}, 1000.0)
     a = helm.summary()["adaptation"]
     assert a["start"] == "model commissioned" and a["updates"] > 0
     overshoot = psi[t > 10].max() - 30.0
     assert overshoot <= 2.0
-    rms, rms_lqg = _rms(t, psi, *KEEP), _rms(*lqg_published, *KEEP)
+    rms, rms_lqg = _rms(t, psi, *KEEP), _rms(*lqg_published_rho_1, *KEEP)
     assert rms <= 1.2 * rms_lqg, (rms, rms_lqg)
     print(f"commissioned K {c['res']['model']['K_1_s']:.4f} 1/s; overshoot {overshoot:.3f} deg, "
           f"RMS {rms:.4f} vs LQG {rms_lqg:.4f} deg, {a['updates']} updates, "
@@ -400,7 +571,10 @@ def test_slowing_from_15_to_10_kn_is_followed_and_re_identified():
     from coursekeeper.maneuvers import zigzag
     from coursekeeper.models.mariner import Mariner
 
-    t, psi, helm, sim, snap = _slowing({})
+    # the identifier given the excitation of one course change by a law at rho = 1 (stated:
+    # at the default's rho = 4 the gentler law's change at 900 s did not determine the model
+    # by 1200 s, docs/helm.md; the weight is the ship's, the identifier's accuracy is tested)
+    t, psi, helm, sim, snap = _slowing({"rho": 1.0})
     a = helm.ap.adaptation()
     assert sim.u / KNOT == pytest.approx(10.0, abs=0.1)
     assert a["reschedules"] >= 5 and a["law_U_kn"] == pytest.approx(10.0, rel=0.05)
@@ -433,7 +607,8 @@ def test_slowing_from_15_to_10_kn_is_followed_and_re_identified():
 def test_a_loading_change_in_mid_run_is_identified_and_redesigned_for():
     """A change the speed schedule cannot predict: at 600 s the ``fuji1`` (Nomoto 1, K = 0.16
     1/s, T = 8 s, at constant speed) is loaded, K to 0.7 and T to 1.5 times (0.112 1/s, 12 s).
-    With its default settings (blocks of 1 s here: a fast ship) the adaptive autopilot, which
+    With its default settings but rho = 1 (blocks of 1 s here: a fast ship) the adaptive
+    autopilot, which
     had found K and T within 2 % before, re-identifies the loaded ship within 10 % by 1300 s
     (the forgetting still holds some of the light ship: its intervals, which assume a constant
     ship, are too narrow to hold the truth), redesigns on it (the design moves by more than the
@@ -452,7 +627,11 @@ def test_a_loading_change_in_mid_run_is_identified_and_redesigned_for():
 
     events = ((300.0, set_course(0)), (600.0, load), (700.0, set_course(30)),
               (1000.0, set_course(0)))
-    t, psi, helm, sim = _sil("adaptive", None, {"L_m": ship.L_m, "U_kn": 15.0, "id_dt": 1.0},
+    # rho = 1 stated: the identifier's accuracy given the excitation of a rho = 1 law (at the
+    # default's rho = 4 the gentler course changes gave T = 8.79 s before loading, 10 % off;
+    # docs/helm.md has the default's numbers)
+    t, psi, helm, sim = _sil("adaptive", None, {"L_m": ship.L_m, "U_kn": 15.0, "id_dt": 1.0,
+                                                "rho": 1.0},
                              1300.0, events=events, sea={}, ship="fuji1")
     b, a = snap["before"], helm.ap.adaptation()
     assert b["model"]["K_1_s"] == pytest.approx(0.16, rel=0.02)

@@ -8,19 +8,23 @@ and redesigns its law on that model when the model is determined well enough: th
 :mod:`~coursekeeper.autopilots.lqr` (integral action, the turn reference) by default, or the
 PID by Fossen's pole placement (:meth:`~coursekeeper.autopilots.pid.PID.for_ship`).
 
-**Rudder weight.**  The LQG's ``rho`` is Lee's travel-time weight ``2 k_sigma`` (Lee eq 14).
-From a model with a speed loss (a ``commission`` file) it is that model's, for the start law
-and every design.  A cold start knows no speed loss: its laws take ``rho`` (default 1), but
-its start law, on the conservative guess, runs at :data:`RHO_START` = 1 whatever ``rho``
-(``rho_start`` overrides).  On the Mariner in sea state 4 (``bench/sil_commissioned.py``) the
-cold start at rho = 1 held the true heading 1.11-1.37x worse than the LQG at rho = 4 on the
-published fit (seeds 1-5), evenly over the window, and that LQG at rho = 1 itself 1.17-1.29x:
-the weight, not the identified model, made the excess (the higher gains pass the sensors' wave
-yaw to the rudder); with ``rho = 4`` its designs were within 1.01-1.11x.  At rho = 4 from the
-start the guess corrected the first deviation too slowly (RMS 1.2 deg still over 100-400 s).
-In a gusty wind the balance turns: there the LQG at rho = 4 holds 1.08-1.25x worse than at
-rho = 1, and a cold start designing at rho = 4 identified the fuji1 less well (T 10 % off
-where rho = 1 finds it within 2 %): the default stays rho = 1 (docs/helm.md).
+**Rudder weight.**  The LQG's ``rho`` is Lee's travel-time weight ``2 k_sigma`` (Lee eq 14):
+the rudder's share of the speed lost, ``sigma = 1 - u/u0 ~ k_sigma delta^2`` (eq 10), a
+property of the hull, not of the sea.  From a model with a speed loss (a ``commission`` file,
+measured in its zig-zag) it is that model's, for the start law and every design.  A cold
+start (or a model without one) does not know ``k_sigma``: its designs take ``2 k_sigma`` of
+the stated prior ``k_sigma`` = :data:`K_SIGMA_PRIOR` (2, Lee's FUJI: rho = 4) until its own
+speed log determines it (:func:`surge_fit`: Lee's surge model, eq 7, fitted to the speed and
+rudder of each manoeuvre; adopted only when its 95 % interval excludes 0 and is within half
+the value; a newly adopted weight redesigns the law).  Its start law, on the conservative
+guess, runs at :data:`RHO_START` = 1 whatever ``rho`` (``rho_start`` overrides).  A given
+``rho`` is kept (no speed-log estimate).  On the Mariner in sea state 4
+(``bench/sil_commissioned.py``) a cold start designing at rho = 1 held the true heading
+1.11-1.37x worse than the LQG at rho = 4 on the published fit (seeds 1-5), evenly over the
+window, and that LQG at rho = 1 itself 1.17-1.29x: the weight, not the identified model, made
+the excess (higher gains pass the sensors' wave yaw to the rudder); at rho = 4 from the start
+the guess corrected the first deviation too slowly (RMS 1.2 deg still over 100-400 s).
+docs/helm.md has the default's measurements and what a wrong prior costs.
 
 **Model.**  The rate of turn and the rudder angle pass the same low-pass filter (two
 first-order stages of time constant ``id_dt``: wave yaw rate and sensor noise are kept out, and
@@ -134,6 +138,78 @@ Z95 = 1.959963984540054
 #: conservative guess, whatever ``rho`` the laws designed on the identified model take
 #: (:func:`make_adaptive`; ``Adaptive`` itself takes ``rho`` unless ``rho_start`` is given)
 RHO_START = 1.0
+#: the speed-loss coefficient (1/rad^2, Lee eq 10) a pilot assumes until its speed log
+#: determines the ship's: Lee's FUJI value, ``rho = 2 k_sigma = 4`` (the commissioned Mariner's
+#: zig-zag gave 2.04); docs/helm.md has what a prior of 1 or 4 costs
+K_SIGMA_PRIOR = 2.0
+#: the speed log's resolution (m/s; NMEA VHW: 0.01 kn): the floor of the surge fit's residual
+#: (its quantisation, ``res / sqrt(12)``), so that a constant speed log determines nothing
+SPEED_RESOLUTION = 0.01 * KNOT
+#: the scale of the surge fit's ``delta^2`` regressor (rad^2): (10 deg)^2
+Q_SCALE = (10 * DEG) ** 2
+
+
+@dataclass(frozen=True)
+class SurgeSeen:
+    """One manoeuvre's fit of Lee's surge model: ``k_sigma`` (1/rad^2) with its 95 % interval,
+    the surge time constant ``T0`` (s) and approach speed ``u0`` (m/s), the blocks used, and
+    ``determined`` (the interval excludes 0 and its half width is at most half the value)."""
+
+    k_sigma: float
+    ci95: tuple[float, float]
+    T0: float
+    u0: float
+    n: int
+    determined: bool
+
+
+def surge_fit(u: np.ndarray, q: np.ndarray, h: float) -> SurgeSeen | None:
+    """Lee's surge model (eq 7, ``T0 u' + u = u0 (1 - k_sigma delta^2)``) fitted to one
+    manoeuvre's speed log: ``u`` (m/s) at the ends of blocks of ``h`` seconds, ``q`` the mean
+    ``delta^2`` (rad^2) over each block (``len(q) == len(u) - 1``).  The zero-order-hold
+    discretisation::
+
+        u[k+1] = a u[k] + c0 + c1 q[k],   a = exp(-h/T0),  c0 = (1 - a) u0,  c1 = -c0 k_sigma
+
+    is linear in ``a, c0, c1`` (least squares on ``u/u[0]`` and ``q/``:data:`Q_SCALE`).
+    ``k_sigma = -c1/c0``; its interval: the delta method on ``s^2 (A^T A)^-1``, the residual
+    variance ``s^2`` at least the speed log's quantisation (:data:`SPEED_RESOLUTION`) and
+    widened for the residuals' lag-1 autocorrelation (AR(1): ``(1 + r1)/(1 - r1)``).  None:
+    fewer than :data:`MIN_UPDATES` blocks, or a fit with no surge lag (``a`` outside (0, 1)).
+
+    Examples
+    --------
+    >>> h, T0, u0, k = 5.0, 100.0, 7.7, 2.0
+    >>> q = np.repeat([0.0, 0.1, 0.0, 0.05, 0.0], 10)
+    >>> a = math.exp(-h / T0)
+    >>> u = [u0]
+    >>> for x in q:
+    ...     u.append(a * u[-1] + (1 - a) * u0 * (1 - k * x))
+    >>> f = surge_fit(np.array(u), q, h)
+    >>> round(f.k_sigma, 3), round(f.T0, 1), f.determined
+    (2.0, 100.0, True)
+    """
+    u, q = np.asarray(u, float), np.asarray(q, float)
+    n = q.size
+    if n < MIN_UPDATES or u.size != n + 1 or not u[0] > 0:
+        return None
+    s = float(u[0])
+    A = np.column_stack([u[:-1] / s, np.ones(n), q / Q_SCALE])
+    y = u[1:] / s
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    a, c0, c1 = (float(x) for x in coef)
+    if not (0 < a < 1) or c0 <= 0:
+        return None
+    res = y - A @ coef
+    s2 = max(float(res @ res) / (n - 3), (SPEED_RESOLUTION / s) ** 2 / 12.0)
+    r1 = float(np.corrcoef(res[:-1], res[1:])[0, 1]) if np.std(res) > 0 else 0.0
+    r1 = min(max(r1, 0.0), 0.99)
+    k = -c1 / (c0 * Q_SCALE)
+    g = np.array([0.0, c1 / (c0 * c0 * Q_SCALE), -1.0 / (c0 * Q_SCALE)])
+    cov = np.linalg.pinv(A.T @ A) * s2 * (1.0 + r1) / (1.0 - r1)
+    half = Z95 * math.sqrt(max(0.0, float(g @ cov @ g)))
+    return SurgeSeen(k, (k - half, k + half), -h / math.log(a), c0 / (1 - a) * s, n,
+                     bool(k - half > 0 and half <= 0.5 * k))
 
 
 def prior_ship(L_m: float, U: float, K: float | None = None, T: float | None = None,
@@ -188,10 +264,18 @@ class AdaptiveConfig:
         Where the start came from (``L/U``, ``model NAME``), for people.
     law : ``"lqg"`` or ``"pid"``
         The law designed on the model (default lqg).
-    rho : 1/rad^2
-        The rudder weight of the LQGs designed on the identified model (default 1;
-        :func:`make_adaptive` takes Lee's ``2 k_sigma`` of a start model that has a speed
-        loss, e.g. a ``commission`` file).
+    rho : 1/rad^2 or None
+        The rudder weight of the LQGs designed on the identified model, kept as given
+        (default None: Lee's ``2 k_sigma``, eq 14, of ``k_sigma``, replaced by the speed
+        log's when it determines one and ``learn_k_sigma``).
+    k_sigma : 1/rad^2
+        The speed-loss coefficient (Lee eq 10) assumed until the speed log determines it
+        (default :data:`K_SIGMA_PRIOR` = 2, Lee's FUJI; :func:`make_adaptive` takes a start
+        model's own, e.g. a ``commission`` file's, and then does not learn it).
+    learn_k_sigma : bool
+        Fit Lee's surge model to the speed log of each manoeuvre (:func:`surge_fit`) and
+        design at ``2 k_sigma`` of the latest fit that determines it (default true; only
+        while ``rho`` is None).
     rho_start : 1/rad^2 or None
         The rudder weight of the start law (default None: ``rho``; :func:`make_adaptive`
         gives a cold start :data:`RHO_START`: the conservative guess of K' = 4, T' = 2 at
@@ -228,7 +312,9 @@ class AdaptiveConfig:
     start_ci_rel: float = 1.0
     source: str = "L/U"
     law: str = "lqg"
-    rho: float = 1.0
+    rho: float | None = None
+    k_sigma: float = K_SIGMA_PRIOR
+    learn_k_sigma: bool = True
     rho_start: float | None = None
     warmup_s: float = 60.0
     bump_s: float = 20.0
@@ -255,8 +341,12 @@ class AdaptiveConfig:
             raise ConfigError("adaptive options redesign_min_s, redesign_rel, Tf: must be >= 0")
         if self.law not in ("lqg", "pid"):
             raise ConfigError(f"adaptive option law = {self.law!r}: accepted lqg, pid")
-        if not (self.rho > 0 and self.warmup_s >= 0 and self.bump_s > 0):
-            raise ConfigError("adaptive options rho, bump_s: must be > 0; warmup_s >= 0")
+        if not (self.warmup_s >= 0 and self.bump_s > 0):
+            raise ConfigError("adaptive options bump_s: must be > 0; warmup_s >= 0")
+        for k in ("rho", "k_sigma"):
+            v = getattr(self, k)
+            if v is not None and not (v > 0 and math.isfinite(v)):
+                raise ConfigError(f"adaptive option {k} = {v}: must be > 0 (1/rad^2)")
         rs = self.rho_start
         if rs is not None and not (rs > 0 and math.isfinite(rs)):
             raise ConfigError(f"adaptive option rho_start = {rs}: must be > 0")
@@ -323,9 +413,17 @@ class Adaptive(Autopilot):
         self.updates = self.designs = self.rejected = 0
         self.excited = False
         self._init_model()
-        self.law, self.rho, self.warmup_s, self.bump_s = c.law, c.rho, c.warmup_s, c.bump_s
-        # the rudder weight of the law in use: the start's, then (after a redesign) rho
-        self.rho_law = c.rho if c.rho_start is None else float(c.rho_start)
+        self.law, self.warmup_s, self.bump_s = c.law, c.warmup_s, c.bump_s
+        # the designs' rudder weight: as given, or Lee's 2 k_sigma (the prior's, then the
+        # speed log's: _fit_surge); the law in use has the start's, then (a redesign) rho
+        self.rho = float(c.rho) if c.rho is not None else 2.0 * c.k_sigma
+        self.learn_k_sigma = c.rho is None and bool(c.learn_k_sigma)
+        self.k_sigma = c.k_sigma if c.rho is None else None
+        # "rho" (given), "k_sigma" (the option's: the prior, or a start model's), "speed log"
+        self.k_sigma_from = "rho" if c.rho is not None else "k_sigma"
+        self.surge: SurgeSeen | None = None
+        self._surge_log: list[tuple[float, float]] = []
+        self.rho_law = self.rho if c.rho_start is None else float(c.rho_start)
         self.law_ap = self._design(K0, T0, self.U, self.rho_law)
         self.shadow: Any = None  # the next law (LQG or PID), running in the shadow
         self.K_design, self.T_design = K0, T0
@@ -460,8 +558,10 @@ class Adaptive(Autopilot):
             return
         # compared at one speed: the design model scaled to the identified model's speed
         f = self.U_id / self.U_design
+        # after the first design, a weight newly determined from the speed log redesigns too
         if abs(self.K_hat / (self.K_design * f) - 1) <= self.redesign_rel and \
-                abs(self.T_hat * f / self.T_design - 1) <= self.redesign_rel:
+                abs(self.T_hat * f / self.T_design - 1) <= self.redesign_rel and \
+                (self.designs == 0 or abs(self.rho_law / self.rho - 1) <= self.redesign_rel):
             return
         # the new law runs in the shadow on the same measurements for warmup_s (its filter
         # and integrator settle) before it takes over
@@ -563,6 +663,7 @@ class Adaptive(Autopilot):
         self._f = [r0, r0, d0, d0]
         self._a_f = 1.0 - math.exp(-self.dt / self.h)
         self._prev: tuple[float, float] | None = None
+        self._surge_log = []
         self.blocks = 0
         self._t_change: float | None = None
         self._psi_set_last = psi_set0
@@ -579,6 +680,33 @@ class Adaptive(Autopilot):
             self.U_f += self._a_u * (u - self.U_f)
         if abs(self.U_f / self.U_id - 1) > SPEED_STEP:
             self._rescale_model(self.U_f)
+
+    def _log_surge(self, t: float, u: float, q: float) -> None:
+        """A block's speed (at its end) and mean ``delta^2`` into the manoeuvre's speed log;
+        when the manoeuvre's window closes (or, ``identify = always``, every ``id_window_s``)
+        or the speed is not a speed, the log is fitted (:meth:`_fit_surge`) and cleared."""
+        if not self.learn_k_sigma:
+            return
+        ok = u > 0 and math.isfinite(u)
+        if ok and self._taking_data(t):
+            self._surge_log.append((u, q))
+            if len(self._surge_log) * self.h < self.id_window_s:
+                return
+        if self._surge_log:
+            self._fit_surge()
+
+    def _fit_surge(self) -> None:
+        """Lee's surge model fitted to the manoeuvre's speed log (:func:`surge_fit`); a fit
+        that determines ``k_sigma`` sets the designs' weight ``rho = 2 k_sigma`` (eq 14)."""
+        log, self._surge_log = self._surge_log, []
+        fit = surge_fit(np.array([x[0] for x in log]), np.array([x[1] for x in log[1:]]),
+                        self.h)
+        if fit is None:
+            return
+        self.surge = fit
+        if fit.determined:
+            self.k_sigma, self.k_sigma_from = fit.k_sigma, "speed log"
+            self.rho = 2.0 * fit.k_sigma
 
     def _taking_data(self, t: float) -> bool:
         """Whether this block goes to the identifier: always, or (``identify = manoeuvres``)
@@ -598,10 +726,12 @@ class Adaptive(Autopilot):
         f[2] += a * (float(meas.delta) - f[2])
         f[3] += a * (f[2] - f[3])
         acc = self._acc
+        acc[0] += float(meas.delta) ** 2
         acc[1] += f[3]
         acc[2] += 1
         if acc[2] == self.n_block:
             r_m, d_m = f[1], acc[1] / acc[2]
+            self._log_surge(t, float(meas.u), acc[0] / acc[2])
             self._acc = [0.0, 0.0, 0]
             if self._prev is not None and self._taking_data(t):
                 rs, ds, _ = self.scale
@@ -648,11 +778,20 @@ class Adaptive(Autopilot):
                 "design": {"law": self.law, "K_1_s": float(self.K_design),
                            "T_s": float(self.T_design), "U_kn": self.U_design / KNOT,
                            "rho": self.rho_law},
+                "speed_loss": self._speed_loss_text(),
                 "order": 1,
                 "speed_kn": self.U_f / KNOT, "model_U_kn": self.U_id / KNOT,
                 "schedule": self.schedule, "law_U_kn": self.U_law / KNOT,
                 "reschedules": self.reschedules,
                 "neutral_rudder_deg": self.neutral_rudder() / DEG}
+
+    def _speed_loss_text(self) -> dict[str, Any]:
+        """The designs' weight and where its ``k_sigma`` came from; the last surge fit."""
+        fit = self.surge
+        return {"rho": self.rho, "k_sigma": self.k_sigma, "from": self.k_sigma_from,
+                "fit": None if fit is None else {
+                    "k_sigma": fit.k_sigma, "ci95": list(fit.ci95), "T0_s": fit.T0,
+                    "u0_kn": fit.u0 / KNOT, "blocks": fit.n, "determined": fit.determined}}
 
     def neutral_rudder(self) -> float:
         """The rudder angle (rad) of a straight course, ``-c/b``."""
@@ -671,9 +810,11 @@ def make_adaptive(ship: Any, opts: dict) -> Adaptive:
     from the given ship's Nomoto-1 model (e.g. a ``commission`` file), or ``K_1_s``, ``T_s``;
     and ``id_dt, identify, id_window_s, schedule, forget_s, pe_window, pe_rudder_deg,
     pe_rate_deg_s, ci_rel, redesign_rel, redesign_min_s, zeta, Tf, start_ci_rel, law, rho,
-    rho_start, warmup_s, bump_s, engage_at_rest`` (see :class:`AdaptiveConfig`; ``rho`` of
-    ``start = "model"``: Lee's ``2 k_sigma`` of the model's speed loss, 1 without one, for the
-    start law too; of a cold start 1, its start law at :data:`RHO_START` whatever ``rho``)."""
+    k_sigma, learn_k_sigma, rho_start, warmup_s, bump_s, engage_at_rest`` (see
+    :class:`AdaptiveConfig`).  The designs' ``rho``: as given, else Lee's ``2 k_sigma`` (eq 14)
+    of ``start = "model"``'s speed loss (for the start law too; not learnt again), else of the
+    prior :data:`K_SIGMA_PRIOR` until the speed log determines it; a cold start's start law at
+    :data:`RHO_START` whatever ``rho``."""
     o = dict(opts)
     dt = float(o.pop("dt", 0.1))
     L = float(o.pop("L_m", ship.L_m))
@@ -693,11 +834,11 @@ def make_adaptive(ship: Any, opts: dict) -> Adaptive:
     kw: dict[str, Any] = {"law": str(o.pop("law", "lqg")), "engage_at_rest": start == "model"}
     for k in ("id_dt", "forget_s", "pe_window", "pe_rudder_deg", "pe_rate_deg_s", "ci_rel",
               "redesign_rel", "redesign_min_s", "zeta", "Tf", "start_ci_rel", "rho",
-              "rho_start", "warmup_s", "bump_s", "id_window_s"):
+              "k_sigma", "rho_start", "warmup_s", "bump_s", "id_window_s"):
         if k in o:
             kw[k] = float(o.pop(k))
     from .lqr import _bool
-    for k in ("schedule", "engage_at_rest"):
+    for k in ("schedule", "engage_at_rest", "learn_k_sigma"):
         if k in o:
             kw[k] = _bool(k, o.pop(k))
     if "identify" in o:
@@ -708,14 +849,15 @@ def make_adaptive(ship: Any, opts: dict) -> Adaptive:
         # a cold start: the start law, on the conservative guess, at RHO_START whatever rho
         # the designs on the identified model take (docs/helm.md has the measurements)
         kw.setdefault("rho_start", RHO_START)
-    elif "rho" not in kw:
+    elif "rho" not in kw and "k_sigma" not in kw:
         # Lee's rudder weight from the model's speed loss (eq 14, rho = 2 k_sigma), as the
-        # lqg designed on the same file takes it; 1 without one
-        from ..design.lqr import rho_of_ship
-        try:
-            kw["rho"] = rho_of_ship(ship)
-        except ConfigError:     # no speed loss in the model
-            kw["rho"] = 1.0
+        # lqg designed on the same file takes it: measured, so not learnt again (unless
+        # asked); without one the prior, learnt from the speed log
+        from ..models.base import speed_loss_rho
+        rho = speed_loss_rho(ship)
+        if rho is not None:
+            kw["k_sigma"] = rho / 2.0
+            kw.setdefault("learn_k_sigma", False)
     sh = prior_ship(L, U, None if K is None else float(K), None if T is None else float(T),
                     ship.steering.delta_max)
     return Adaptive(sh, AdaptiveConfig(dt=dt, source=source, **kw))

@@ -97,8 +97,8 @@ COMMON: dict[str, str] = {**{k: "number" for k in _NUMBERS},
 ADAPTIVE: dict[str, str] = {
     **{k: "number" for k in ("L_m U_kn K_1_s T_s id_dt forget_s pe_window pe_rudder_deg "
                              "pe_rate_deg_s ci_rel redesign_rel redesign_min_s start_ci_rel "
-                             "warmup_s bump_s id_window_s rho_start").split()},
-    "start": "text", "law": "text", "identify": "text"}
+                             "warmup_s bump_s id_window_s rho_start k_sigma").split()},
+    "start": "text", "law": "text", "identify": "text", "learn_k_sigma": "bool"}
 KB: dict[str, str] = {
     **{k: "number" for k in ("rebuild_tol id_forget id_pe_min dither_deg dither_hold_s "
                              "rebuild_gain id_cover_min id_sd_max lam tau fine_step").split()},
