@@ -15,8 +15,8 @@ UDP (the sentences pass through the same parser and the same ROR handling).
    * LQG, PID and adaptive from the commissioned file; adaptive cold (from L and U only, its
      defaults: its designs at Lee's rho = 2 k_sigma of the prior k_sigma = 2, i.e. 4, until its
      speed log determines k_sigma; its start law at 1), the same with a wrong prior (k_sigma 1
-     or 4: rho 2 or 8), with its designs at rho = 1 (the former default), and with its
-     reference at rest at engaging.  The PID three
+     or 4: rho 2 or 8), with its designs at rho = 1 (the former default), and at rho = 1 with
+     its reference at rest at engaging.  The PID three
      ways: on a Kalman filter of the file's model with Lee's LQR gains on the file's Nomoto-1
      model (``kalman=true, gains=lqr``: the commissioned PID), on the same filter with
      Fossen's pole-placement gains, and plain (rate sensor, no filter).
@@ -161,8 +161,8 @@ CASES = (("LQG on the published Nomoto fit", "lqg", "published", {"rho": 4.0, "i
           {"L_m": 160.93, "U_kn": 15.0, "k_sigma": 4.0}),
          ("adaptive cold, designs at rho = 1 (the former default)", "adaptive", None,
           {"L_m": 160.93, "U_kn": 15.0, "rho": 1.0}),
-         ("adaptive cold, reference at rest at engaging", "adaptive", None,
-          {"L_m": 160.93, "U_kn": 15.0, "engage_at_rest": True}))
+         ("adaptive cold, rho = 1, reference at rest at engaging", "adaptive", None,
+          {"L_m": 160.93, "U_kn": 15.0, "rho": 1.0, "engage_at_rest": True}))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -130,7 +130,8 @@ def test_rho_of_a_start_model_with_a_speed_loss_is_lees():
                                                         "learn_k_sigma": True}).rho == 2.0
     assert make_autopilot("adaptive", file_ship(2.04), {"start": "model"}).rho_law == \
         pytest.approx(4.08)    # from a model the start law is a design of the same weight
-    assert make_autopilot("adaptive", file_ship(2.04), {"start": "model", "rho": 2.0}).rho == 2.0
+    fixed = make_autopilot("adaptive", file_ship(2.04), {"start": "model", "rho": 2.0})
+    assert (fixed.rho, fixed.rho_law) == (2.0, 2.0)
 
 
 def _lqr_gain(design, rho):
@@ -262,16 +263,18 @@ def test_surge_fit_interval_is_widened_for_a_slowly_varying_surge_disturbance():
 
 
 def test_surge_fit_does_not_determine_what_the_log_cannot_show():
-    """A course-keeping rudder (0.5 deg: a speed change of 0.001 kn, below the log's 0.01 kn,
-    even where the log happens to be exact) and a constant speed log determine nothing; a 5 deg
+    """A course-keeping rudder (0.5 deg: a speed change of 0.001 kn, below the log's 0.01 kn),
+    or 3 deg, even where the log happens to be exact, and a constant speed log determine
+    nothing; a 5 deg
     rudder gives an interval that excludes 0 but is wider than half the value (not
     determined); a ship that gains speed with rudder (k_sigma = -1: no speed loss) is never
     determined however narrow its interval; too few blocks give no fit."""
     from coursekeeper.autopilots.adaptive import MIN_UPDATES, surge_fit
-    for rounded in (True, False):
-        u, q, h, _ = _surge_log(2.0, 0.5, rounded=rounded)
-        f = surge_fit(u, q, h)
-        assert f is None or not f.determined
+    for amp in (0.5, 3.0):     # 3 deg: a mean speed loss of 0.04 kn, four steps of the log
+        for rounded in (True, False):
+            u, q, h, _ = _surge_log(2.0, amp, rounded=rounded)
+            f = surge_fit(u, q, h)
+            assert f is None or not f.determined, (amp, rounded, f)
     f = surge_fit(*_surge_log(2.0, 5.0)[:3])
     assert f.ci95[0] > 0 and f.ci95[1] - f.k_sigma > 0.5 * f.k_sigma and not f.determined
     f = surge_fit(*_surge_log(-1.0, 20.0)[:3])
@@ -287,16 +290,20 @@ def test_surge_fit_does_not_determine_what_the_log_cannot_show():
         assert surge_fit(7.7 * growth, np.zeros(39), 8.0) is None
 
 
-def _feed_manoeuvre(ap, k_sigma, amp_deg, t0=0.0, until=320.0):
-    """The adaptive autopilot fed a set-course change at ``t0`` and then ``until`` s of the
-    synthetic surge response's rudder (RSA) and speed (VHW), heading and rate held."""
+def _feed_manoeuvre(ap, k_sigma, amp_deg, t0=0.0, until=320.0, change=True):
+    """The adaptive autopilot fed ``until`` s of the synthetic surge response's rudder (RSA)
+    and speed (VHW) from ``t0`` (before it: a steady course, rudder amidships, the speed
+    steady), heading and rate held; with ``change`` a set-course change at ``t0``."""
     from coursekeeper.autopilots.base import Measurement
     u, _, h, delta = _surge_log(k_sigma, amp_deg, h=ap.h, until=until + ap.h)
     ap.reset(meas0=Measurement(0.0, 0.0, 0.0, float(u[0])))
+    for k in range(int(t0 / ap.dt)):
+        ap.step(k * ap.dt, Measurement(0.0, 0.0, 0.0, float(u[0])), 0.0)
     for k in range(int(until / ap.dt)):
         t = k * ap.dt
         ub = float(np.interp(t, np.arange(len(u)) * ap.h, u))
-        ap.step(t0 + t, Measurement(0.0, 0.0, float(delta(t)), ub), 0.1 if t0 + t > 0 else 0.0)
+        ap.step(t0 + t, Measurement(0.0, 0.0, float(delta(t)), ub),
+                0.1 if change and t0 + t > 0 else 0.0)
 
 
 def test_the_speed_log_sets_the_designs_weight_and_redesigns():
@@ -304,7 +311,9 @@ def test_the_speed_log_sets_the_designs_weight_and_redesigns():
     manoeuvre's window (300 s) closes, the speed log has determined k_sigma (within 5 %) and
     the designs weigh the rudder with Lee's 2 k_sigma; after a first design, a determined
     weight more than redesign_rel from the law's starts a redesign at it even on an unchanged
-    model.  A given rho learns nothing; a course-keeping rudder keeps the prior's rho = 4."""
+    model.  A given rho learns nothing; a course-keeping rudder keeps the prior's rho = 4, and
+    so does the swinging rudder on a steady course after the start's window (not a manoeuvre),
+    unless ``identify = always``."""
     from coursekeeper.autopilots.base import Measurement
     ship = get_ship("mariner")
     ap = make_autopilot("adaptive", ship, {})
@@ -329,6 +338,21 @@ def test_the_speed_log_sets_the_designs_weight_and_redesigns():
     calm = make_autopilot("adaptive", ship, {})
     _feed_manoeuvre(calm, 3.0, 0.5)
     assert calm.rho == 4.0 and calm.adaptation()["speed_loss"]["from"] == "k_sigma"
+    # the same rudder and speed on a steady course after the start's window: not a
+    # manoeuvre, not taken (the rudder there answers the sea, not the set course)
+    late = make_autopilot("adaptive", ship, {})
+    _feed_manoeuvre(late, 3.0, 20.0, t0=310.0, change=False)
+    assert late.rho == 4.0 and not (late.surge and late.surge.determined)
+    # a re-engagement starts a new manoeuvre's log (no speeds of the last engagement in it)
+    again = make_autopilot("adaptive", ship, {})
+    _feed_manoeuvre(again, 3.0, 20.0, until=150.0)
+    assert again._surge_log
+    again.reset(meas0=Measurement(0.0, 0.0, 0.0, 0.9 * ship.U0))
+    assert again._surge_log == [] and again.surge is None
+    # identify = always: every block is taken, the log fitted every id_window_s
+    always = make_autopilot("adaptive", ship, {"identify": "always"})
+    _feed_manoeuvre(always, 3.0, 20.0, change=False)
+    assert always.surge.determined and always.rho == pytest.approx(6.0, rel=0.05)
 
 
 def _determined_model(ap, K_half_rel, T_half_rel):
@@ -608,11 +632,11 @@ def test_a_loading_change_in_mid_run_is_identified_and_redesigned_for():
     """A change the speed schedule cannot predict: at 600 s the ``fuji1`` (Nomoto 1, K = 0.16
     1/s, T = 8 s, at constant speed) is loaded, K to 0.7 and T to 1.5 times (0.112 1/s, 12 s).
     With its default settings but rho = 1 (blocks of 1 s here: a fast ship) the adaptive
-    autopilot, which
-    had found K and T within 2 % before, re-identifies the loaded ship within 10 % by 1300 s
-    (the forgetting still holds some of the light ship: its intervals, which assume a constant
-    ship, are too narrow to hold the truth), redesigns on it (the design moves by more than the
-    10 % threshold toward it), and the course change after the redesign overshoots <= 2 deg.
+    autopilot, which had found K and T within 2 % before, re-identifies the loaded ship within
+    10 % by 1300 s (the forgetting still holds some of the light ship: its intervals, which
+    assume a constant ship, are too narrow to hold the truth), redesigns on it (the design
+    moves by more than the 10 % threshold toward it), and the course change after the
+    redesign overshoots <= 2 deg.
     Set courses 30 deg at 10 s, 0 at 300 s, 30 at 700 s, 0 at 1000 s; SIL at 5 Hz."""
     ship = get_ship("fuji1")
     assert (ship.K, ship.T) == (0.16, 8.0)
