@@ -41,7 +41,8 @@ DOCTEST_MODULES += (metrics, results, units, models_base, maneuvers, trials, che
 #: name: ``coursekeeper.design.lqr`` is also the function the package exports) and the
 #: package's entry points in config, sensors and models
 DOCTEST_MODULES += (kb_trial,) + tuple(importlib.import_module(f"coursekeeper.{m}") for m in (
-    "design.lqr", "design.kalman", "design.observers", "config", "sensors", "models"))
+    "design.lqr", "design.kalman", "design.observers", "config", "sensors", "models",
+    "autopilots.surge"))
 
 
 def test_architecture_examples_run():
