@@ -131,6 +131,7 @@ def test_pid_law_by_hand_wrapped_error_rate_damping_integral_and_saturation():
     further out)."""
     pid = PID(PIDConfig(Kp=2.0, Kd=30.0, Ki=0.05, delta_max=20 * DEG, dt=0.2))
     pid.reset()
+    assert pid.psi_d == 0.0 and pid.r_d == 0.0                   # set course 0 by default
     u = pid.step(0.0, _m(2 * np.pi - 0.01, 1e-3), 0.0)          # e = -0.01 across north
     assert u == pytest.approx(-(2.0 * -0.01 + 30.0 * 1e-3))
     assert pid.z == pytest.approx(0.2 * -0.01) and pid.e == pytest.approx(-0.01)
@@ -217,7 +218,8 @@ def test_pid_reset_starts_the_reference_and_the_rate_filter_on_the_measurement()
     (dict(Kp=-1.0, Kd=1.0), "gains Kp=-1.0, Kd=1.0, Ki=0.0: must be >= 0"),
     (dict(Kp=1.0, Kd=-1.0), "must be >= 0"), (dict(Kp=1.0, Kd=1.0, Ki=-0.1), "must be >= 0"),
     (dict(Kp=1.0, Kd=1.0, Tf=-1.0), "Tf = -1.0: must be >= 0 s"),
-    (dict(Kp=1.0, Kd=1.0, ref=ReferenceModel3()), "needs the Nomoto K, T"),
+    (dict(Kp=1.0, Kd=1.0, ref=ReferenceModel3()),
+     "^PID with a reference model needs the Nomoto K, T for feed-forward$"),
     (dict(Kp=1.0, Kd=1.0, ref=ReferenceModel3(), K=0.05), "needs the Nomoto K, T"),
     (dict(Kp=1.0, Kd=1.0, ref=ReferenceModel3(), T=40.0), "needs the Nomoto K, T")])
 def test_pid_config_errors_name_the_value_and_range(cfg, words):
@@ -371,6 +373,10 @@ def test_option_bool_words():
 
 def test_lqr_family_option_refusals():
     ship = get_ship("fuji")
+    for name in ("lqr", "lqg"):
+        with pytest.raises(ConfigError, match=f"^autopilot '{name}': schedule = true does not "
+                           "take a preset rate of turn"):
+            make_autopilot(name, ship, {"schedule": True, "r_max": 0.01})
     with pytest.raises(ConfigError, match="give r_max .* not both"):
         make_autopilot("lqr", ship, {"r_max": 0.01}, turn_rate=0.01)
     with pytest.raises(ConfigError, match="ref_omega needs r_max"):

@@ -127,3 +127,53 @@ def test_adaptation_reports_every_field_in_its_unit():
     ap.ci = {"K_1_s": (0.012, 0.0126), "T_s": (45.0, 46.0)}
     assert ap.adaptation_text() == f"ADAPT n {MIN_UPDATES} K 0.0123 T 45.6 ok"
     assert ap.adaptation()["determined"] is True
+
+
+def _ready(ap, K_rel=1.3):
+    """``ap`` with a determined model 30 % off its design model, on course, its last design
+    long ago: a redesign is due."""
+    from coursekeeper.autopilots.adaptive import MIN_UPDATES
+    ap.updates = ap._fresh = MIN_UPDATES
+    ap.K_hat, ap.T_hat = ap.K_design * K_rel, ap.T_design
+    ap.ci = {"K_1_s": (0.9 * ap.K_hat, 1.1 * ap.K_hat), "T_s": (0.9 * ap.T_hat, 1.1 * ap.T_hat)}
+    m = Measurement(0.0, 0.0, 0.0, ap.U_id)
+    ap.reset(meas0=m)
+    return m
+
+
+def test_a_redesign_waits_for_every_one_of_its_conditions():
+    """A redesign starts only with no shadow law running, a determined model, redesign_min_s
+    since the last design (inclusive) and a steady course."""
+    ap = _adaptive(redesign_min_s=300.0)
+    m = _ready(ap)
+    ap._maybe_redesign(1000.0, m, 0.0)
+    first = ap.shadow
+    assert first is not None                                    # all conditions met
+    ap._maybe_redesign(1001.0, m, 0.0)
+    assert ap.shadow is first                                   # one at a time
+    ap = _adaptive(redesign_min_s=300.0)
+    m = _ready(ap)
+    ap.ci = {"K_1_s": (0.1 * ap.K_hat, 1.9 * ap.K_hat), "T_s": ap.ci["T_s"]}
+    ap._maybe_redesign(1000.0, m, 0.0)
+    assert ap.shadow is None                                    # not determined
+    ap = _adaptive(redesign_min_s=300.0)
+    m = _ready(ap)
+    ap.t_design = 800.0
+    ap._maybe_redesign(1000.0, m, 0.0)
+    assert ap.shadow is None                                    # 200 s since the last
+    ap._maybe_redesign(1100.0, m, 0.0)
+    assert ap.shadow is not None                                # exactly 300 s: due
+    ap = _adaptive(redesign_min_s=300.0)
+    m = _ready(ap)
+    ap._maybe_redesign(1000.0, m._replace(psi=5 * DEG), 0.0)
+    assert ap.shadow is None                                    # in a course change
+
+
+def test_determined_at_exactly_ci_rel():
+    """Half widths exactly ``ci_rel`` of the estimate (binary-exact numbers) count."""
+    from coursekeeper.autopilots.adaptive import MIN_UPDATES
+    ap = _adaptive(ci_rel=0.5)
+    ap.updates = ap._fresh = MIN_UPDATES
+    ap.K_hat, ap.T_hat = 0.25, 64.0
+    ap.ci = {"K_1_s": (0.125, 0.375), "T_s": (32.0, 96.0)}
+    assert ap.determined()
