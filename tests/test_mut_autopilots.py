@@ -210,6 +210,7 @@ def test_pid_reset_starts_the_reference_and_the_rate_filter_on_the_measurement()
     pid.reset(psi_set0=0.2)
     assert (ref.psi_d, ref.r_d) == (0.2, 0.0) and pid.r_f == 0.0
     pid.reset(ARRAY, 3, _m(0.3, 0.002))
+    assert ref.ops is ARRAY                                       # the reference over runs
     assert np.shape(pid.r_f) == (3,) and np.all(pid.r_f == 0.002)
     assert np.shape(pid.z) == (3,) and np.all(pid.z == 0)
 
@@ -333,6 +334,17 @@ def test_lqr_steady_turn_feed_forward_and_reference_defaults():
     assert ap.ref.a_max == pytest.approx(0.5 * DEG * ap.ref.omega)
     ap = LQRFullState(d, x_index=()).set_turn_rate(0.5 * DEG, 0.05, K, T)
     assert ap.ref.omega == 0.05 and ap.g_a == pytest.approx(T / K)
+    # the clip: a quick ship's loop (poles beyond 1/7 rad/s) and a sluggish one's
+    from coursekeeper.models import Nomoto1, SteeringLimits
+    quick = Nomoto1("quick", K=1.0, T=2.0, L_m=20.0, U0=8.0, steering=SteeringLimits(0.6, 0.2))
+    dq = travel_time_lqr(*design_model(quick), 0.01, False)
+    assert np.min(np.abs(np.real(dq.poles))) > 0.1 / 0.7
+    assert LQRFullState(dq, x_index=()).set_turn_rate(1 * DEG).ref.omega == 0.1
+    slug = Nomoto1("slug", K=0.005, T=300.0, L_m=300.0, U0=5.0,
+                   steering=SteeringLimits(0.6, 0.02))
+    ds = travel_time_lqr(*design_model(slug), 100.0, False)
+    assert np.min(np.abs(np.real(ds.poles))) < 0.02 / 0.7
+    assert LQRFullState(ds, x_index=()).set_turn_rate(1 * DEG).ref.omega == 0.02
     for bad in (0.0, -1.0):
         with pytest.raises(ConfigError, match="r_max = .*: must be > 0 rad/s"):
             LQRFullState(d, x_index=()).set_turn_rate(bad)
