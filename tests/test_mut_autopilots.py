@@ -213,6 +213,9 @@ def test_pid_reset_starts_the_reference_and_the_rate_filter_on_the_measurement()
     assert ref.ops is ARRAY                                       # the reference over runs
     assert np.shape(pid.r_f) == (3,) and np.all(pid.r_f == 0.002)
     assert np.shape(pid.z) == (3,) and np.all(pid.z == 0)
+    rates = np.array([0.001, 0.002, 0.003])
+    pid.reset(ARRAY, 3, Measurement(np.zeros(3), rates, 0.0, 7.0))
+    np.testing.assert_array_equal(pid.r_f, rates)                 # one rate per run
 
 
 @pytest.mark.parametrize("cfg,words", [
