@@ -462,6 +462,9 @@ def test_pid_scheduled_logs_its_speed_and_the_turn_mode_replaces_the_reference()
     assert pid.internal_units == ("rad", "rad s", "rad", "rad/s", "m/s")
     pid.reset(meas0=_m(0.0, 0.0, 0.8 * ship.U0))
     assert pid.internal_values()[-1] == pytest.approx(0.8 * ship.U0)
+    pid.step(0.0, _m(0.0, 0.0, 0.7 * ship.U0), 0.0)             # the filter follows the log
+    a = pid.schedule.a
+    assert pid.internal_values()[-1] == pytest.approx(0.8 * ship.U0 - a * 0.1 * ship.U0)
     assert PID.internal_names == ("e", "integral", "psi_d", "r_d")   # the class keeps its own
     tm = turn_mode(ship, 0.5 * DEG)
     pid = PID.for_ship(ship, turn=tm)

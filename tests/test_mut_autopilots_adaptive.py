@@ -177,3 +177,17 @@ def test_determined_at_exactly_ci_rel():
     ap.K_hat, ap.T_hat = 0.25, 64.0
     ap.ci = {"K_1_s": (0.125, 0.375), "T_s": (32.0, 96.0)}
     assert ap.determined()
+
+
+@pytest.mark.parametrize("K,T,due", [(0.625, 64.0, False), (0.5, 80.0, False),
+                                     (0.6875, 64.0, True)])
+def test_a_model_changed_by_exactly_redesign_rel_is_kept(K, T, due):
+    """A redesign needs a change of K or T *beyond* redesign_rel (binary-exact numbers: 25 %
+    exactly is kept, 37.5 % is not)."""
+    ap = _adaptive(redesign_rel=0.25)
+    m = _ready(ap)
+    ap.K_design, ap.T_design = 0.5, 64.0
+    ap.K_hat, ap.T_hat = K, T
+    ap.ci = {"K_1_s": (0.9 * K, 1.1 * K), "T_s": (0.9 * T, 1.1 * T)}
+    ap._maybe_redesign(1000.0, m, 0.0)
+    assert (ap.shadow is not None) is due
