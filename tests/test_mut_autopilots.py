@@ -469,3 +469,32 @@ def test_pid_scheduled_logs_its_speed_and_the_turn_mode_replaces_the_reference()
     tm = turn_mode(ship, 0.5 * DEG)
     pid = PID.for_ship(ship, turn=tm)
     assert pid.ref is tm.ref and (pid.K, pid.T) == (tm.K, tm.T)
+
+
+# ---- state feedback, the scheduled observer ---------------------------------------------------
+
+def test_state_feedback_on_unmeasured_states_without_the_true_state_says_why():
+    from coursekeeper.autopilots.statefeedback import StateFeedback
+    ap = StateFeedback([0.5, 0.586, 12.35])
+    ap.reset()
+    with pytest.raises(ConfigError, match=r"^state feedback on unmeasured states needs the "
+                       r"simulator's true state \(use an observer-based autopilot on a real "
+                       r"ship\)$"):
+        ap.step(0.0, _m(0.1), 0.0)
+    ap.reset(ARRAY, 3)
+    assert ap.ops is ARRAY and ap.n_runs == 3 and np.shape(ap.internal_values()[0]) == (3,)
+
+
+def test_scheduled_observer_tabulates_its_own_matrices_at_each_speed():
+    """A scheduled lqr-observer (full order) tabulates ``Phi, gE, gF, P0`` with the gains; at
+    the design speed (interpolated between the grid's knots) the tables are the fixed
+    full-order observer's."""
+    ship = get_ship("fuji")
+    sch = make_autopilot("lqr-observer", ship, {"schedule": True})
+    fix = make_autopilot("lqr-observer", ship, {"order": 3})
+    sc = sch.schedule
+    assert {"W", "W_I", "Phi", "gE", "gF", "P0"} <= set(sc.tables)
+    for k in ("Phi", "gE", "gF", "P0"):
+        np.testing.assert_allclose(sc.at(k, ship.U0), getattr(fix, k), rtol=2e-3, atol=1e-5)
+    assert set(fix.gain_tables(fix.design)) == {"W", "W_I"}        # order 2: gains only
+    assert set(make_autopilot("lqr-observer", ship, {}).gain_tables(fix.design)) == {"W", "W_I"}
