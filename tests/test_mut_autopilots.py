@@ -496,5 +496,6 @@ def test_scheduled_observer_tabulates_its_own_matrices_at_each_speed():
     assert {"W", "W_I", "Phi", "gE", "gF", "P0"} <= set(sc.tables)
     for k in ("Phi", "gE", "gF", "P0"):
         np.testing.assert_allclose(sc.at(k, ship.U0), getattr(fix, k), rtol=2e-3, atol=1e-5)
-    assert set(fix.gain_tables(fix.design)) == {"W", "W_I"}        # order 2: gains only
+    assert set(fix.gain_tables(fix.design)) == {"W", "W_I", "Phi", "gE", "gF", "P0"}
+    # the functional observer (order 2, no poles kept): the gains only
     assert set(make_autopilot("lqr-observer", ship, {}).gain_tables(fix.design)) == {"W", "W_I"}
