@@ -447,6 +447,8 @@ def test_step_at_is_zero_until_t0_then_the_order():
     assert at0.dt == 0.2 and at0.times == [0.0]
     at0.reset()
     assert at0.step(0.0, _m(0.0), 0.0) == 0.1
+    half = OpenLoop.step_at(0.5, 0.1)                              # a step within the first second
+    assert half.dt == 0.1 and half.times == [0.0, 0.5]
 
 
 def test_every_registered_autopilot_is_available():

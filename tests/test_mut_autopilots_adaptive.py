@@ -191,3 +191,27 @@ def test_a_model_changed_by_exactly_redesign_rel_is_kept(K, T, due):
     ap.ci = {"K_1_s": (0.9 * K, 1.1 * K), "T_s": (0.9 * T, 1.1 * T)}
     ap._maybe_redesign(1000.0, m, 0.0)
     assert (ap.shadow is not None) is due
+
+
+def test_the_shadow_law_is_designed_on_the_identified_model_and_starts_on_the_set_course():
+    """The shadow LQG: the travel-time design (rho) on the identified K, T at the model's
+    speed; engaged on the set course at rest (its reference neither at the measured heading
+    nor at the wave-disturbed rate), scalar; its model and start time kept for the take-over."""
+    from coursekeeper.autopilots.adaptive import prior_ship
+    from coursekeeper.design.lqr import design_model, travel_time_lqr
+    from coursekeeper.ops import SCALAR
+    ap = _adaptive()
+    m = _ready(ap)
+    ap.U_id = 1.1 * ap.U_design
+    ap.K_hat = ap.K_hat * 1.1
+    ap.T_hat = ap.T_hat / 1.1 * 1.3
+    m = m._replace(psi=0.5 * DEG, r=0.02 * DEG)
+    ap._maybe_redesign(1000.0, m, 0.0)
+    sh = ap.shadow
+    ref = travel_time_lqr(*design_model(prior_ship(ap.L, ap.U_id, ap.K_hat, ap.T_hat)), 2.0,
+                          True)
+    np.testing.assert_allclose(sh.W, ref.W, rtol=1e-9)
+    assert sh.W_I == pytest.approx(ref.W_I, rel=1e-9)
+    assert sh.ops is SCALAR and sh.psi_set == 0.0
+    assert sh.ref.psi_d == 0.0 and sh.ref.r_d == 0.0
+    assert ap.shadow_model == (ap.K_hat, ap.T_hat, ap.U_id) and ap.t_shadow == 1000.0
