@@ -501,3 +501,25 @@ def test_scheduled_observer_tabulates_its_own_matrices_at_each_speed():
     assert set(fix.gain_tables(fix.design)) == {"W", "W_I", "Phi", "gE", "gF", "P0"}
     # the functional observer (order 2, no poles kept): the gains only
     assert set(make_autopilot("lqr-observer", ship, {}).gain_tables(fix.design)) == {"W", "W_I"}
+
+
+def test_scheduled_lqg_and_lqr_follow_the_speed_with_their_filters_tables():
+    ship = get_ship("fuji")
+    sch = make_autopilot("lqg", ship, {"schedule": True})
+    fix = make_autopilot("lqg", ship, {})
+    sc = sch.schedule
+    assert {"W", "W_I", "L", "Phi_k", "Gam", "Wx"} <= set(sc.tables)
+    for k, mine in (("L", fix.L), ("Phi_k", fix.Phi_k), ("Gam", fix.Gam), ("Wx", fix.Wx)):
+        np.testing.assert_allclose(sc.at(k, ship.U0), mine, rtol=2e-3, atol=1e-5)
+    lqr = make_autopilot("lqr", ship, {"schedule": True})
+    lqr.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0, [0.0] * 4))
+    lqr.step(0.0, Measurement(0.0, 0.0, 0.0, 0.7 * ship.U0, [0.0] * 4), 0.0)
+    assert lqr.internal_values()[-1] < ship.U0                      # the speed it follows
+
+
+def test_full_state_lqr_keeps_its_turn_mode_and_only_its_extra_states():
+    ship = get_ship("fuji")
+    ap = make_autopilot("lqr", ship, {}, turn_rate=0.5 * DEG)
+    assert isinstance(ap.ref, RateTurn) and ap.ref.r_max == 0.5 * DEG
+    d = travel_time_lqr(*design_model(ship), 4.0)
+    assert LQRFullState(d, x_index=(2, 5)).x_index == (2,)         # one extra state: x3
