@@ -523,3 +523,28 @@ def test_full_state_lqr_keeps_its_turn_mode_and_only_its_extra_states():
     assert isinstance(ap.ref, RateTurn) and ap.ref.r_max == 0.5 * DEG
     d = travel_time_lqr(*design_model(ship), 4.0)
     assert LQRFullState(d, x_index=(2, 5)).x_index == (2,)         # one extra state: x3
+
+
+def test_lqr_turn_on_nomoto2_feeds_forward_the_steady_turn_and_the_acceleration():
+    """``delta_c = g_r r_d + (T/K) a_d - W (X - X_d)``, ``X_d = (0, r_d, g_x r_d)`` (the steady
+    turn's x3), the reference Fossen's 3rd-order model with zeta = 1 at r_max (by hand)."""
+    ship = get_ship("fuji")
+    d = travel_time_lqr(*design_model(ship), 4.0)
+    K, T = 0.16, 10.0
+    ap = LQRFullState(d).set_turn_rate(0.5 * DEG, 0.05, K, T)
+    assert ap.g_a == pytest.approx(T / K)
+    twin = ReferenceModel3(omega=0.05, zeta=1.0, r_max=0.5 * DEG, a_max=0.5 * DEG * 0.05)
+    st = [0.0, 0.0, 0.0, 0.0]
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, 7.0, st))
+    twin.reset(0.0, 0.0, 0.0)
+    x3 = 1e-4
+    for k in range(400):
+        u = ap.step(0.1 * k, Measurement(0.0, 0.0, 0.0, 7.0, [0.0, 0.0, x3, 0.0]), 30 * DEG)
+        psi_d, r_d, a_d = twin.step(30 * DEG, 0.1)
+        X_d = np.array([0.0, r_d, ap.g_x[0] * r_d])
+        X = np.array([0.0 - psi_d, 0.0, x3])
+        assert u == pytest.approx(ap.g_r * r_d + T / K * a_d - d.W @ (X - X_d), rel=1e-9,
+                                  abs=1e-12)
+    assert r_d > 0.4 * DEG and a_d != 0.0                          # turning, accelerating
+    ap2 = LQRFullState(d).set_turn_rate(0.5 * DEG, 0.05, K, None)
+    assert ap2.g_a == 0.0                                           # K alone: no acceleration
