@@ -531,9 +531,9 @@ def test_lqr_turn_on_nomoto2_feeds_forward_the_steady_turn_and_the_acceleration(
     ship = get_ship("fuji")
     d = travel_time_lqr(*design_model(ship), 4.0)
     K, T = 0.16, 10.0
-    ap = LQRFullState(d).set_turn_rate(0.5 * DEG, 0.05, K, T)
+    ap = LQRFullState(d).set_turn_rate(0.4 * DEG, 0.05, K, T)
     assert ap.g_a == pytest.approx(T / K)
-    twin = ReferenceModel3(omega=0.05, zeta=1.0, r_max=0.5 * DEG, a_max=0.5 * DEG * 0.05)
+    twin = ReferenceModel3(omega=0.05, zeta=1.0, r_max=0.4 * DEG, a_max=0.4 * DEG * 0.05)
     st = [0.0, 0.0, 0.0, 0.0]
     ap.reset(meas0=Measurement(0.0, 0.0, 0.0, 7.0, st))
     twin.reset(0.0, 0.0, 0.0)
@@ -545,6 +545,6 @@ def test_lqr_turn_on_nomoto2_feeds_forward_the_steady_turn_and_the_acceleration(
         X = np.array([0.0 - psi_d, 0.0, x3])
         assert u == pytest.approx(ap.g_r * r_d + T / K * a_d - d.W @ (X - X_d), rel=1e-9,
                                   abs=1e-12)
-    assert r_d > 0.4 * DEG and a_d != 0.0                          # turning, accelerating
-    ap2 = LQRFullState(d).set_turn_rate(0.5 * DEG, 0.05, K, None)
+    assert r_d > 0.3 * DEG and a_d != 0.0                          # turning, accelerating
+    ap2 = LQRFullState(d).set_turn_rate(0.4 * DEG, 0.05, K, None)
     assert ap2.g_a == 0.0                                           # K alone: no acceleration
