@@ -150,6 +150,9 @@ def test_pid_law_by_hand_wrapped_error_rate_damping_integral_and_saturation():
     pid.reset()
     assert pid.step(0.0, _m(-0.001, -1.0), 0.0) == pytest.approx(20 * DEG)
     assert pid.z == 0.0                                          # u > 0, e < 0: stops
+    pid.reset()                                  # just beyond the limit: u = 0.5 rad, e > 0
+    assert pid.step(0.0, _m(0.001, -0.5 / 30.0 + 0.002 / 30.0), 0.0) == pytest.approx(20 * DEG)
+    assert pid.z == pytest.approx(0.2 * 0.001)
     assert pid.internal_values() == (pid.e, pid.z, pid.psi_d, pid.r_d)
     assert pid.internal_names == ("e", "integral", "psi_d", "r_d")
     assert pid.internal_units == ("rad", "rad s", "rad", "rad/s")
@@ -159,8 +162,8 @@ def test_pid_batch_integrates_as_its_single_runs():
     """The array path of the conditional integration equals the scalar one, run by run."""
     from coursekeeper.ops import SCALAR
     cfg = PIDConfig(Kp=2.0, Kd=30.0, Ki=0.05, delta_max=20 * DEG, dt=0.2)
-    psis = np.array([-0.001, 0.001, 0.02, 1.0, -1.0])
-    rs = np.array([-1.0, -1.0, 0.0, 0.0, 0.01])
+    psis = np.array([-0.001, 0.001, 0.02, 1.0, -1.0, 0.001])
+    rs = np.array([-1.0, -1.0, 0.0, 0.0, 0.01, -0.5 / 30.0 + 0.002 / 30.0])
     b = PID(cfg)
     b.reset(ARRAY, len(psis))
     ub = [b.step(0.2 * k, Measurement(psis, rs, 0.0, 7.0), 0.0) for k in range(3)]
@@ -460,6 +463,8 @@ def test_pid_scheduled_logs_its_speed_and_the_turn_mode_replaces_the_reference()
     from coursekeeper.autopilots.turning import turn_mode
     ship = get_ship("fuji1")
     pid = PID.for_ship(ship, schedule=True, ref=False)
+    pid.reset()                                                    # no measurement: U0
+    assert pid.internal_values()[-1] == pytest.approx(ship.U0)
     assert pid.internal_names == ("e", "integral", "psi_d", "r_d", "scheduled")
     assert pid.internal_units == ("rad", "rad s", "rad", "rad/s", "m/s")
     pid.reset(meas0=_m(0.0, 0.0, 0.8 * ship.U0))
