@@ -117,10 +117,18 @@ def test_adaptation_reports_every_field_in_its_unit():
         "ci95": {"K_1_s": [0.01, 0.03], "T_s": [40.0, 60.0]},
         "design": {"law": "lqg", "K_1_s": 0.02, "T_s": 50.0, "U_kn": pytest.approx(7.6 / KNOT),
                    "rho": 1.5},
+        # a given rho is the designs' weight: nothing learnt from the speed log
+        "speed_loss": {"rho": 2.0, "k_sigma": None, "from": "rho", "fit": None},
         "order": 1, "speed_kn": pytest.approx(7.0 / KNOT),
         "model_U_kn": pytest.approx(7.2 / KNOT), "schedule": True,
         "law_U_kn": pytest.approx(7.4 / KNOT), "reschedules": 5,
         "neutral_rudder_deg": pytest.approx(2.0, rel=1e-12)}
+    from coursekeeper.autopilots.surge import SurgeSeen
+    ap.surge = SurgeSeen(2.1, (1.6, 2.6), 120.0, 15.0 * KNOT, 30, True)
+    assert ap.adaptation()["speed_loss"]["fit"] == {
+        "k_sigma": 2.1, "ci95": [1.6, 2.6], "T0_s": 120.0, "u0_kn": pytest.approx(15.0),
+        "blocks": 30, "determined": True}
+    ap.surge = None
     assert ap.adaptation_text() == "ADAPT n 3 K 0.0123 T 45.6"
     from coursekeeper.autopilots.adaptive import MIN_UPDATES
     ap.updates = ap._fresh = MIN_UPDATES
