@@ -1,7 +1,5 @@
 """CLI contracts and clear errors for bad TOML and bad flags (never a traceback)."""
 import json
-import subprocess
-import sys
 
 import pytest
 
@@ -114,9 +112,9 @@ def test_ships_json_contract(capsys):
     (["simulate", "--ship", "fuji", "--duration", "1e7"],
      "--duration 1e+07 s at --dt 0.1 s is 1e+08 steps: accepted at most 5e+07 steps"),
 ])
-def test_bad_cli_input_one_line_no_traceback(argv, match):
-    p = subprocess.run([sys.executable, "-m", "coursekeeper", *argv], capture_output=True,
-                       text=True)
+def test_bad_cli_input_one_line_no_traceback(cli, argv, match):
+    # in this process (the command's own main); the first case also as a real child process
+    p = cli(argv, real=argv[-1] == "nope")
     assert p.returncode == 2
     assert match in p.stderr
     assert "Traceback" not in p.stderr

@@ -236,11 +236,11 @@ def test_line_splitter_reassembles_stream_chunks_and_drops_overlong():
                                   ["sim-server", "--ship", "fuji", "--listen", "tcp://h:1"],
                                   ["sim-server", "--ship", "fuji", "--listen",
                                    "udp://127.0.0.1:0", "--fault", "boom@1:2"]])
-def test_cli_bad_input_is_a_message_not_a_traceback(argv):
-    p = subprocess.run([sys.executable, "-m", "coursekeeper", *argv], capture_output=True,
-                       timeout=60)
+def test_cli_bad_input_is_a_message_not_a_traceback(cli, argv):
+    # in this process (the command's own main); ``pilot`` alone also as a real child process
+    p = cli(argv, real=argv == ["pilot"])
     assert p.returncode == 2
-    assert b"Traceback" not in p.stderr and b"error" in p.stderr
+    assert "Traceback" not in p.stderr and "error" in p.stderr
 
 
 def test_serial_transport_on_a_pseudo_terminal():

@@ -3,8 +3,6 @@ the autopilot stepped with the time that passed, bumpless transfer, source selec
 rudder limit, commands from the wire, alarm sentences, bounded logs, input overload."""
 import math
 import random
-import subprocess
-import sys
 
 import pytest
 from pynmeagps import NMEAReader
@@ -287,11 +285,10 @@ def test_accept_commands_default_and_record_meta():
     assert config_from_meta(old).accept_commands  # older records obeyed every command
 
 
-def test_scheduled_commands_are_checked_at_start_with_one_line():
-    p = subprocess.run([sys.executable, "-m", "coursekeeper", "pilot", "--connect",
-                        "udp://127.0.0.1:9", "--at", "1:sett"], capture_output=True, timeout=60)
+def test_scheduled_commands_are_checked_at_start_with_one_line(cli):
+    p = cli(["pilot", "--connect", "udp://127.0.0.1:9", "--at", "1:sett"])  # in this process
     assert p.returncode == 2
-    err = p.stderr.decode().strip().splitlines()
+    err = p.stderr.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: --at '1:sett'")
     for good in ("set 30", "+10", "-5", "auto", "auto 90", "standby", "rudder -5", "ack",
                  "ack 002"):

@@ -294,9 +294,9 @@ def test_addresses_and_tokens(tmp_path):
     (["--connect", "signalk://127.0.0.1:9?token=x&bogus=1", "--gear", "udp://127.0.0.1:8"],
      "bogus"),
 ])
-def test_the_cli_refuses_a_signal_k_connection_it_cannot_steer_on(extra, word):
-    p = subprocess.run([sys.executable, "-m", "coursekeeper", "pilot", *extra,
-                        "--duration", "1"], capture_output=True, text=True, timeout=60)
+def test_the_cli_refuses_a_signal_k_connection_it_cannot_steer_on(cli, extra, word):
+    # in this process (the command's own main); the first case also as a real child process
+    p = cli(["pilot", *extra, "--duration", "1"], real=extra[-1].endswith(":9"))
     assert p.returncode == 2, p.stderr
     assert p.stderr.startswith("error: ") and word in p.stderr
     assert "Traceback" not in p.stderr and len(p.stderr.strip().splitlines()) == 1
