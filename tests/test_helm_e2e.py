@@ -66,10 +66,13 @@ def wait_ready(proc, timeout=60.0, word=b"sim-server:"):
 
 
 def start_pair(tmp, name, listen, connect, faults=(), X=X):
+    """A sim-server and a pilot on one link.  ``--wait-client`` is a hang guard: on a loaded
+    machine (load 13 on 2 cores, measured) the pilot's start-up took more than 30 s and the
+    sim-server gave up before the test began."""
     sim_log, rec = tmp / f"{name}_sim.csv", tmp / f"{name}.jsonl"
     sim = subprocess.Popen(cmd("sim-server", "--ship", "fuji", "--listen", listen,
                                "--time-factor", str(X), "--duration", str(T_PILOT + 60),
-                               "--wait-client", "30", "--log", str(sim_log),
+                               "--wait-client", "120", "--log", str(sim_log),
                                *[a for f in faults for a in ("--fault", f)]),
                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     procs = [sim]
