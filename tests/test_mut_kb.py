@@ -1,0 +1,166 @@
+"""Pins of the knowledge-base autopilot's behaviour that mutation testing found unpinned by the
+fast tests (docs/testing.md, the kb section).  Every expected value is derived by hand from the
+rule the code documents (the paper's counters, a first-order filter, the Froude scaling), never
+taken from a run of the code under test."""
+import pytest
+
+from coursekeeper.autopilots.base import Measurement
+from coursekeeper.kb.autopilots import SCHED_TAU, STEADY_PERIODS
+from coursekeeper.kb.factories import make_kb_hybrid
+from coursekeeper.reproduce.borkowski_adapt import standin
+from coursekeeper.units import DEG
+
+#: a small cube (|e| <= 30 deg, |r| <= 1 deg/s): 0.3 s to build
+GRID = "e_max_deg=30,r_max_deg_s=1"
+
+
+@pytest.fixture(scope="module")
+def ship():
+    return standin()
+
+
+def _hybrid(ship, **opts):
+    ap = make_kb_hybrid(ship, {"grid": GRID, "identify": False, **opts})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    return ap
+
+
+class _Feed:
+    """Steps an autopilot in ship time, one KB period (10 steps of 0.2 s) at a time."""
+
+    def __init__(self, ap):
+        self.ap, self.t = ap, 0.0
+
+    def periods(self, n, psi=0.0, r=0.0, u=None, psi_set=0.0):
+        ap = self.ap
+        for _ in range(n * ap.n_kb):
+            ap.step(self.t, Measurement(psi, r, 0.0, u), psi_set)
+            self.t += ap.dt
+
+
+def test_the_speed_filter_starts_on_the_third_steady_period_and_is_first_order(ship):
+    """``schedule``: on a steady course (the state in the zero region, the order still) the
+    filtered speed is the measured one from the ``STEADY_PERIODS``-th period on (3), then a
+    first-order filter with ``a = grid.dt / schedule_tau`` per KB period (2 s / 30 s):
+    ``u_m = u1 + (u0 - u1) (1 - a)^m`` after a step of the measured speed from u0 to u1."""
+    ap = _hybrid(ship, schedule=True, schedule_tol=0.5)     # tol 0.5: no rebuild here
+    U = ship.U0
+    f = _Feed(ap)
+    assert STEADY_PERIODS == 3 and SCHED_TAU == 30.0
+    f.periods(2, u=U)
+    assert ap._u_on is None                                  # two steady periods: not yet
+    f.periods(1, u=U)
+    assert ap._u_on == U
+    a = 2.0 / 30.0
+    for m in range(1, 9):
+        f.periods(1, u=0.9 * U)
+        assert ap._u_on == pytest.approx(0.9 * U + 0.1 * U * (1 - a) ** m, rel=1e-12)
+    assert ap.sched_log == [] and ap.rebuilds == 0            # 10 % is within tol 0.5
+
+
+def test_a_turns_speed_loss_does_not_feed_the_filter_and_restarts_the_count(ship):
+    """In a turn (40 deg off the set course, turning at 0.5 deg/s) at 0.8 U0 the filtered speed
+    does not move and the steady count is 0; back on course the filter waits for three steady
+    periods again; a measured speed of 0 (no log) is not taken either."""
+    ap = _hybrid(ship, schedule=True, schedule_tol=0.5)
+    U = ship.U0
+    f = _Feed(ap)
+    f.periods(3, u=U)
+    assert ap._u_on == U
+    f.periods(30, psi=40 * DEG, r=0.5 * DEG, u=0.8 * U)
+    assert ap._u_on == U and ap._steady == 0 and ap.k_now > 0
+    f.periods(1, u=0.8 * U)
+    f.periods(1, u=0.8 * U)
+    assert ap._u_on == U                              # on course, but only two periods yet
+    for _ in range(5):
+        f.periods(1, u=0.0)
+    assert ap._u_on == U                              # no speed measured: nothing learnt
+    f.periods(1, u=0.9 * U)
+    assert ap._u_on == pytest.approx(U - 0.1 * U * 2.0 / 30.0, rel=1e-12)
+
+
+def test_a_filter_time_constant_below_the_period_takes_the_speed_at_once(ship):
+    """``schedule_tau`` below the KB period: the filter gain is clamped at 1 (the measured
+    speed itself), not above (which would overshoot)."""
+    ap = _hybrid(ship, schedule=True, schedule_tol=0.5, schedule_tau=0.5)
+    U = ship.U0
+    f = _Feed(ap)
+    f.periods(3, u=U)
+    f.periods(1, u=0.9 * U)
+    assert ap._u_on == pytest.approx(0.9 * U, rel=1e-12)
+
+
+def test_without_schedule_no_speed_is_filtered(ship):
+    ap = _hybrid(ship)
+    f = _Feed(ap)
+    f.periods(6, u=0.9 * ship.U0)
+    assert ap._u_on is None and ap.sched_log == []
+
+
+def test_the_simple_switch_rule_is_kb_whenever_it_has_a_decision():
+    """``rule="simple"`` (docs/borkowski.md §5): KB whenever the knowledge base has a finite
+    decision, FL when it has none, at once and from either mode, with no counters."""
+    from coursekeeper.kb.region import INF
+    from coursekeeper.kb.switching import FL, KB, Switch
+    sw = Switch(rule="simple")
+    assert sw.mode == FL
+    assert sw.update(7, 6) == KB                 # one period with a decision: KB at once
+    assert sw.update(9, 9) == KB                 # no progress: the paper's rule would count
+    assert sw.update(9, int(INF)) == FL          # no decision: FL at once
+    assert sw.update(9, 9) == KB
+    assert sw.n_switches == 3
+
+
+def test_the_switch_counts_five_periods_from_each_hand_over():
+    """The paper's counters (n_pr-LF = n_LF-pr = 5) start from zero at each hand-over: after
+    FL -> KB, five periods without progress (the index not reduced, not close) hand back to FL;
+    after KB -> FL, five periods whose KB decision would reduce the index hand over to KB.  A
+    decision that only keeps the index (``kmin == k``) is no progress."""
+    from coursekeeper.kb.switching import FL, KB, Switch
+    sw = Switch()
+    for k in range(30, 26, -1):
+        assert sw.update(k, k - 1) == FL
+    assert sw.update(26, 25) == KB and sw.n_switches == 1
+    for _ in range(4):                          # 26 again and again: no progress, not close
+        assert sw.update(26, 25) == KB
+    assert sw.update(26, 25) == FL and sw.n_switches == 2
+    for _ in range(4):
+        assert sw.update(26, 25) == FL
+    assert sw.update(26, 25) == KB
+    sw = Switch()
+    for _ in range(12):
+        assert sw.update(8, 8) == FL            # a decision that keeps the index: no progress
+    assert sw.n_switches == 0
+
+
+def test_close_to_the_zero_region_is_index_one_by_default():
+    """``k_close`` defaults to 1: a KB state stuck at index 1 is close (the KB keeps steering),
+    one stuck at index 2 is not (FL after five periods)."""
+    from coursekeeper.kb.switching import FL, KB, Switch
+    sw = Switch(start=KB)
+    for _ in range(12):
+        assert sw.update(1, 1) == KB
+    sw = Switch(start=KB)
+    assert sw.update(2, 2) == KB                # the first index is progress (from INF)
+    for _ in range(4):
+        assert sw.update(2, 2) == KB
+    assert sw.update(2, 2) == FL
+
+
+@pytest.mark.parametrize("args, words", [((0, 5), "n_pr_lf=0"), ((5, 0), "n_lf_pr=0"),
+                                         ((5, 5, -1), "k_close=-1"),
+                                         ((5, 5, 1, "any"), "rule = 'any'"),
+                                         ((5, 5, 1, "paper", "PR"), "start = 'PR'"),
+                                         ((5, 5, 1, "paper", "FL", "now"), "fl_progress = 'now'")])
+def test_the_switch_names_a_bad_setting(args, words):
+    from coursekeeper.errors import ConfigError
+    from coursekeeper.kb.switching import Switch
+    with pytest.raises(ConfigError, match=words):
+        Switch(*args)
+
+
+def test_the_switchs_smallest_settings_are_accepted():
+    from coursekeeper.kb.switching import FL, KB, Switch
+    sw = Switch(1, 1, 0, fl_progress="measured")
+    assert sw.update(3, 2) == KB                # one period of progress suffices
+    assert sw.update(3, 2) == FL                # one without
