@@ -2,6 +2,7 @@
 fast tests (docs/testing.md, the kb section).  Every expected value is derived by hand from the
 rule the code documents (the paper's counters, a first-order filter, the Froude scaling), never
 taken from a run of the code under test."""
+import numpy as np
 import pytest
 
 from coursekeeper.autopilots.base import Measurement
@@ -164,3 +165,73 @@ def test_the_switchs_smallest_settings_are_accepted():
     sw = Switch(1, 1, 0, fl_progress="measured")
     assert sw.update(3, 2) == KB                # one period of progress suffices
     assert sw.update(3, 2) == FL                # one without
+
+
+def test_the_hybrid_comes_to_a_new_course_fl_first_then_the_kb(ship):
+    """A 60 deg alteration of the stand-in under the hybrid (identification off; 0.9 s of
+    ship simulation), the set course beyond the cube's +-30 deg.  The ship comes to the new
+    course (0.5 deg band by 150 s: the reference turns at most 0.5 deg/s, 120 s for 60 deg;
+    overshoot below 1 deg); FL steers while the heading error is off the cube, the KB from one
+    hand-over on to the end, bumplessly (its first order at most one decision away from the
+    rudder angle).  The KB decides at t = 0, 2, 4, ... s (``grid.dt``) and holds its order in
+    between: while it steers, the order changes only at multiples of 2 s."""
+    from coursekeeper.engine import Scenario, simulate
+    ap = make_kb_hybrid(ship, {"grid": GRID, "identify": False})
+    sc = Scenario(duration=260.0, dt=0.2, course_changes=((0.0, 0.0), (4.0, 60 * DEG)))
+    res = simulate(ship, ap, sc)
+    t, e = res.t, res["psi"] - 60 * DEG
+    assert np.all(np.abs(e[t >= 150.0]) <= 0.5 * DEG)
+    assert e.max() <= 1.0 * DEG
+    mode = res["ap.mode_kb"]
+    assert np.all(mode[t < 20.0] == 0.0) and np.all(mode[t > 150.0] == 1.0)
+    assert [m for _, m, _, _ in ap.switch_log] == ["KB"]
+    (t_kb, _, _, after), = ap.switch_log
+    g = ap.ctl.kb.grid
+    delta = res["delta"][int(round(t_kb / 0.2))]
+    assert abs(after - delta) <= max(abs(m) for m in g.m) * g.step_dec + 1e-9
+    dc = res["delta_c"]
+    i = np.nonzero(np.diff(dc))[0] + 1
+    i = i[(mode[i] == 1.0) & (mode[i - 1] == 1.0)]
+    assert i.size >= 5
+    assert np.allclose(t[i] / 2.0, np.round(t[i] / 2.0), atol=1e-9)
+
+
+def test_the_kb_looks_up_the_observers_state():
+    """The KB is fed from the heading observer, not the raw gyro: one step after a 10 deg jump
+    of the measured heading (from rest on course) the observer's heading has moved by
+    ``l_psi`` = 0.3 of it, and the region index is that of the observer's state."""
+    ship = standin()
+    ap = _hybrid(ship)
+    jump = 10 * DEG
+    ap.step(0.0, Measurement(jump, 0.0, 0.0, ship.U0), 0.0)
+    assert ap.obs.psi == pytest.approx(0.3 * jump, rel=1e-12)
+    assert ap.k_now == ap.ctl.region_of(ap.obs.r, 0.3 * jump, 0.0)
+    assert ap.k_now != ap.ctl.region_of(0.0, jump, 0.0)
+
+
+def test_a_new_set_course_restarts_the_fl_at_the_ships_state(ship):
+    """While FL steers, a new set course restarts the FL bumplessly at the ship's state: the
+    first order after it is the measured rudder angle (5 deg), whatever the heading (3 deg)."""
+    ap = _hybrid(ship)
+    ap.step(0.0, Measurement(0.0, 0.0, 0.0, ship.U0), 0.0)
+    assert ap.mode == "FL"
+    out = ap.step(0.2, Measurement(3 * DEG, 0.1 * DEG, 5 * DEG, ship.U0), 10 * DEG)
+    assert out == pytest.approx(5 * DEG, abs=1e-12)
+    out = ap.step(0.4, Measurement(3 * DEG, 0.1 * DEG, 5 * DEG, ship.U0), 10 * DEG)
+    assert out != pytest.approx(5 * DEG, abs=1e-6)     # then the FL steers to the new course
+
+
+def test_fl_start_rebuilds_are_tried_at_the_first_kb_period_of_an_fl_phase_only(ship):
+    """``rebuild_at="fl-start"``: a rebuild is tried only at the first KB period (every 2 s)
+    after a set-course change while FL steers, not at the following ones nor before."""
+    ap = make_kb_hybrid(ship, {"grid": GRID, "rebuild_at": "fl-start"})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    tried: list[float] = []
+    ap._maybe_rebuild = tried.append
+    t, psi_set = 0.0, 0.0
+    for k in range(40):                       # 8 s: KB periods at 0, 2, 4, 6 s
+        if k == 2:
+            psi_set = 50 * DEG                # at 0.4 s: FL steers (off the cube)
+        ap.step(t, Measurement(0.0, 0.0, 0.0, ship.U0), psi_set)
+        t = round(t + 0.2, 9)
+    assert ap.mode == "FL" and tried == [2.0]
