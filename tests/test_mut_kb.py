@@ -185,10 +185,15 @@ def test_the_hybrid_comes_to_a_new_course_fl_first_then_the_kb(ship):
     mode = res["ap.mode_kb"]
     assert np.all(mode[t < 20.0] == 0.0) and np.all(mode[t > 150.0] == 1.0)
     assert [m for _, m, _, _ in ap.switch_log] == ["KB"]
-    (t_kb, _, _, after), = ap.switch_log
+    (t_kb, _, before, after), = ap.switch_log
     g = ap.ctl.kb.grid
-    delta = res["delta"][int(round(t_kb / 0.2))]
-    assert abs(after - delta) <= max(abs(m) for m in g.m) * g.step_dec + 1e-9
+    k = int(round(t_kb / 0.2))
+    assert abs(after - res["delta"][k]) <= max(abs(m) for m in g.m) * g.step_dec + 1e-9
+    assert before == res["delta_c"][k - 1] and after == res["delta_c"][k]
+    # the FL adapts its estimates while it steers, and (adapt_fl_in_kb off) not while the KB does
+    b_hat = res["ap.b_hat"]
+    assert np.ptp(b_hat[(t > 4.0) & (t < t_kb)]) > 0
+    assert np.ptp(b_hat[t > t_kb + 0.2]) == 0
     dc = res["delta_c"]
     i = np.nonzero(np.diff(dc))[0] + 1
     i = i[(mode[i] == 1.0) & (mode[i - 1] == 1.0)]
@@ -235,3 +240,68 @@ def test_fl_start_rebuilds_are_tried_at_the_first_kb_period_of_an_fl_phase_only(
         ap.step(t, Measurement(0.0, 0.0, 0.0, ship.U0), psi_set)
         t = round(t + 0.2, 9)
     assert ap.mode == "FL" and tried == [2.0]
+
+
+def test_the_observers_rudder_bias_is_learnt_near_course_only(ship):
+    """The integral action's bias is learnt while the last Region index is at most
+    ``INTEGRAL_K`` = 2 (near course), not at 3 (a turn, where the model's errors would wind it
+    up): a rate innovation moves it at index 2 only."""
+    from coursekeeper.kb.autopilots import INTEGRAL_K
+    assert INTEGRAL_K == 2
+    moved = {}
+    for k in (2, 3):
+        ap = _hybrid(ship)
+        ap.k_now = k
+        ap.step(0.0, Measurement(0.0, 0.1 * DEG, 0.0, ship.U0), 0.0)
+        moved[k] = ap.obs.d != 0.0
+    assert moved == {2: True, 3: False}
+
+
+def test_without_the_observer_the_kb_looks_up_the_raw_measurements(ship):
+    ap = _hybrid(ship, observer=False)
+    assert ap.obs is None
+    out = ap.step(0.0, Measurement(10 * DEG, 0.2 * DEG, 0.0, ship.U0), 0.0)
+    assert np.isfinite(out) and ap.k_now == ap.ctl.region_of(0.2 * DEG, 10 * DEG, 0.0)
+
+
+def test_the_dither_is_added_to_every_order(ship):
+    """``dither_deg=0.5``: a random telegraph of +-0.5 deg is added to the FL's orders
+    (the same measurements fed to a hybrid without dither give the orders without it), within
+    the 35 deg rudder limit."""
+    ap, plain = _hybrid(ship, dither_deg=0.5), _hybrid(ship)
+    out, ref = [], []
+    for k in range(100):
+        m = Measurement(2 * DEG, 0.05 * DEG, 1 * DEG, ship.U0)
+        out.append(ap.step(0.2 * k, m, 50 * DEG))
+        ref.append(plain.step(0.2 * k, m, 50 * DEG))
+    assert ap.mode == plain.mode == "FL"
+    out, ref = np.array(out), np.array(ref)
+    free = np.abs(ref) <= 34.5 * DEG
+    diff = out - ref
+    assert free.sum() >= 20 and np.allclose(np.abs(diff[free]), 0.5 * DEG, rtol=1e-9)
+    assert np.all(np.abs(out) <= 35 * DEG + 1e-12) and np.any(out[~free] == 35 * DEG)
+
+
+def test_the_identifier_is_fed_every_step_and_logged_every_kb_period(ship):
+    """With ``identify`` (the time-scale identifier) every KB period appends one entry to
+    ``id_history`` with the scale's 95 % interval widened and plain (the plain one inside)."""
+    ap = make_kb_hybrid(ship, {"grid": GRID})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    f = _Feed(ap)
+    f.periods(6, psi=1 * DEG, r=0.05 * DEG, u=ship.U0)
+    assert [h[0] for h in ap.id_history] == pytest.approx([0, 2, 4, 6, 8, 10])
+    ci = ap.id_history[-1][-1]
+    assert len(ci) == 5 and ci[0] <= ci[2] <= ci[3] <= ci[1]
+    assert len(ap.idf._rows) >= 5                 # 2 s windows of the data fed
+
+
+def test_the_steady_policy_never_tries_an_immediate_rebuild(ship):
+    """``rebuild_at="steady"`` (default) builds in the background at safe moments only: the
+    immediate rebuild of the other policies is never tried, not even at an FL start."""
+    ap = make_kb_hybrid(ship, {"grid": GRID})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    tried: list[float] = []
+    ap._maybe_rebuild = tried.append
+    for k in range(40):
+        ap.step(0.2 * k, Measurement(0.0, 0.0, 0.0, ship.U0), 50 * DEG if k >= 2 else 0.0)
+    assert ap.mode == "FL" and tried == []
