@@ -305,3 +305,20 @@ def test_the_steady_policy_never_tries_an_immediate_rebuild(ship):
     for k in range(40):
         ap.step(0.2 * k, Measurement(0.0, 0.0, 0.0, ship.U0), 50 * DEG if k >= 2 else 0.0)
     assert ap.mode == "FL" and tried == []
+
+
+@pytest.mark.parametrize("opts, checked", [({}, True), ({"identify": False}, False),
+                                           ({"identify": False, "schedule": True}, True),
+                                           ({"rebuild_at": "fl"}, False)])
+def test_the_background_rebuild_is_looked_at_every_kb_period_when_it_can_happen(ship, opts,
+                                                                               checked):
+    """The steady policy's background build (and the speed schedule, which goes through it) is
+    looked at once per KB period (t = 0, 2, 4 s), before the decision, with the ship time;
+    never without identification (or with another policy) and without the schedule."""
+    ap = make_kb_hybrid(ship, {"grid": GRID, **opts})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    seen: list[float] = []
+    ap._steady_rebuild = seen.append
+    for k in range(25):
+        ap.step(0.2 * k, Measurement(0.0, 0.0, 0.0, ship.U0), 0.0)
+    assert seen == (pytest.approx([0.0, 2.0, 4.0]) if checked else [])
