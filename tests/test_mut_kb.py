@@ -57,6 +57,11 @@ def test_the_speed_filter_starts_on_the_third_steady_period_and_is_first_order(s
         f.periods(1, u=0.9 * U)
         assert ap._u_on == pytest.approx(0.9 * U + 0.1 * U * (1 - a) ** m, rel=1e-12)
     assert ap.sched_log == [] and ap.rebuilds == 0            # 10 % is within tol 0.5
+    u = ap._u_on
+    f.periods(1, u=0.0)                                      # no speed measured: not taken
+    assert ap._u_on == u
+    f.periods(1, u=0.5)                                      # a slow ship's 0.5 m/s is
+    assert ap._u_on == pytest.approx(u + a * (0.5 - u), rel=1e-12)
 
 
 def test_a_turns_speed_loss_does_not_feed_the_filter_and_restarts_the_count(ship):
@@ -322,3 +327,38 @@ def test_the_background_rebuild_is_looked_at_every_kb_period_when_it_can_happen(
     for k in range(25):
         ap.step(0.2 * k, Measurement(0.0, 0.0, 0.0, ship.U0), 0.0)
     assert seen == (pytest.approx([0.0, 2.0, 4.0]) if checked else [])
+
+
+def test_a_kb_to_fl_hand_over_restarts_the_fl_at_the_ships_state(ship):
+    """The ``kb`` rule (KB whenever it has a decision): on course the KB steers; a heading 50
+    deg off (beyond the cube: no decision) hands over to FL at the next KB period, bumplessly (the
+    FL's first order is the measured rudder angle, 4 deg), and with ``rebuild_at="fl-start"`` a
+    rebuild is tried at that period."""
+    ap = make_kb_hybrid(ship, {"grid": GRID, "rule": "simple", "rebuild_at": "fl-start"})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    tried: list[float] = []
+    ap._maybe_rebuild = tried.append
+    for k in range(10):
+        ap.step(0.2 * k, Measurement(0.0, 0.0, 0.0, ship.U0), 0.0)
+    assert ap.mode == "KB" and tried == []
+    off = Measurement(50 * DEG, 0.2 * DEG, 4 * DEG, ship.U0)
+    for k in range(10, 20):                 # the observer's heading follows in a few steps
+        ap.step(0.2 * k, off, 0.0)
+    assert ap.mode == "KB"                  # (decided at 2 s, on the observer's 15 deg)
+    out = ap.step(4.0, off, 0.0)
+    assert ap.mode == "FL" and out == pytest.approx(4 * DEG, abs=1e-12) and tried == [4.0]
+
+
+@pytest.mark.parametrize("adapt", [False, True])
+def test_the_fl_adapts_while_the_kb_steers_only_if_asked(ship, adapt):
+    """``adapt_fl_in_kb``: the FL's estimates move while the KB steers (fed the measured
+    heading, rate and rudder towards the set course), or stay put (default)."""
+    ap = make_kb_hybrid(ship, {"grid": GRID, "rule": "simple", "identify": False,
+                               "adapt_fl_in_kb": adapt})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    b0, th0 = ap.law.b_hat, ap.law.theta.copy()
+    for k in range(30):
+        ap.step(0.2 * k, Measurement(5 * DEG, 0.1 * DEG, 2 * DEG, ship.U0), 0.0)
+        assert ap.mode == "KB"
+    moved = ap.law.b_hat != b0 or not np.array_equal(ap.law.theta, th0)
+    assert moved == adapt
