@@ -362,3 +362,12 @@ def test_the_fl_adapts_while_the_kb_steers_only_if_asked(ship, adapt):
         assert ap.mode == "KB"
     moved = ap.law.b_hat != b0 or not np.array_equal(ap.law.theta, th0)
     assert moved == adapt
+
+
+def test_the_full_identifier_logs_no_scale_interval(ship):
+    """``id_model="full"`` (f and b free) has no time-scale interval: its history entries carry
+    None there."""
+    ap = make_kb_hybrid(ship, {"grid": GRID, "id_model": "full"})
+    ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
+    _Feed(ap).periods(3, psi=1 * DEG, r=0.05 * DEG, u=ship.U0)
+    assert len(ap.id_history) == 3 and all(h[-1] is None for h in ap.id_history)
