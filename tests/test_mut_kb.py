@@ -289,15 +289,28 @@ def test_the_dither_is_added_to_every_order(ship):
 
 def test_the_identifier_is_fed_every_step_and_logged_every_kb_period(ship):
     """With ``identify`` (the time-scale identifier) every KB period appends one entry to
-    ``id_history`` with the scale's 95 % interval widened and plain (the plain one inside)."""
+    ``id_history`` with the scale's 95 % interval widened and plain (the plain one inside);
+    identities: those are the identifier's own, and it was fed the measured rate and rudder
+    (a twin fed them directly holds the same data)."""
     ap = make_kb_hybrid(ship, {"grid": GRID})
     ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
-    f = _Feed(ap)
-    f.periods(6, psi=1 * DEG, r=0.05 * DEG, u=ship.U0)
-    assert [h[0] for h in ap.id_history] == pytest.approx([0, 2, 4, 6, 8, 10])
+    idf = ap.idf
+    twin = type(idf)(ap.prior, ap.dt, window_s=2.0, forget=ap.id_forget, pe_min=ap.id_pe_min)
+    n = 40 * ap.n_kb
+    w = 2 * np.pi / 60.0
+    for k in range(n):
+        t = 0.2 * k
+        r, d = 0.2 * DEG * np.sin(w * t), 5 * DEG * np.sin(w * t + 1.0)
+        ap.step(t, Measurement(0.2 * DEG / w * (1 - np.cos(w * t)), r, d, ship.U0), 0.0)
+        twin.update(r, d, ship.U0)
+    assert [h[0] for h in ap.id_history] == pytest.approx(np.arange(40) * 2.0)
     ci = ap.id_history[-1][-1]
     assert len(ci) == 5 and ci[0] <= ci[2] <= ci[3] <= ci[1]
-    assert len(ap.idf._rows) >= 5                 # 2 s windows of the data fed
+    assert ci == (*idf.interval(), *idf.interval(widen=False), idf.lag1())
+    assert len(idf._rows) >= 30
+    assert len(twin._rows) == len(idf._rows)
+    for (xa, ya), (xb, yb) in zip(twin._rows, idf._rows):
+        assert np.array_equal(xa, xb) and np.array_equal(ya, yb)
 
 
 def test_the_steady_policy_never_tries_an_immediate_rebuild(ship):
