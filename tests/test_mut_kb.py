@@ -384,3 +384,33 @@ def test_the_full_identifier_logs_no_scale_interval(ship):
     ap.reset(meas0=Measurement(0.0, 0.0, 0.0, ship.U0))
     _Feed(ap).periods(3, psi=1 * DEG, r=0.05 * DEG, u=ship.U0)
     assert len(ap.id_history) == 3 and all(h[-1] is None for h in ap.id_history)
+
+
+def test_the_region_of_a_node_is_the_cubes_value_there_edges_included(ship):
+    """``region_of`` at a grid node reads the cube at that node, the first and last nodes of
+    every axis included (they are on the grid); half a step beyond an edge is off it (INF)."""
+    from coursekeeper.kb.region import INF
+    ctl = make_kb_hybrid(ship, {"grid": GRID, "identify": False}).ctl
+    kb = ctl.kb
+    g, cube = kb.grid, kb.region
+    R, E, D = g.r_nodes(), g.e_nodes(), g.d_nodes()
+    for j, k, l in [(0, 0, 0), (g.n_r - 1, g.n_e - 1, g.n_d - 1), (0, g.n_e // 2, g.n_d - 1),
+                    (g.n_r // 2, 0, g.n_d // 2), (g.n_r // 2, g.n_e // 2, 0)]:
+        assert ctl.region_of(R[j], E[k], D[l]) == cube[j, k, l]
+    assert ctl.region_of(R[0] - 0.6 * g.dr, E[g.n_e // 2], D[0]) == INF
+
+
+def test_the_held_rudder_rate_is_the_bilinear_read_of_its_table(ship):
+    """``R(r, delta; m = 0)`` between nodes is the bilinear interpolation of the table's four
+    corner values (computed here by hand), exact at the nodes."""
+    ctl = make_kb_hybrid(ship, {"grid": GRID, "identify": False}).ctl
+    g, tb = ctl.kb.grid, ctl.kb.tables
+    R0 = tb.R[:, :, list(g.m).index(0)]
+    r_n, d_n = g.r_nodes(), g.d_nodes()
+    j, l, wr, wd = g.n_r // 3, g.n_d // 3, 0.3, 0.7
+    r, d = r_n[j] + wr * g.dr, d_n[l] + wd * g.ddelta
+    a, b, c, e = R0[j, l], R0[j + 1, l], R0[j, l + 1], R0[j + 1, l + 1]
+    hand = (1 - wr) * (1 - wd) * a + wr * (1 - wd) * b + (1 - wr) * wd * c + wr * wd * e
+    got = ctl._held_rate(np.array([r, r_n[j]]), np.array([d, d_n[l]]))
+    assert got[0] == pytest.approx(hand, rel=1e-9, abs=1e-15) and got[1] == pytest.approx(a)
+
