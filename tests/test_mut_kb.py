@@ -398,19 +398,28 @@ def test_the_region_of_a_node_is_the_cubes_value_there_edges_included(ship):
                     (g.n_r // 2, 0, g.n_d // 2), (g.n_r // 2, g.n_e // 2, 0)]:
         assert ctl.region_of(R[j], E[k], D[l]) == cube[j, k, l]
     assert ctl.region_of(R[0] - 0.6 * g.dr, E[g.n_e // 2], D[0]) == INF
+    assert ctl.region_of(R[-1] + 0.6 * g.dr, E[g.n_e // 2], D[0]) == INF
+    assert ctl.region_of(R[0], E[g.n_e // 2], D[-1] + 0.6 * g.ddelta) == INF
 
 
 def test_the_held_rudder_rate_is_the_bilinear_read_of_its_table(ship):
     """``R(r, delta; m = 0)`` between nodes is the bilinear interpolation of the table's four
-    corner values (computed here by hand), exact at the nodes."""
+    corner values (computed here by hand), in the first cells too, exact at the nodes; beyond
+    the last node it is clamped to the edge (the edge value, not extrapolated)."""
     ctl = make_kb_hybrid(ship, {"grid": GRID, "identify": False}).ctl
     g, tb = ctl.kb.grid, ctl.kb.tables
     R0 = tb.R[:, :, list(g.m).index(0)]
     r_n, d_n = g.r_nodes(), g.d_nodes()
-    j, l, wr, wd = g.n_r // 3, g.n_d // 3, 0.3, 0.7
-    r, d = r_n[j] + wr * g.dr, d_n[l] + wd * g.ddelta
-    a, b, c, e = R0[j, l], R0[j + 1, l], R0[j, l + 1], R0[j + 1, l + 1]
-    hand = (1 - wr) * (1 - wd) * a + wr * (1 - wd) * b + (1 - wr) * wd * c + wr * wd * e
-    got = ctl._held_rate(np.array([r, r_n[j]]), np.array([d, d_n[l]]))
-    assert got[0] == pytest.approx(hand, rel=1e-9, abs=1e-15) and got[1] == pytest.approx(a)
 
+    def hand(j, l, wr, wd):
+        a, b, c, e = R0[j, l], R0[j + 1, l], R0[j, l + 1], R0[j + 1, l + 1]
+        return (1 - wr) * (1 - wd) * a + wr * (1 - wd) * b + (1 - wr) * wd * c + wr * wd * e
+
+    for j, l in [(g.n_r // 3, g.n_d // 3), (0, 0)]:
+        r, d = r_n[j] + 0.3 * g.dr, d_n[l] + 0.7 * g.ddelta
+        got = ctl._held_rate(np.array([r, r_n[j]]), np.array([d, d_n[l]]))
+        assert got[0] == pytest.approx(hand(j, l, 0.3, 0.7), rel=1e-9, abs=1e-15)
+        assert got[1] == pytest.approx(R0[j, l], rel=1e-12)
+    out = ctl._held_rate(np.array([r_n[-1] + 0.5 * g.dr, r_n[1]]),
+                         np.array([d_n[1], d_n[-1] + 0.5 * g.ddelta]))
+    assert out == pytest.approx([R0[-1, 1], R0[1, -1]], rel=1e-12)
