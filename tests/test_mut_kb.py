@@ -423,3 +423,17 @@ def test_the_held_rudder_rate_is_the_bilinear_read_of_its_table(ship):
     out = ctl._held_rate(np.array([r_n[-1] + 0.5 * g.dr, r_n[1]]),
                          np.array([d_n[1], d_n[-1] + 0.5 * g.ddelta]))
     assert out == pytest.approx([R0[-1, 1], R0[1, -1]], rel=1e-12)
+
+
+def test_the_literal_j_is_the_papers_printed_cost():
+    """``j_mode="literal"``: ``j_i = e'_i^2 + lam (r / rate_max)^2 delta'_i^2`` as printed
+    (Borkowski eq 10), evaluated here by hand at three predicted states."""
+    from coursekeeper.kb.controller import KBController
+    ship = standin()
+    kb = make_kb_hybrid(ship, {"grid": GRID, "identify": False}).ctl.kb
+    ctl = KBController(kb, 2.5 * DEG, j_mode="literal", lam=0.5)
+    X = np.array([[0.1 * DEG, 2 * DEG, 5 * DEG], [0.0, -1 * DEG, -10 * DEG],
+                  [-0.2 * DEG, 0.5 * DEG, 20 * DEG]])
+    r = 1.5 * DEG
+    hand = X[:, 1] ** 2 + 0.5 * (1.5 / 2.5) ** 2 * X[:, 2] ** 2
+    assert ctl._J(r, 0.0, X, None) == pytest.approx(hand, rel=1e-12)
