@@ -18,7 +18,6 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
-from scipy.signal import cont2discrete
 
 __all__ = ["zoh", "van_loan"]
 
@@ -40,6 +39,8 @@ def zoh(A: Any, B: Any, dt: float) -> tuple[np.ndarray, np.ndarray]:
     """
     A, B = np.atleast_2d(np.asarray(A, float)), np.atleast_2d(np.asarray(B, float))
     C, D = np.zeros((1, A.shape[0])), np.zeros((1, B.shape[1]))
+    from scipy.signal import cont2discrete  # scipy.signal costs ~1 s to import: on first use
+
     Phi, Gam, _, _, _ = cont2discrete((A, B, C, D), dt, method="zoh")
     return Phi, Gam
 

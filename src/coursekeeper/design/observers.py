@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 from numpy.typing import ArrayLike
-from scipy.signal import place_poles
 
 from ..errors import DesignError
 
@@ -416,6 +415,8 @@ def luenberger(A: ArrayLike, B: ArrayLike, C: ArrayLike, poles: ArrayLike
         L = PA @ np.linalg.solve(O, np.eye(n)[:, -1:])
     else:
         try:
+            from scipy.signal import place_poles  # ~1 s to import: on first use
+
             L = place_poles(A.T, C.T, p).gain_matrix.T
         except ValueError as e:
             raise DesignError(f"full-order observer poles {_fmt(p)}: {e}") from None
