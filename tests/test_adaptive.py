@@ -269,7 +269,7 @@ def test_surge_fit_does_not_determine_what_the_log_cannot_show():
     rudder gives an interval that excludes 0 but is wider than half the value (not
     determined); a ship that gains speed with rudder (k_sigma = -1: no speed loss) is never
     determined however narrow its interval; too few blocks give no fit."""
-    from coursekeeper.autopilots.adaptive import MIN_UPDATES, surge_fit
+    from coursekeeper.autopilots.surge import MIN_BLOCKS, surge_fit
     for amp in (0.5, 3.0):     # 3 deg: a mean speed loss of 0.04 kn, four steps of the log
         for rounded in (True, False):
             u, q, h, _ = _surge_log(2.0, amp, rounded=rounded)
@@ -282,7 +282,7 @@ def test_surge_fit_does_not_determine_what_the_log_cannot_show():
     u, q, h, _ = _surge_log(0.0, 20.0)
     f = surge_fit(u, q, h)
     assert f is None or not f.determined
-    u, q, h, _ = _surge_log(2.0, 20.0, until=8.0 * (MIN_UPDATES - 1))
+    u, q, h, _ = _surge_log(2.0, 20.0, until=8.0 * (MIN_BLOCKS - 1))
     assert surge_fit(u, q, h) is None
     # a speed that runs away (1 % a block, rudder amidships: no surge lag, a > 1) or falls on
     # a straight line (a = 1: no approach speed) fits no surge model

@@ -56,17 +56,23 @@ def _run(tmp: Path, gap: tuple[float, float] | None, t_end: float = 560.0) -> di
     return _sail(build_helm("pid", str(path), HelmConfig(max_gap=2.0)), gap, t_end)
 
 
-def test_a_gap_in_the_ticks_does_not_bump_the_rudder(tmp_path: Path) -> None:
-    r = _run(tmp_path, (330.0, 333.0), t_end=430.0)  # a 3 s stall after 330 s on course
+def _assert_bumpless(r: dict, gap: tuple[float, float]) -> None:
+    """One re-initialisation at the gap; on course at the neutral rudder over the 30 s before
+    it, and after it the order within 0.1 deg of that neutral, the heading within 0.05 deg."""
     assert r["reinit"] == 1
-    before = [i for i, t in enumerate(r["t"]) if 300.0 <= t < 330.0]
-    after = [i for i, t in enumerate(r["t"]) if t >= 333.0]
+    before = [i for i, t in enumerate(r["t"]) if gap[0] - 30.0 <= t < gap[0]]
+    after = [i for i, t in enumerate(r["t"]) if t >= gap[1]]
     neutral = sum(r["order"][i] for i in before) / len(before)
     assert -1.5 < neutral < -0.7  # the Mariner's bias: the rudder it needs on course
     assert max(abs(r["e"][i]) for i in before) < 0.02  # on course, no standing offset
     # after the stall: the order stays at the neutral rudder, the heading on course
     assert max(abs(r["order"][i] - neutral) for i in after) < 0.1
     assert max(abs(r["e"][i]) for i in after) < 0.05
+
+
+def test_a_gap_in_the_ticks_does_not_bump_the_rudder(tmp_path: Path) -> None:
+    r = _run(tmp_path, (330.0, 333.0), t_end=430.0)  # a 3 s stall after 330 s on course
+    _assert_bumpless(r, (330.0, 333.0))
 
 
 def test_a_gap_in_the_ticks_does_not_bump_the_adaptive_rudder() -> None:
@@ -75,13 +81,4 @@ def test_a_gap_in_the_ticks_does_not_bump_the_adaptive_rudder() -> None:
     stays at the neutral rudder it had found."""
     helm = build_helm("adaptive", None, HelmConfig(max_gap=2.0), {"L_m": 160.93, "U_kn": 15.0})
     r = _sail(helm, (430.0, 433.0), 530.0)   # a 3 s stall at 430 s
-    assert r["reinit"] == 1
-    before = [i for i, t in enumerate(r["t"]) if 400.0 <= t < 430.0]
-    after = [i for i, t in enumerate(r["t"]) if t >= 433.0]
-    neutral = sum(r["order"][i] for i in before) / len(before)
-    assert -1.5 < neutral < -0.7  # the Mariner's bias: the rudder it needs on course
-    assert max(abs(r["e"][i]) for i in before) < 0.02  # on course, no standing offset
-    # after the stall: the order stays at the neutral rudder, the heading on course
-    # (measured: within 0.043 deg and 0.0055 deg)
-    assert max(abs(r["order"][i] - neutral) for i in after) < 0.1
-    assert max(abs(r["e"][i]) for i in after) < 0.05
+    _assert_bumpless(r, (430.0, 433.0))   # measured: within 0.043 deg and 0.0055 deg
